@@ -1,0 +1,1 @@
+//! Input files: depth frames and clouds.

@@ -1,0 +1,3 @@
+//! `strokerd`: the service around rt_core — configuration, I/O backends, the command line.
+
+pub mod input;

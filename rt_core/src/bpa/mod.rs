@@ -1,0 +1,1 @@
+//! Ball-Pivoting surface reconstruction (in progress).

@@ -1,0 +1,35 @@
+//! Bounded-time algorithms of `strokerd`.
+//!
+//! Everything here is pure computation: no I/O, no threads, no clock reads. Each stage follows the
+//! two-phase shape: `new(&Config)` sizes every buffer once, `step(&mut self, input, &mut out)`
+//! never allocates and returns a report of its health next to its result.
+//!
+//! The one-time model pipeline (paper Section II-B/C) is:
+//! depth frame → [`extract`] (deproject + mask) → [`voxel`] → P → [`normals`] →
+//! [`bpa`] (Ball-Pivoting mesh) → [`graph`] + [`dijkstra`] → [`path`] → [`hand_pose`].
+
+pub mod bpa;
+pub mod camera;
+pub mod cloud;
+pub mod dijkstra;
+pub mod error;
+pub mod extract;
+pub mod graph;
+pub mod hand_pose;
+pub mod kdtree;
+pub mod mesh;
+pub mod model;
+pub mod normals;
+pub mod path;
+pub mod stroke_ends;
+pub mod voxel;
+
+pub use error::Error;
+
+/// Scalar type of every geometric quantity: f64, as Open3D and KISS-ICP use, so that sums of
+/// tens of thousands of points keep sub-micrometre precision.
+pub type Real = f64;
+/// A point in the camera frame (metres; x right, y down, z forward).
+pub type Point = nalgebra::Point3<Real>;
+/// A direction or displacement in the camera frame.
+pub type Vector = nalgebra::Vector3<Real>;

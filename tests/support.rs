@@ -1,0 +1,1 @@
+//! Shared helpers of the scenario tests: where the test data lives.
