@@ -1,1 +1,299 @@
-//! (in progress)
+//! Depth frame → masked point cloud (paper Section II-B): label mask, ROI, depth range, deprojection.
+//!
+//! The undistorted ray of every pixel depends only on the intrinsics, so [`Extractor::new`]
+//! computes the whole table once with [`crate::camera::pixel_to_ray`]; a frame then costs one
+//! multiply per coordinate and gives exactly `rs2_deproject_pixel_to_point`'s result.
+
+use crate::camera::{Intrinsics, pixel_to_ray};
+use crate::cloud::PointCloud;
+use crate::error::{Error, check_range};
+use crate::Point;
+
+/// BodyPix part id of the back (`torso_back`), the default mask.
+pub const TORSO_BACK: i8 = 13;
+
+/// A set of BodyPix part ids (0..=23) as a bit mask: membership is one AND per pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LabelSet(u32);
+
+impl LabelSet {
+    /// The empty set.
+    pub const fn empty() -> Self {
+        Self(0)
+    }
+
+    /// The set of the given part ids; ids outside 0..=23 are rejected with the config key.
+    pub fn from_ids(ids: &[i64]) -> Result<Self, Error> {
+        let mut s = 0u32;
+        for &id in ids {
+            if !(0..=23).contains(&id) {
+                return Err(Error::InvalidConfig {
+                    key: "mask.labels",
+                    value: id as f64,
+                    allowed: "BodyPix part ids 0..=23",
+                });
+            }
+            s |= 1 << id;
+        }
+        Ok(Self(s))
+    }
+
+    /// True when `label` (−1 = background) is in the set.
+    #[inline]
+    pub fn contains(&self, label: i8) -> bool {
+        (0..=23).contains(&label) && self.0 & (1 << label) != 0
+    }
+
+    /// True when no id is in the set.
+    pub fn is_empty(&self) -> bool {
+        self.0 == 0
+    }
+}
+
+impl Default for LabelSet {
+    fn default() -> Self {
+        Self(1 << TORSO_BACK)
+    }
+}
+
+/// Half-open pixel rectangle [x0, x1) × [y0, y1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roi {
+    /// First column inside.
+    pub x0: u32,
+    /// First row inside.
+    pub y0: u32,
+    /// One past the last column inside.
+    pub x1: u32,
+    /// One past the last row inside.
+    pub y1: u32,
+}
+
+/// How a depth frame becomes a cloud.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExtractConfig {
+    /// Metres per depth unit (the D435 default is 0.001).
+    pub depth_scale: f32,
+    /// Nearest depth kept (m); the D435 sees nothing below ~0.17 m at 848x480.
+    pub min_depth_m: f32,
+    /// Farthest depth kept (m).
+    pub max_depth_m: f32,
+    /// Only pixels inside this rectangle, when set.
+    pub roi: Option<Roi>,
+    /// Only pixels whose part label is in this set, when the frame carries labels.
+    pub labels: LabelSet,
+}
+
+impl Default for ExtractConfig {
+    fn default() -> Self {
+        Self { depth_scale: 0.001, min_depth_m: 0.2, max_depth_m: 2.0, roi: None, labels: LabelSet::default() }
+    }
+}
+
+impl ExtractConfig {
+    /// Checks every value against its allowed range, naming the key.
+    pub fn validate(&self, intr: &Intrinsics) -> Result<(), Error> {
+        check_range("camera.depth_scale", self.depth_scale as f64, 1e-6, 0.1, "1e-6..=0.1 m per unit")?;
+        check_range("mask.min_depth_m", self.min_depth_m as f64, 0.0, 20.0, "0..=20 m")?;
+        check_range("mask.max_depth_m", self.max_depth_m as f64, 0.0, 20.0, "0..=20 m")?;
+        if self.max_depth_m <= self.min_depth_m {
+            return Err(Error::InvalidConfig {
+                key: "mask.max_depth_m",
+                value: self.max_depth_m as f64,
+                allowed: "greater than mask.min_depth_m",
+            });
+        }
+        if let Some(r) = self.roi
+            && (r.x0 >= r.x1 || r.y0 >= r.y1 || r.x1 > intr.width || r.y1 > intr.height)
+        {
+            return Err(Error::InvalidConfig {
+                key: "mask.roi",
+                value: r.x1 as f64,
+                allowed: "x0 < x1 <= width and y0 < y1 <= height",
+            });
+        }
+        if self.labels.is_empty() {
+            return Err(Error::InvalidConfig { key: "mask.labels", value: 0.0, allowed: "at least one part id" });
+        }
+        Ok(())
+    }
+}
+
+/// One depth image, optionally with a part-label image of the same size aligned to it.
+#[derive(Debug, Clone, Copy)]
+pub struct DepthFrame<'a> {
+    /// Raw depth units, row-major, width × height; 0 = no depth.
+    pub depth: &'a [u16],
+    /// BodyPix part id per pixel (−1 = background), or None when no segmentation is available
+    /// (the mask is then the ROI and depth range alone, and the report says so).
+    pub labels: Option<&'a [i8]>,
+}
+
+/// What happened to every pixel of a frame: the counts add up to `pixels`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ExtractReport {
+    /// Pixels in the frame.
+    pub pixels: usize,
+    /// Pixels outside the ROI.
+    pub outside_roi: usize,
+    /// Pixels whose label is not in the mask.
+    pub label_rejected: usize,
+    /// Pixels with no depth (0).
+    pub no_depth: usize,
+    /// Pixels with depth outside [min, max].
+    pub out_of_range: usize,
+    /// Pixels whose point came out non-finite (cannot happen with validated intrinsics).
+    pub non_finite: usize,
+    /// Points written to the cloud.
+    pub kept: usize,
+    /// Valid points dropped because the cloud was full.
+    pub truncated: usize,
+    /// False when the frame had no label image and the label mask was not applied.
+    pub label_mask_applied: bool,
+}
+
+/// Deprojects masked depth pixels into a cloud; the ray table is built once in [`Extractor::new`].
+#[derive(Debug, Clone)]
+pub struct Extractor {
+    cfg: ExtractConfig,
+    intr: Intrinsics,
+    rays: Vec<[f32; 2]>,
+}
+
+impl Extractor {
+    /// Validates intrinsics and config and precomputes the per-pixel rays.
+    pub fn new(intr: &Intrinsics, cfg: &ExtractConfig) -> Result<Self, Error> {
+        intr.validate()?;
+        cfg.validate(intr)?;
+        let (w, h) = (intr.width as usize, intr.height as usize);
+        let mut rays = Vec::with_capacity(w * h);
+        for v in 0..h {
+            for u in 0..w {
+                rays.push(pixel_to_ray(intr, [u as f32, v as f32]));
+            }
+        }
+        Ok(Self { cfg: *cfg, intr: *intr, rays })
+    }
+
+    /// The intrinsics this extractor was built for.
+    pub fn intrinsics(&self) -> &Intrinsics {
+        &self.intr
+    }
+
+    /// Appends the masked points of `frame` to `out` (cleared first). Never allocates.
+    pub fn step(&mut self, frame: &DepthFrame, out: &mut PointCloud) -> Result<ExtractReport, Error> {
+        let n = self.rays.len();
+        if frame.depth.len() != n {
+            return Err(Error::InputSize { what: "depth image", got: frame.depth.len(), expected: n });
+        }
+        if let Some(l) = frame.labels
+            && l.len() != n
+        {
+            return Err(Error::InputSize { what: "label image", got: l.len(), expected: n });
+        }
+        out.clear();
+        let w = self.intr.width as usize;
+        let roi = self.cfg.roi.unwrap_or(Roi { x0: 0, y0: 0, x1: self.intr.width, y1: self.intr.height });
+        let mut rep = ExtractReport { pixels: n, label_mask_applied: frame.labels.is_some(), ..Default::default() };
+        for (i, (&raw, ray)) in frame.depth.iter().zip(&self.rays).enumerate() {
+            let (u, v) = ((i % w) as u32, (i / w) as u32);
+            if u < roi.x0 || u >= roi.x1 || v < roi.y0 || v >= roi.y1 {
+                rep.outside_roi += 1;
+                continue;
+            }
+            if let Some(l) = frame.labels
+                && !self.cfg.labels.contains(l[i])
+            {
+                rep.label_rejected += 1;
+                continue;
+            }
+            if raw == 0 {
+                rep.no_depth += 1;
+                continue;
+            }
+            // The SDK's depth in metres: raw units times the scale, in single precision.
+            let z = raw as f32 * self.cfg.depth_scale;
+            if z < self.cfg.min_depth_m || z > self.cfg.max_depth_m {
+                rep.out_of_range += 1;
+                continue;
+            }
+            let p = [z * ray[0], z * ray[1], z];
+            if !p.iter().all(|c| c.is_finite()) {
+                rep.non_finite += 1;
+                continue;
+            }
+            match out.push(Point::new(p[0] as f64, p[1] as f64, p[2] as f64)) {
+                Ok(()) => rep.kept += 1,
+                Err(_) => rep.truncated += 1,
+            }
+        }
+        Ok(rep)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Distortion;
+
+    fn intr() -> Intrinsics {
+        Intrinsics { width: 8, height: 6, ppx: 3.5, ppy: 2.5, fx: 10.0, fy: 10.0, model: Distortion::None, coeffs: [0.0; 5] }
+    }
+
+    #[test]
+    fn every_pixel_is_accounted_for() {
+        let cfg = ExtractConfig {
+            roi: Some(Roi { x0: 1, y0: 0, x1: 8, y1: 6 }),
+            min_depth_m: 0.5,
+            max_depth_m: 1.5,
+            ..Default::default()
+        };
+        let mut ex = Extractor::new(&intr(), &cfg).unwrap();
+        let mut depth = vec![1000u16; 48];
+        let mut labels = vec![TORSO_BACK; 48];
+        depth[9] = 0;
+        depth[10] = 3000;
+        labels[11] = -1;
+        labels[12] = 12;
+        let mut out = PointCloud::with_capacity(30);
+        let rep = ex.step(&DepthFrame { depth: &depth, labels: Some(&labels) }, &mut out).unwrap();
+        assert_eq!(rep.outside_roi, 6);
+        assert_eq!((rep.no_depth, rep.out_of_range, rep.label_rejected), (1, 1, 2));
+        assert_eq!(rep.kept + rep.truncated, 48 - 6 - 4);
+        assert_eq!(rep.kept, 30);
+        assert_eq!(rep.truncated, 8);
+        assert!(rep.label_mask_applied);
+        let sum = rep.outside_roi + rep.label_rejected + rep.no_depth + rep.out_of_range + rep.kept + rep.truncated;
+        assert_eq!(sum, rep.pixels);
+    }
+
+    #[test]
+    fn points_follow_the_pinhole_model() {
+        let mut ex = Extractor::new(&intr(), &ExtractConfig::default()).unwrap();
+        let depth = vec![1000u16; 48];
+        let mut out = PointCloud::with_capacity(48);
+        let rep = ex.step(&DepthFrame { depth: &depth, labels: None }, &mut out).unwrap();
+        assert!(!rep.label_mask_applied);
+        assert_eq!(rep.kept, 48);
+        let p = out.points()[0]; // pixel (0, 0)
+        assert!((p.x - (-0.35)).abs() < 1e-6 && (p.y - (-0.25)).abs() < 1e-6 && (p.z - 1.0).abs() < 1e-7);
+    }
+
+    #[test]
+    fn wrong_sizes_and_bad_config_are_errors() {
+        let mut ex = Extractor::new(&intr(), &ExtractConfig::default()).unwrap();
+        let mut out = PointCloud::with_capacity(48);
+        let short = vec![1u16; 47];
+        assert!(matches!(
+            ex.step(&DepthFrame { depth: &short, labels: None }, &mut out),
+            Err(Error::InputSize { what: "depth image", .. })
+        ));
+        let bad = ExtractConfig { min_depth_m: 2.0, max_depth_m: 1.0, ..Default::default() };
+        assert!(matches!(Extractor::new(&intr(), &bad), Err(Error::InvalidConfig { key: "mask.max_depth_m", .. })));
+        let roi = ExtractConfig { roi: Some(Roi { x0: 0, y0: 0, x1: 9, y1: 6 }), ..Default::default() };
+        assert!(matches!(Extractor::new(&intr(), &roi), Err(Error::InvalidConfig { key: "mask.roi", .. })));
+        assert!(LabelSet::from_ids(&[13, 24]).is_err());
+        assert!(LabelSet::from_ids(&[12, 13]).unwrap().contains(12));
+        assert!(!LabelSet::default().contains(-1));
+    }
+}
