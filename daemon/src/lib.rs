@@ -1,3 +1,4 @@
 //! `strokerd`: the service around rt_core — configuration, I/O backends, the command line.
 
+pub mod config;
 pub mod input;

@@ -1,0 +1,390 @@
+//! The TOML configuration: typed, validated as a whole before anything runs.
+//!
+//! Unknown keys are errors (a misspelt safety limit must not silently fall back to a default).
+//! Every value is checked against its allowed range by the rt_core stage that uses it, and the
+//! error names the key, the value and the range. `config/strokerd.toml` documents every key.
+
+use rt_core::Real;
+use rt_core::bpa::BpaConfig;
+use rt_core::extract::{ExtractConfig, LabelSet, Roi};
+use rt_core::hand_pose::ContactConfig;
+use rt_core::model::ModelConfig;
+use rt_core::normals::{NeighbourSearch, NormalConfig};
+use rt_core::path::PathConfig;
+use rt_core::stroke_ends::StrokeEnds;
+use rt_core::voxel::VoxelConfig;
+use serde::Deserialize;
+use std::path::Path;
+
+/// Why a configuration was rejected.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{path}: cannot read config: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, has an unknown key or a value of the wrong type.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What toml reported (it names the key and the line).
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("{path}: {source}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// The range error, naming the key.
+        source: rt_core::Error,
+    },
+}
+
+impl ConfigError {
+    /// Stable numeric code, for the exit status and logs.
+    pub fn code(&self) -> u16 {
+        match self {
+            Self::Read { .. } => 300,
+            Self::Parse { .. } => 301,
+            Self::Invalid { .. } => 302,
+        }
+    }
+}
+
+/// The file as written: every section optional, every key defaulted.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FileConfig {
+    /// `[mask]`: which pixels become points.
+    pub mask: MaskSection,
+    /// `[model]`: the one-time model pipeline.
+    pub model: ModelSection,
+}
+
+/// `[mask]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaskSection {
+    /// BodyPix part ids kept (default [13], torso_back).
+    pub labels: Vec<i64>,
+    /// Nearest depth kept (m).
+    pub min_depth_m: f32,
+    /// Farthest depth kept (m).
+    pub max_depth_m: f32,
+    /// Optional pixel rectangle [x0, y0, x1, y1) kept.
+    pub roi: Option<[u32; 4]>,
+    /// Depth scale (m per unit) used when the input does not state one.
+    pub depth_scale: f32,
+}
+
+impl Default for MaskSection {
+    fn default() -> Self {
+        let d = ExtractConfig::default();
+        Self { labels: vec![13], min_depth_m: d.min_depth_m, max_depth_m: d.max_depth_m, roi: None, depth_scale: d.depth_scale }
+    }
+}
+
+/// `[model]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelSection {
+    /// Voxel edge (m).
+    pub voxel_size_m: Real,
+    /// Capacity of the raw cloud.
+    pub max_input_points: usize,
+    /// Capacity of P.
+    pub max_model_points: usize,
+    /// `[model.normals]`.
+    pub normals: NormalsSection,
+    /// `[model.bpa]`.
+    pub bpa: BpaSection,
+    /// `[model.stroke]`.
+    pub stroke: StrokeSection,
+    /// `[model.path]`.
+    pub path: PathSection,
+    /// `[model.contact]`.
+    pub contact: ContactSection,
+}
+
+impl Default for ModelSection {
+    fn default() -> Self {
+        let d = ModelConfig::default();
+        Self {
+            voxel_size_m: d.voxel.voxel_size,
+            max_input_points: d.max_input_points,
+            max_model_points: d.max_model_points,
+            normals: NormalsSection::default(),
+            bpa: BpaSection::default(),
+            stroke: StrokeSection::default(),
+            path: PathSection::default(),
+            contact: ContactSection::default(),
+        }
+    }
+}
+
+/// `[model.normals]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NormalsSection {
+    /// "knn" or "hybrid".
+    pub search: String,
+    /// Neighbour count for "knn".
+    pub k: usize,
+    /// Radius for "hybrid" (m).
+    pub radius_m: Real,
+    /// Neighbour cap for "hybrid".
+    pub max_nn: usize,
+    /// Fewer neighbours → flagged.
+    pub min_neighbours: usize,
+    /// λ_min/λ_mid above this → flagged.
+    pub max_flatness: Real,
+}
+
+impl Default for NormalsSection {
+    fn default() -> Self {
+        let d = NormalConfig::default();
+        Self {
+            search: "knn".into(),
+            k: 30,
+            radius_m: 0.02,
+            max_nn: 30,
+            min_neighbours: d.min_neighbours,
+            max_flatness: d.max_flatness,
+        }
+    }
+}
+
+/// `[model.bpa]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BpaSection {
+    /// Ball radii as multiples of the voxel size (default [1, 2, 4], Open3D's usage).
+    pub radii_voxels: Vec<Real>,
+    /// Cap on one neighbour query.
+    pub max_neighbours: usize,
+}
+
+impl Default for BpaSection {
+    fn default() -> Self {
+        Self { radii_voxels: vec![1.0, 2.0, 4.0], max_neighbours: BpaConfig::for_voxel(0.005).max_neighbours }
+    }
+}
+
+/// `[model.stroke]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct StrokeSection {
+    /// S below the top of the back, as a fraction of its height.
+    pub start_fraction: Real,
+    /// G above the bottom, as a fraction of its height.
+    pub goal_fraction: Real,
+    /// Explicit S in the camera frame (m); needs `goal` too.
+    pub start: Option<[Real; 3]>,
+    /// Explicit G in the camera frame (m).
+    pub goal: Option<[Real; 3]>,
+}
+
+impl Default for StrokeSection {
+    fn default() -> Self {
+        Self { start_fraction: 0.15, goal_fraction: 0.15, start: None, goal: None }
+    }
+}
+
+/// `[model.path]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PathSection {
+    /// Arc-length step (m).
+    pub step_m: Real,
+    /// Smoothing half-window (samples).
+    pub smoothing_half_window: usize,
+    /// Smoothing passes.
+    pub smoothing_iterations: usize,
+    /// Sample capacity.
+    pub max_samples: usize,
+}
+
+impl Default for PathSection {
+    fn default() -> Self {
+        let d = PathConfig::default();
+        Self {
+            step_m: d.step_m,
+            smoothing_half_window: d.smoothing_half_window,
+            smoothing_iterations: d.smoothing_iterations,
+            max_samples: d.max_samples,
+        }
+    }
+}
+
+/// `[model.contact]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSection {
+    /// Ball radius (m).
+    pub ball_radius_m: Real,
+    /// Press depth (m).
+    pub press_depth_m: Real,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        let d = ContactConfig::default();
+        Self { ball_radius_m: d.ball_radius_m, press_depth_m: d.press_depth_m }
+    }
+}
+
+/// The validated configuration, in the types the stages take.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// Depth → cloud (the depth scale is replaced by the input's own when it states one).
+    pub extract: ExtractConfig,
+    /// The model pipeline.
+    pub model: ModelConfig,
+}
+
+impl Config {
+    /// Reads, parses and validates a file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: p.clone(), source })?;
+        Self::from_toml(&text, &p)
+    }
+
+    /// Parses and validates TOML text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let file: FileConfig =
+            toml::from_str(text).map_err(|e| ConfigError::Parse { path: origin.into(), message: e.to_string() })?;
+        file.validate().map_err(|source| ConfigError::Invalid { path: origin.into(), source })
+    }
+
+    /// The defaults (what an empty file gives).
+    pub fn defaults() -> Self {
+        FileConfig::default().validate().expect("built-in defaults are valid")
+    }
+}
+
+impl FileConfig {
+    /// Converts to stage configs and validates every value.
+    pub fn validate(&self) -> Result<Config, rt_core::Error> {
+        let m = &self.model;
+        let search = match m.normals.search.as_str() {
+            "knn" => NeighbourSearch::Knn { k: m.normals.k },
+            "hybrid" => NeighbourSearch::Hybrid { radius: m.normals.radius_m, max_nn: m.normals.max_nn },
+            _ => {
+                return Err(rt_core::Error::InvalidConfig {
+                    key: "model.normals.search",
+                    value: f64::NAN,
+                    allowed: "\"knn\" or \"hybrid\"",
+                });
+            }
+        };
+        let mut radii = heapless::Vec::new();
+        if m.bpa.radii_voxels.len() > radii.capacity() {
+            return Err(rt_core::Error::InvalidConfig {
+                key: "model.bpa.radii_voxels",
+                value: m.bpa.radii_voxels.len() as f64,
+                allowed: "at most 8 radii",
+            });
+        }
+        for r in &m.bpa.radii_voxels {
+            let _ = radii.push(r * m.voxel_size_m);
+        }
+        let ends = match (m.stroke.start, m.stroke.goal) {
+            (None, None) => {
+                StrokeEnds::CentreLine { start_fraction: m.stroke.start_fraction, goal_fraction: m.stroke.goal_fraction }
+            }
+            (Some(s), Some(g)) => StrokeEnds::Points { start: s.into(), goal: g.into() },
+            _ => {
+                return Err(rt_core::Error::InvalidConfig {
+                    key: "model.stroke.goal",
+                    value: f64::NAN,
+                    allowed: "start and goal given together, or neither",
+                });
+            }
+        };
+        let model = ModelConfig {
+            max_input_points: m.max_input_points,
+            max_model_points: m.max_model_points,
+            voxel: VoxelConfig { voxel_size: m.voxel_size_m },
+            normals: NormalConfig {
+                search,
+                min_neighbours: m.normals.min_neighbours,
+                max_flatness: m.normals.max_flatness,
+                ..NormalConfig::default()
+            },
+            bpa: BpaConfig { radii, max_neighbours: m.bpa.max_neighbours, ..BpaConfig::for_voxel(m.voxel_size_m) },
+            ends,
+            path: PathConfig {
+                step_m: m.path.step_m,
+                smoothing_half_window: m.path.smoothing_half_window,
+                smoothing_iterations: m.path.smoothing_iterations,
+                max_samples: m.path.max_samples,
+            },
+            contact: ContactConfig { ball_radius_m: m.contact.ball_radius_m, press_depth_m: m.contact.press_depth_m },
+        };
+        model.validate()?;
+        let k = &self.mask;
+        let extract = ExtractConfig {
+            depth_scale: k.depth_scale,
+            min_depth_m: k.min_depth_m,
+            max_depth_m: k.max_depth_m,
+            roi: k.roi.map(|[x0, y0, x1, y1]| Roi { x0, y0, x1, y1 }),
+            labels: LabelSet::from_ids(&k.labels)?,
+        };
+        // The ROI can only be checked against an image size once the input is known; the rest
+        // of the extraction config is checked here against a permissive size.
+        let probe = rt_core::camera::Intrinsics {
+            width: 8192,
+            height: 8192,
+            ppx: 0.0,
+            ppy: 0.0,
+            fx: 1.0,
+            fy: 1.0,
+            model: rt_core::camera::Distortion::None,
+            coeffs: [0.0; 5],
+        };
+        extract.validate(&probe)?;
+        Ok(Config { extract, model })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_gives_the_defaults() {
+        let c = Config::from_toml("", "t").unwrap();
+        assert_eq!(c, Config::defaults());
+        assert_eq!(c.model.voxel.voxel_size, 0.005);
+    }
+
+    #[test]
+    fn the_shipped_config_is_valid_and_equals_the_defaults() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/strokerd.toml");
+        let c = Config::load(Path::new(path)).unwrap();
+        assert_eq!(c, Config::defaults());
+    }
+
+    #[test]
+    fn errors_name_the_key_value_and_range() {
+        let e = Config::from_toml("[model]\nvoxel_size_m = -1.0\n", "f.toml").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("model.voxel_size_m") && msg.contains("-1") && msg.contains("m"), "{msg}");
+        assert_eq!(e.code(), 302);
+        let e = Config::from_toml("[model]\nvoxel_sise_m = 0.01\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("voxel_sise_m"), "{e}");
+        assert_eq!(e.code(), 301);
+        let e = Config::from_toml("[mask]\nlabels = [13, 40]\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("mask.labels"), "{e}");
+        let e = Config::from_toml("[model.stroke]\nstart = [0.0, 0.0, 1.0]\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("model.stroke.goal"), "{e}");
+        let e = Config::from_toml("[model.contact]\npress_depth_m = 0.06\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("model.contact.press_depth_m"), "{e}");
+    }
+}
