@@ -49,9 +49,9 @@ impl ConfigError {
     /// Stable numeric code, for the exit status and logs.
     pub fn code(&self) -> u16 {
         match self {
-            Self::Read { .. } => 300,
-            Self::Parse { .. } => 301,
-            Self::Invalid { .. } => 302,
+            Self::Read { .. } => 500,
+            Self::Parse { .. } => 501,
+            Self::Invalid { .. } => 502,
         }
     }
 }
@@ -376,10 +376,10 @@ mod tests {
         let e = Config::from_toml("[model]\nvoxel_size_m = -1.0\n", "f.toml").unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("model.voxel_size_m") && msg.contains("-1") && msg.contains("m"), "{msg}");
-        assert_eq!(e.code(), 302);
+        assert_eq!(e.code(), 502);
         let e = Config::from_toml("[model]\nvoxel_sise_m = 0.01\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("voxel_sise_m"), "{e}");
-        assert_eq!(e.code(), 301);
+        assert_eq!(e.code(), 501);
         let e = Config::from_toml("[mask]\nlabels = [13, 40]\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("mask.labels"), "{e}");
         let e = Config::from_toml("[model.stroke]\nstart = [0.0, 0.0, 1.0]\n", "f.toml").unwrap_err();

@@ -2,3 +2,5 @@
 
 pub mod config;
 pub mod input;
+pub mod model_job;
+pub mod synth;

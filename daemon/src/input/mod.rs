@@ -1,1 +1,25 @@
-//! Input files: depth frames and clouds.
+//! Input files: depth frames and clouds, and the PLY files the daemon writes for inspection.
+//!
+//! - [`read_bag_depth`]: one depth frame of a librealsense `.bag` recording, with its intrinsics,
+//!   depth unit and device name.
+//! - [`read_ply_cloud`] / [`read_ply_points`]: a point cloud (ASCII or binary PLY).
+//! - [`write_ply_cloud`], [`write_ply_mesh`], [`write_ply_path`]: P, its mesh and a stroke path,
+//!   written atomically.
+//!
+//! No input makes these panic: a corrupt, truncated, empty or hostile file is an [`InputError`]
+//! that names the file and what is wrong with it.
+
+mod bag;
+mod bag_check;
+#[cfg(test)]
+mod bag_tests;
+mod error;
+mod ply_header;
+mod ply_read;
+mod ply_write;
+mod ros_msg;
+
+pub use bag::{BagDepthFrame, DEFAULT_DEPTH_SCALE, read_bag_depth};
+pub use error::InputError;
+pub use ply_read::{PlyCloud, parse_ply, read_ply_cloud, read_ply_points};
+pub use ply_write::{write_ply_cloud, write_ply_mesh, write_ply_path};
