@@ -13,7 +13,8 @@ use serde_json::Value;
 fn intrinsics(v: &Value) -> Intrinsics {
     let f = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("intrinsics.{k}")) as f32;
     let model = Distortion::parse(v["model"].as_str().expect("model")).expect("known model");
-    let c: Vec<f32> = v["coeffs"].as_array().expect("coeffs").iter().map(|x| x.as_f64().unwrap() as f32).collect();
+    let c: Vec<f32> =
+        v["coeffs"].as_array().expect("coeffs").iter().map(|x| x.as_f64().unwrap() as f32).collect();
     Intrinsics {
         width: v["width"].as_u64().unwrap() as u32,
         height: v["height"].as_u64().unwrap() as u32,

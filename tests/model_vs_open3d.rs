@@ -22,7 +22,13 @@ fn summary() -> serde_json::Value {
 }
 
 fn case(mm: u64) -> serde_json::Value {
-    summary()["cases"].as_array().unwrap().iter().find(|c| c["voxel_mm"].as_u64() == Some(mm)).unwrap().clone()
+    summary()["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["voxel_mm"].as_u64() == Some(mm))
+        .unwrap()
+        .clone()
 }
 
 fn downsample(p: &[Point], v: f64) -> Vec<Point> {
@@ -56,7 +62,11 @@ fn voxel_centroids_match_open3d() {
         let v = c["voxel_m"].as_f64().unwrap();
         let ours = downsample(&p, v);
         let theirs = read_f64(&fixture_dir().join("open3d").join(c["files"]["voxel"].as_str().unwrap()));
-        assert_eq!(ours.len(), c["voxel_down_sample"]["points_out"].as_u64().unwrap() as usize, "{mm} mm count");
+        assert_eq!(
+            ours.len(),
+            c["voxel_down_sample"]["points_out"].as_u64().unwrap() as usize,
+            "{mm} mm count"
+        );
         assert_eq!(ours.len() * 3, theirs.len());
         let worst = ours
             .iter()

@@ -89,8 +89,10 @@ pub fn choose_ends(
             let h = bottom - top;
             let s_target = Point::new(xc, top + start_fraction * h, 0.0);
             let g_target = Point::new(xc, bottom - goal_fraction * h, 0.0);
-            let s = nearest_in_image(vertices, &s_target, |i| members(i)).ok_or(Error::Empty { what: "component" })?;
-            let e = nearest_in_image(vertices, &g_target, |i| members(i)).ok_or(Error::Empty { what: "component" })?;
+            let s = nearest_in_image(vertices, &s_target, members)
+                .ok_or(Error::Empty { what: "component" })?;
+            let e = nearest_in_image(vertices, &g_target, members)
+                .ok_or(Error::Empty { what: "component" })?;
             Ok((s, e))
         }
     }
@@ -98,9 +100,9 @@ pub fn choose_ends(
 
 /// The vertex with at least one edge nearest to `q` in 3-D.
 fn nearest_connected(vertices: &[Point], g: &MeshGraph, q: &Point) -> Option<u32> {
-    (0..vertices.len() as u32)
-        .filter(|&i| g.degree(i) > 0)
-        .min_by(|&a, &b| (vertices[a as usize] - q).norm_squared().total_cmp(&(vertices[b as usize] - q).norm_squared()))
+    (0..vertices.len() as u32).filter(|&i| g.degree(i) > 0).min_by(|&a, &b| {
+        (vertices[a as usize] - q).norm_squared().total_cmp(&(vertices[b as usize] - q).norm_squared())
+    })
 }
 
 /// The member vertex nearest to `q` in the image plane (x, y).
