@@ -6,9 +6,9 @@
 //! Open3D's timings (shared/bench/peer/bench_open3d.py) in the same invocation and prints the
 //! ratios. Each stage gets one untimed warm-up run, then `reps` timed runs on the same instance.
 
+use rt_core::bpa::BpaConfig;
 use rt_core::cloud::PointCloud;
 use rt_core::model::{ModelBuilder, ModelConfig};
-use rt_core::bpa::BpaConfig;
 use rt_core::voxel::VoxelConfig;
 use std::time::{Duration, Instant};
 
@@ -48,7 +48,8 @@ fn main() {
             let cfg = rt_core::extract::ExtractConfig { depth_scale: f.depth_scale, ..Default::default() };
             let mut ex = rt_core::extract::Extractor::new(&f.intrinsics, &cfg).unwrap();
             let mut c = PointCloud::with_capacity(f.depth.len());
-            ex.step(&rt_core::extract::DepthFrame { depth: &f.depth, labels: Some(&f.labels) }, &mut c).unwrap();
+            ex.step(&rt_core::extract::DepthFrame { depth: &f.depth, labels: Some(&f.labels) }, &mut c)
+                .unwrap();
             (c.points().to_vec(), "built-in synthetic back".into())
         }
     };
@@ -95,7 +96,14 @@ fn main() {
     }
     println!("{:<20} {:>6} {:>10} {:>10}  detail", "stage", "voxel", "median ms", "worst ms");
     for s in &all {
-        println!("{:<20} {:>4}mm {:>10.3} {:>10.3}  {}", s.stage, s.voxel_mm, s.median_ms(), s.max_ms(), s.detail);
+        println!(
+            "{:<20} {:>4}mm {:>10.3} {:>10.3}  {}",
+            s.stage,
+            s.voxel_mm,
+            s.median_ms(),
+            s.max_ms(),
+            s.detail
+        );
     }
     if let Some(path) = arg("--json") {
         let rows: Vec<String> = all
@@ -111,7 +119,8 @@ fn main() {
                 )
             })
             .collect();
-        std::fs::write(&path, format!("[\n{}\n]\n", rows.join(",\n"))).unwrap_or_else(|e| panic!("{path}: {e}"));
+        std::fs::write(&path, format!("[\n{}\n]\n", rows.join(",\n")))
+            .unwrap_or_else(|e| panic!("{path}: {e}"));
         println!("wrote {path}");
     }
 }

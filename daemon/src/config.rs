@@ -85,7 +85,13 @@ pub struct MaskSection {
 impl Default for MaskSection {
     fn default() -> Self {
         let d = ExtractConfig::default();
-        Self { labels: vec![13], min_depth_m: d.min_depth_m, max_depth_m: d.max_depth_m, roi: None, depth_scale: d.depth_scale }
+        Self {
+            labels: vec![13],
+            min_depth_m: d.min_depth_m,
+            max_depth_m: d.max_depth_m,
+            roi: None,
+            depth_scale: d.depth_scale,
+        }
     }
 }
 
@@ -251,14 +257,15 @@ impl Config {
     /// Reads, parses and validates a file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: p.clone(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: p.clone(), source })?;
         Self::from_toml(&text, &p)
     }
 
     /// Parses and validates TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let file: FileConfig =
-            toml::from_str(text).map_err(|e| ConfigError::Parse { path: origin.into(), message: e.to_string() })?;
+        let file: FileConfig = toml::from_str(text)
+            .map_err(|e| ConfigError::Parse { path: origin.into(), message: e.to_string() })?;
         file.validate().map_err(|source| ConfigError::Invalid { path: origin.into(), source })
     }
 
@@ -295,9 +302,10 @@ impl FileConfig {
             let _ = radii.push(r * m.voxel_size_m);
         }
         let ends = match (m.stroke.start, m.stroke.goal) {
-            (None, None) => {
-                StrokeEnds::CentreLine { start_fraction: m.stroke.start_fraction, goal_fraction: m.stroke.goal_fraction }
-            }
+            (None, None) => StrokeEnds::CentreLine {
+                start_fraction: m.stroke.start_fraction,
+                goal_fraction: m.stroke.goal_fraction,
+            },
             (Some(s), Some(g)) => StrokeEnds::Points { start: s.into(), goal: g.into() },
             _ => {
                 return Err(rt_core::Error::InvalidConfig {
@@ -317,7 +325,11 @@ impl FileConfig {
                 max_flatness: m.normals.max_flatness,
                 ..NormalConfig::default()
             },
-            bpa: BpaConfig { radii, max_neighbours: m.bpa.max_neighbours, ..BpaConfig::for_voxel(m.voxel_size_m) },
+            bpa: BpaConfig {
+                radii,
+                max_neighbours: m.bpa.max_neighbours,
+                ..BpaConfig::for_voxel(m.voxel_size_m)
+            },
             ends,
             path: PathConfig {
                 step_m: m.path.step_m,
@@ -325,7 +337,10 @@ impl FileConfig {
                 smoothing_iterations: m.path.smoothing_iterations,
                 max_samples: m.path.max_samples,
             },
-            contact: ContactConfig { ball_radius_m: m.contact.ball_radius_m, press_depth_m: m.contact.press_depth_m },
+            contact: ContactConfig {
+                ball_radius_m: m.contact.ball_radius_m,
+                press_depth_m: m.contact.press_depth_m,
+            },
         };
         model.validate()?;
         let k = &self.mask;

@@ -7,7 +7,9 @@
 //! edges), `contact_poses.csv`; and a one-line summary with the time of every stage.
 
 use crate::config::Config;
-use crate::input::{InputError, read_bag_depth, read_ply_points, write_ply_cloud, write_ply_mesh, write_ply_path};
+use crate::input::{
+    InputError, read_bag_depth, read_ply_points, write_ply_cloud, write_ply_mesh, write_ply_path,
+};
 use crate::synth::{SynthBack, SynthConfig};
 use rt_core::bpa::BpaReport;
 use rt_core::cloud::PointCloud;
@@ -180,7 +182,11 @@ impl fmt::Display for ModelSummary {
 }
 
 /// Runs the whole model pipeline on `input` and writes the results into `out_dir`.
-pub fn run_model(input: &ModelInput, cfg: &Config, out_dir: &Path) -> Result<(ModelSummary, Model), ModelJobError> {
+pub fn run_model(
+    input: &ModelInput,
+    cfg: &Config,
+    out_dir: &Path,
+) -> Result<(ModelSummary, Model), ModelJobError> {
     let name = match input {
         ModelInput::Bag { path, frame } => format!("{} (frame {frame})", path.display()),
         ModelInput::Ply { path } => path.display().to_string(),
@@ -232,7 +238,9 @@ pub fn run_model(input: &ModelInput, cfg: &Config, out_dir: &Path) -> Result<(Mo
         }
     }
     if raw.is_empty() {
-        return Err(stage("extract")(rt_core::Error::Empty { what: "masked cloud (no pixel passed the mask)" }));
+        return Err(stage("extract")(rt_core::Error::Empty {
+            what: "masked cloud (no pixel passed the mask)",
+        }));
     }
 
     let t = Instant::now();
@@ -250,28 +258,76 @@ pub fn run_model(input: &ModelInput, cfg: &Config, out_dir: &Path) -> Result<(Mo
 
     write_outputs(&model, out_dir)?;
     let area_m2 = model.mesh.area(model.points.points());
-    let summary =
-        ModelSummary { input: name, raw_points: raw.len(), extract, voxel, normals, mesh, area_m2, stroke, times };
+    let summary = ModelSummary {
+        input: name,
+        raw_points: raw.len(),
+        extract,
+        voxel,
+        normals,
+        mesh,
+        area_m2,
+        stroke,
+        times,
+    };
     Ok((summary, model))
 }
 
-/// Writes P, the mesh, the path and the contact poses.
+/// Writes P, the mesh, the path and the contact poses into `out_dir`, all or nothing: the files
+/// go to a sibling staging directory first and are moved into `out_dir` only once all are written.
 pub fn write_outputs(model: &Model, out_dir: &Path) -> Result<(), ModelJobError> {
-    std::fs::create_dir_all(out_dir).map_err(|e| {
-        ModelJobError::Output(InputError::Io { path: out_dir.into(), op: "create the output directory", source: e })
-    })?;
+    let io = |path: &Path, op: &'static str| {
+        let path = path.to_path_buf();
+        move |source| ModelJobError::Output(InputError::Io { path, op, source })
+    };
+    let name =
+        out_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
+    let parent = out_dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(io(parent, "create the output directory"))?;
+    let stage = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&stage);
+    std::fs::create_dir(&stage).map_err(io(&stage, "create the staging directory"))?;
+    let written = write_files(model, &stage);
+    if written.is_err() {
+        let _ = std::fs::remove_dir_all(&stage);
+        return written;
+    }
+    // Move the finished files in one by one (renames within a filesystem): nothing else in
+    // `out_dir` is touched, and a reader never sees a half-written file.
+    std::fs::create_dir_all(out_dir).map_err(io(out_dir, "create the output directory"))?;
+    for f in OUTPUT_FILES {
+        std::fs::rename(stage.join(f), out_dir.join(f)).map_err(io(&out_dir.join(f), "move into place"))?;
+    }
+    let _ = std::fs::remove_dir(&stage);
+    Ok(())
+}
+
+/// The files a model run writes.
+pub const OUTPUT_FILES: [&str; 4] = ["P.ply", "mesh.ply", "path.ply", "contact_poses.csv"];
+
+fn write_files(model: &Model, out_dir: &Path) -> Result<(), ModelJobError> {
     let pts = model.points.points();
     write_ply_cloud(out_dir.join("P.ply"), pts, Some(&model.normals)).map_err(ModelJobError::Output)?;
     write_ply_mesh(out_dir.join("mesh.ply"), pts, Some(&model.normals), model.mesh.triangles())
         .map_err(ModelJobError::Output)?;
     let (pp, pn): (Vec<_>, Vec<_>) = model.path.iter().map(|s| (s.position, s.normal)).unzip();
     write_ply_path(out_dir.join("path.ply"), &pp, Some(&pn)).map_err(ModelJobError::Output)?;
-    let mut csv = String::from("arc_length_m,centre_x,centre_y,centre_z,contact_x,contact_y,contact_z,qw,qx,qy,qz\n");
+    let mut csv =
+        String::from("arc_length_m,centre_x,centre_y,centre_z,contact_x,contact_y,contact_z,qw,qx,qy,qz\n");
     for p in &model.poses {
         let q = nalgebra::UnitQuaternion::from_rotation_matrix(&p.rotation);
         csv.push_str(&format!(
             "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
-            p.arc_length, p.centre.x, p.centre.y, p.centre.z, p.contact.x, p.contact.y, p.contact.z, q.w, q.i, q.j, q.k
+            p.arc_length,
+            p.centre.x,
+            p.centre.y,
+            p.centre.z,
+            p.contact.x,
+            p.contact.y,
+            p.contact.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k
         ));
     }
     let path = out_dir.join("contact_poses.csv");
