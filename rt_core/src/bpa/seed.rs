@@ -1,0 +1,101 @@
+//! Seed triangle selection (paper Sec. 4.4): scan the orphan vertices in input order, and for the
+//! first one that has two orphan neighbours forming a compatible triangle with an empty ρ-ball,
+//! start a new front there.
+
+use super::ball::{ball_center, is_compatible};
+use super::edges::EdgeKind;
+use super::lists::List;
+use super::state::Mesher;
+use crate::mesh::TriMesh;
+use crate::{Point, Real};
+
+impl Mesher {
+    /// Paper Sec. 4.4 seed test for `(v0, v1, v2)` against the neighbours in `self.nb` (all points
+    /// within 2ρ of `v0`, which contain every ρ-ball through `v0`): compatible normals, no inner
+    /// edge among the two that would be shared, a ρ-ball exists and no other point lies inside it.
+    fn try_triangle_seed(&self, v: [u32; 3], list: List, radius: Real) -> Option<Point> {
+        let p = v.map(|i| &self.pts[i as usize]);
+        let n = v.map(|i| &self.nrm[i as usize]);
+        // All tests must pass, so the cheapest go first: a side longer than 2ρ has no ρ-ball (the
+        // other two sides are within 2ρ by the list), and an orphan has no edge to be inner.
+        if (p[1] - p[2]).norm_squared() > 4.0 * radius * radius * (1.0 + 1e-9) {
+            return None;
+        }
+        if !is_compatible(p, n) {
+            return None;
+        }
+        if !self.is_orphan(v[2])
+            && (self.link_kind(v[0], v[2]) == Some(EdgeKind::Inner)
+                || self.link_kind(v[1], v[2]) == Some(EdgeKind::Inner))
+        {
+            return None;
+        }
+        let center = ball_center(p, n, radius)?;
+        let r = radius - 1e-16;
+        let r2 = r * r;
+        let empty = self
+            .list(list)
+            .iter()
+            .all(|&m| (center - self.pts[m as usize]).norm_squared() >= r2 || v.contains(&m));
+        empty.then_some(center)
+    }
+
+    /// Open3D's `TrySeed` for orphan `v`: pairs of orphan neighbours in nearest-first order, the
+    /// first pair that passes [`Mesher::try_triangle_seed`] per first neighbour; the triangle is
+    /// created and its three edges are pushed to the front. True when a seed was placed.
+    fn try_seed(&mut self, v: u32, radius: Real, out: &mut TriMesh) -> bool {
+        let list = self.load_sorted_list(v);
+        let nb = self.list(list);
+        let k = nb.len();
+        if k < 3 {
+            return false;
+        }
+        let mut seed = None;
+        'outer: for i0 in 0..k {
+            let n0 = nb[i0];
+            if n0 == v || !self.is_orphan(n0) {
+                continue;
+            }
+            for &n1 in &nb[i0 + 1..] {
+                if n1 == v || !self.is_orphan(n1) {
+                    continue;
+                }
+                if let Some(c) = self.try_triangle_seed([v, n0, n1], list, radius) {
+                    // The three edges must be absent or front (they are: all three are orphans).
+                    let ok = [(v, n1), (n0, n1), (v, n0)]
+                        .iter()
+                        .all(|&(a, b)| self.link_kind(a, b).is_none_or(|k| k == EdgeKind::Front));
+                    if ok {
+                        seed = Some((n0, n1, c));
+                        break 'outer;
+                    }
+                    // Open3D moves on to the next first neighbour here.
+                    continue 'outer;
+                }
+            }
+        }
+        let Some((n0, n1, center)) = seed else { return false };
+        // Edges (v,n0), (n0,n1), (n1,v); Open3D queues (v,n1), (n0,n1), (v,n0) in that order.
+        let Some(ids) = self.create_triangle([v, n0, n1], center, [None; 3], out) else { return false };
+        for e in [ids[2], ids[1], ids[0]] {
+            if self.edges.get(e).kind == EdgeKind::Front && !self.front.push_front(e) {
+                self.full = true;
+            }
+        }
+        true
+    }
+
+    /// Paper Sec. 4.4 / 4.1: every orphan vertex in input order may seed a new component, which
+    /// is then grown by [`Mesher::expand`] before the scan goes on (Open3D's `FindSeedTriangle`).
+    pub(super) fn find_seeds(&mut self, radius: Real, out: &mut TriMesh) {
+        for v in 0..self.pts.len() as u32 {
+            if self.full {
+                return;
+            }
+            if self.is_orphan(v) && self.try_seed(v, radius, out) {
+                self.seeds += 1;
+                self.expand(radius, out);
+            }
+        }
+    }
+}
