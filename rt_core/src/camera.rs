@@ -140,12 +140,14 @@ pub fn pixel_to_ray(intr: &Intrinsics, pixel: [f32; 2]) -> [f32; 2] {
             let mut theta2 = rd * rd;
             // Newton on theta·(1 + k1θ² + k2θ⁴ + k3θ⁶ + k4θ⁸) = rd, at most 4 steps.
             for _ in 0..4 {
-                let f = theta * (1.0 + theta2 * (c[0] + theta2 * (c[1] + theta2 * (c[2] + theta2 * c[3])))) - rd;
+                let f =
+                    theta * (1.0 + theta2 * (c[0] + theta2 * (c[1] + theta2 * (c[2] + theta2 * c[3])))) - rd;
                 if (f as f64).abs() < f32::EPSILON as f64 {
                     break;
                 }
                 let df = 1.0
-                    + theta2 * (3.0 * c[0] + theta2 * (5.0 * c[1] + theta2 * (7.0 * c[2] + 9.0 * theta2 * c[3])));
+                    + theta2
+                        * (3.0 * c[0] + theta2 * (5.0 * c[1] + theta2 * (7.0 * c[2] + 9.0 * theta2 * c[3])));
                 theta -= f / df;
                 theta2 = theta * theta;
             }
@@ -180,13 +182,23 @@ mod tests {
     use super::*;
 
     fn d435(model: Distortion, coeffs: [f32; 5]) -> Intrinsics {
-        Intrinsics { width: 640, height: 480, ppx: 331.388, ppy: 242.187, fx: 390.431, fy: 390.431, model, coeffs }
+        Intrinsics {
+            width: 640,
+            height: 480,
+            ppx: 331.388,
+            ppy: 242.187,
+            fx: 390.431,
+            fy: 390.431,
+            model,
+            coeffs,
+        }
     }
 
     #[test]
     fn principal_point_maps_to_optical_axis() {
         for m in [Distortion::None, Distortion::BrownConrady, Distortion::InverseBrownConrady] {
-            let p = deproject_pixel_to_point(&d435(m, [0.1, -0.2, 0.001, 0.002, 0.05]), [331.388, 242.187], 1.5);
+            let p =
+                deproject_pixel_to_point(&d435(m, [0.1, -0.2, 0.001, 0.002, 0.05]), [331.388, 242.187], 1.5);
             assert!(p[0].abs() < 1e-6 && p[1].abs() < 1e-6 && p[2] == 1.5, "{m:?}: {p:?}");
         }
     }
@@ -196,7 +208,10 @@ mod tests {
         let pin = d435(Distortion::None, [0.0; 5]);
         let bc = d435(Distortion::BrownConrady, [0.0; 5]);
         for (u, v) in [(0.0, 0.0), (639.0, 479.0), (100.0, 400.0)] {
-            assert_eq!(deproject_pixel_to_point(&pin, [u, v], 2.0), deproject_pixel_to_point(&bc, [u, v], 2.0));
+            assert_eq!(
+                deproject_pixel_to_point(&pin, [u, v], 2.0),
+                deproject_pixel_to_point(&bc, [u, v], 2.0)
+            );
         }
     }
 

@@ -4,9 +4,9 @@
 //! capacity is the number of directed edges + 1, reserved at construction; pushes never
 //! reallocate. O((V + E) log E).
 
+use crate::Real;
 use crate::error::Error;
 use crate::graph::MeshGraph;
-use crate::Real;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -70,10 +70,20 @@ impl Dijkstra {
 
     /// Shortest path from `start` to `goal`; its vertex ids (start first) go into `path`, which
     /// must have room for them (capacity is not grown: a longer path is an error).
-    pub fn run(&mut self, g: &MeshGraph, start: u32, goal: u32, path: &mut Vec<u32>) -> Result<DijkstraReport, Error> {
+    pub fn run(
+        &mut self,
+        g: &MeshGraph,
+        start: u32,
+        goal: u32,
+        path: &mut Vec<u32>,
+    ) -> Result<DijkstraReport, Error> {
         let n = g.nodes();
         if n > self.max_nodes || g.directed_edges() > self.max_directed_edges {
-            return Err(Error::Capacity { what: "dijkstra graph", got: g.directed_edges(), capacity: self.max_directed_edges });
+            return Err(Error::Capacity {
+                what: "dijkstra graph",
+                got: g.directed_edges(),
+                capacity: self.max_directed_edges,
+            });
         }
         for v in [start, goal] {
             if v as usize >= n {
@@ -116,7 +126,11 @@ impl Dijkstra {
         let mut v = goal;
         loop {
             if path.len() == path.capacity() {
-                return Err(Error::Capacity { what: "path vertices", got: path.len() + 1, capacity: path.capacity() });
+                return Err(Error::Capacity {
+                    what: "path vertices",
+                    got: path.len() + 1,
+                    capacity: path.capacity(),
+                });
             }
             path.push(v);
             if v == start {
@@ -137,8 +151,8 @@ impl Dijkstra {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::TriMesh;
     use crate::Point;
+    use crate::mesh::TriMesh;
 
     /// A strip of unit squares split into triangles, plus one separate triangle.
     fn strip() -> (Vec<Point>, TriMesh) {

@@ -4,10 +4,10 @@
 //! computes the whole table once with [`crate::camera::pixel_to_ray`]; a frame then costs one
 //! multiply per coordinate and gives exactly `rs2_deproject_pixel_to_point`'s result.
 
+use crate::Point;
 use crate::camera::{Intrinsics, pixel_to_ray};
 use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
-use crate::Point;
 
 /// BodyPix part id of the back (`torso_back`), the default mask.
 pub const TORSO_BACK: i8 = 13;
@@ -86,7 +86,13 @@ pub struct ExtractConfig {
 
 impl Default for ExtractConfig {
     fn default() -> Self {
-        Self { depth_scale: 0.001, min_depth_m: 0.2, max_depth_m: 2.0, roi: None, labels: LabelSet::default() }
+        Self {
+            depth_scale: 0.001,
+            min_depth_m: 0.2,
+            max_depth_m: 2.0,
+            roi: None,
+            labels: LabelSet::default(),
+        }
     }
 }
 
@@ -113,7 +119,11 @@ impl ExtractConfig {
             });
         }
         if self.labels.is_empty() {
-            return Err(Error::InvalidConfig { key: "mask.labels", value: 0.0, allowed: "at least one part id" });
+            return Err(Error::InvalidConfig {
+                key: "mask.labels",
+                value: 0.0,
+                allowed: "at least one part id",
+            });
         }
         Ok(())
     }
@@ -194,7 +204,8 @@ impl Extractor {
         out.clear();
         let w = self.intr.width as usize;
         let roi = self.cfg.roi.unwrap_or(Roi { x0: 0, y0: 0, x1: self.intr.width, y1: self.intr.height });
-        let mut rep = ExtractReport { pixels: n, label_mask_applied: frame.labels.is_some(), ..Default::default() };
+        let mut rep =
+            ExtractReport { pixels: n, label_mask_applied: frame.labels.is_some(), ..Default::default() };
         for (i, (&raw, ray)) in frame.depth.iter().zip(&self.rays).enumerate() {
             let (u, v) = ((i % w) as u32, (i / w) as u32);
             if u < roi.x0 || u >= roi.x1 || v < roi.y0 || v >= roi.y1 {
@@ -237,7 +248,16 @@ mod tests {
     use crate::camera::Distortion;
 
     fn intr() -> Intrinsics {
-        Intrinsics { width: 8, height: 6, ppx: 3.5, ppy: 2.5, fx: 10.0, fy: 10.0, model: Distortion::None, coeffs: [0.0; 5] }
+        Intrinsics {
+            width: 8,
+            height: 6,
+            ppx: 3.5,
+            ppy: 2.5,
+            fx: 10.0,
+            fy: 10.0,
+            model: Distortion::None,
+            coeffs: [0.0; 5],
+        }
     }
 
     #[test]
@@ -263,7 +283,8 @@ mod tests {
         assert_eq!(rep.kept, 30);
         assert_eq!(rep.truncated, 8);
         assert!(rep.label_mask_applied);
-        let sum = rep.outside_roi + rep.label_rejected + rep.no_depth + rep.out_of_range + rep.kept + rep.truncated;
+        let sum =
+            rep.outside_roi + rep.label_rejected + rep.no_depth + rep.out_of_range + rep.kept + rep.truncated;
         assert_eq!(sum, rep.pixels);
     }
 
@@ -289,7 +310,10 @@ mod tests {
             Err(Error::InputSize { what: "depth image", .. })
         ));
         let bad = ExtractConfig { min_depth_m: 2.0, max_depth_m: 1.0, ..Default::default() };
-        assert!(matches!(Extractor::new(&intr(), &bad), Err(Error::InvalidConfig { key: "mask.max_depth_m", .. })));
+        assert!(matches!(
+            Extractor::new(&intr(), &bad),
+            Err(Error::InvalidConfig { key: "mask.max_depth_m", .. })
+        ));
         let roi = ExtractConfig { roi: Some(Roi { x0: 0, y0: 0, x1: 9, y1: 6 }), ..Default::default() };
         assert!(matches!(Extractor::new(&intr(), &roi), Err(Error::InvalidConfig { key: "mask.roi", .. })));
         assert!(LabelSet::from_ids(&[13, 24]).is_err());

@@ -48,16 +48,28 @@ impl MeshGraph {
     /// Builds the graph of `mesh` over `vertices`.
     pub fn build(&mut self, vertices: &[Point], mesh: &TriMesh) -> Result<GraphReport, Error> {
         if vertices.len() > self.max_vertices {
-            return Err(Error::Capacity { what: "graph nodes", got: vertices.len(), capacity: self.max_vertices });
+            return Err(Error::Capacity {
+                what: "graph nodes",
+                got: vertices.len(),
+                capacity: self.max_vertices,
+            });
         }
         if mesh.len() > self.max_triangles {
-            return Err(Error::Capacity { what: "graph triangles", got: mesh.len(), capacity: self.max_triangles });
+            return Err(Error::Capacity {
+                what: "graph triangles",
+                got: mesh.len(),
+                capacity: self.max_triangles,
+            });
         }
         let n = vertices.len() as u32;
         self.half_edges.clear();
         for t in mesh.triangles() {
             if t.iter().any(|&v| v >= n) {
-                return Err(Error::InputSize { what: "triangle vertex index", got: t[0].max(t[1]).max(t[2]) as usize, expected: vertices.len() });
+                return Err(Error::InputSize {
+                    what: "triangle vertex index",
+                    got: t[0].max(t[1]).max(t[2]) as usize,
+                    expected: vertices.len(),
+                });
             }
             for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
                 if a != b {
@@ -126,7 +138,11 @@ pub struct Components {
 impl Components {
     /// Sizes the buffers for `max_nodes`.
     pub fn new(max_nodes: usize) -> Self {
-        Self { label: Vec::with_capacity(max_nodes), size: Vec::with_capacity(max_nodes), queue: Vec::with_capacity(max_nodes) }
+        Self {
+            label: Vec::with_capacity(max_nodes),
+            size: Vec::with_capacity(max_nodes),
+            queue: Vec::with_capacity(max_nodes),
+        }
     }
 
     /// Labels the components of `g` (isolated nodes excluded); returns the largest one's id.

@@ -73,7 +73,11 @@ pub fn tool_frame(approach: &Vector, direction: &Vector) -> Option<Rotation3<Rea
 }
 
 /// Computes one contact pose per path sample into `out` (cleared; must have room).
-pub fn contact_poses(path: &[PathSample], cfg: &ContactConfig, out: &mut Vec<ContactPose>) -> Result<(), Error> {
+pub fn contact_poses(
+    path: &[PathSample],
+    cfg: &ContactConfig,
+    out: &mut Vec<ContactPose>,
+) -> Result<(), Error> {
     cfg.validate()?;
     if path.len() < 2 {
         return Err(Error::Empty { what: "stroke path (fewer than 2 samples)" });
@@ -91,7 +95,12 @@ pub fn contact_poses(path: &[PathSample], cfg: &ContactConfig, out: &mut Vec<Con
             .or_else(|| tool_frame(&approach, &last_dir))
             .ok_or(Error::NonFinite { what: "stroke direction (parallel to the normal)" })?;
         last_dir = rotation.matrix().column(0).into_owned();
-        out.push(ContactPose { centre: ball_centre(&s.position, &s.normal, cfg), rotation, contact: s.position, arc_length: s.arc_length });
+        out.push(ContactPose {
+            centre: ball_centre(&s.position, &s.normal, cfg),
+            rotation,
+            contact: s.position,
+            arc_length: s.arc_length,
+        });
     }
     Ok(())
 }
@@ -124,6 +133,9 @@ mod tests {
     #[test]
     fn press_deeper_than_the_ball_is_rejected() {
         let cfg = ContactConfig { ball_radius_m: 0.03, press_depth_m: 0.03 };
-        assert!(matches!(cfg.validate(), Err(Error::InvalidConfig { key: "model.contact.press_depth_m", .. })));
+        assert!(matches!(
+            cfg.validate(),
+            Err(Error::InvalidConfig { key: "model.contact.press_depth_m", .. })
+        ));
     }
 }

@@ -33,8 +33,20 @@ impl PathConfig {
     /// Checks every value, naming the key.
     pub fn validate(&self) -> Result<(), Error> {
         check_range("model.path.step_m", self.step_m, 1e-4, 0.1, "1e-4..=0.1 m")?;
-        check_range("model.path.smoothing_half_window", self.smoothing_half_window as f64, 0.0, 50.0, "0..=50")?;
-        check_range("model.path.smoothing_iterations", self.smoothing_iterations as f64, 0.0, 100.0, "0..=100")?;
+        check_range(
+            "model.path.smoothing_half_window",
+            self.smoothing_half_window as f64,
+            0.0,
+            50.0,
+            "0..=50",
+        )?;
+        check_range(
+            "model.path.smoothing_iterations",
+            self.smoothing_iterations as f64,
+            0.0,
+            100.0,
+            "0..=100",
+        )?;
         check_range("model.path.max_samples", self.max_samples as f64, 2.0, 1e6, "2..=1000000")
     }
 }
@@ -88,7 +100,11 @@ impl PathBuilder {
             return Err(Error::Empty { what: "stroke vertex chain" });
         }
         if let Some(&bad) = chain.iter().find(|&&v| v as usize >= vertices.len().min(normals.len())) {
-            return Err(Error::InputSize { what: "path vertex id", got: bad as usize, expected: vertices.len() });
+            return Err(Error::InputSize {
+                what: "path vertex id",
+                got: bad as usize,
+                expected: vertices.len(),
+            });
         }
         let h = self.cfg.step_m;
         self.b.clear();
@@ -103,7 +119,11 @@ impl PathBuilder {
         }
         arc_lengths(&mut self.a);
         if out.capacity() < self.cfg.max_samples {
-            return Err(Error::Capacity { what: "stroke path output", got: self.cfg.max_samples, capacity: out.capacity() });
+            return Err(Error::Capacity {
+                what: "stroke path output",
+                got: self.cfg.max_samples,
+                capacity: out.capacity(),
+            });
         }
         resample(&self.a, h, out)?;
         let length = out.last().map_or(0.0, |s| s.arc_length);
@@ -117,7 +137,11 @@ fn sample(position: Point, normal: Vector) -> PathSample {
 
 fn push(v: &mut Vec<PathSample>, s: PathSample) -> Result<(), Error> {
     if v.len() == v.capacity() {
-        return Err(Error::Capacity { what: "stroke path samples", got: v.len() + 1, capacity: v.capacity() });
+        return Err(Error::Capacity {
+            what: "stroke path samples",
+            got: v.len() + 1,
+            capacity: v.capacity(),
+        });
     }
     v.push(s);
     Ok(())
@@ -141,7 +165,13 @@ pub fn arc_lengths(s: &mut [PathSample]) -> Real {
 pub fn nlerp(a: &Vector, b: &Vector, t: Real) -> Vector {
     let n = a * (1.0 - t) + b * t;
     let len = n.norm();
-    if len > 1e-9 { n / len } else if t < 0.5 { *a } else { *b }
+    if len > 1e-9 {
+        n / len
+    } else if t < 0.5 {
+        *a
+    } else {
+        *b
+    }
 }
 
 /// Samples `src` (with arc lengths filled) every `h` metres; the end point is always included.
@@ -224,8 +254,9 @@ mod tests {
     #[test]
     fn smoothing_removes_zigzag_but_keeps_the_ends() {
         // A zig-zag of ±1 mm around a straight line on the plane z = 1.
-        let v: Vec<Point> =
-            (0..41).map(|i| Point::new(if i % 2 == 0 { 0.001 } else { -0.001 }, i as Real * 0.004, 1.0)).collect();
+        let v: Vec<Point> = (0..41)
+            .map(|i| Point::new(if i % 2 == 0 { 0.001 } else { -0.001 }, i as Real * 0.004, 1.0))
+            .collect();
         let n = vec![Vector::new(0.0, 0.0, -1.0); v.len()];
         let chain: Vec<u32> = (0..41).collect();
         let mut pb = PathBuilder::new(&PathConfig::default()).unwrap();

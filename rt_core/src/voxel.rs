@@ -82,7 +82,11 @@ impl VoxelGrid {
     /// Writes one centroid per occupied voxel of `input` into `out` (cleared first).
     pub fn step(&mut self, input: &[Point], out: &mut PointCloud) -> Result<VoxelReport, Error> {
         if input.len() > self.max_points {
-            return Err(Error::Capacity { what: "voxel input points", got: input.len(), capacity: self.max_points });
+            return Err(Error::Capacity {
+                what: "voxel input points",
+                got: input.len(),
+                capacity: self.max_points,
+            });
         }
         out.clear();
         let mut rep = VoxelReport { points_in: input.len(), ..Default::default() };
@@ -100,7 +104,10 @@ impl VoxelGrid {
         }
         let total_bits = bits.iter().sum::<u32>();
         if total_bits > 63 {
-            return Err(Error::VoxelExtent { extent_m: (0..3).map(|k| hi[k] - lo[k]).fold(0.0, Real::max), voxel_m: v });
+            return Err(Error::VoxelExtent {
+                extent_m: (0..3).map(|k| hi[k] - lo[k]).fold(0.0, Real::max),
+                voxel_m: v,
+            });
         }
         self.keys.clear();
         self.idx.clear();
@@ -222,8 +229,9 @@ mod tests {
     #[test]
     fn matches_a_hash_map_reference_exactly() {
         let mut s = 5;
-        let pts: Vec<Point> =
-            (0..20000).map(|_| Point::new(lcg(&mut s) * 0.4 - 0.2, lcg(&mut s) * 0.5, 0.9 + lcg(&mut s) * 0.1)).collect();
+        let pts: Vec<Point> = (0..20000)
+            .map(|_| Point::new(lcg(&mut s) * 0.4 - 0.2, lcg(&mut s) * 0.5, 0.9 + lcg(&mut s) * 0.1))
+            .collect();
         let mut g = VoxelGrid::new(&VoxelConfig { voxel_size: 0.01 }, pts.len()).unwrap();
         let mut out = PointCloud::with_capacity(pts.len());
         let rep = g.step(&pts, &mut out).unwrap();
