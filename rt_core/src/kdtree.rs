@@ -46,21 +46,28 @@ pub struct Neighbours {
     limit: usize,
     /// How many candidates within the search radius were dropped because `limit` was reached.
     pub overflowed: usize,
+    /// Candidate area of the column grid's threshold search (fixed length, sized here).
+    pub(crate) scratch: Vec<Neighbour>,
+    /// The grid's guess of the next query's squared k-th distance, from the previous query
+    /// (0: none). Only a speed hint: any value gives the exact answer.
+    pub(crate) hint: Real,
 }
 
 impl Neighbours {
     /// A buffer for at most `capacity` neighbours.
     pub fn with_capacity(capacity: usize) -> Self {
-        Self { items: Vec::with_capacity(capacity), limit: capacity, overflowed: 0 }
+        let scratch = vec![Neighbour { dist2: 0.0, index: 0 }; 4 * capacity + 32];
+        Self { items: Vec::with_capacity(capacity), limit: capacity, overflowed: 0, scratch, hint: 0.0 }
     }
 
-    fn reset(&mut self, limit: usize) {
+    pub(crate) fn reset(&mut self, limit: usize) {
         self.items.clear();
         self.limit = limit.min(self.items.capacity());
         self.overflowed = 0;
     }
 
-    /// Found neighbours (heap order until [`Neighbours::sort`] is called; the query calls it).
+    /// Found neighbours: sorted nearest-first after a query, in any order after a
+    /// [`NeighbourIndex::neighbour_set`] query.
     pub fn as_slice(&self) -> &[Neighbour] {
         &self.items
     }
@@ -77,13 +84,13 @@ impl Neighbours {
 
     /// Squared distance a candidate must beat to enter the buffer.
     #[inline]
-    fn worst(&self, r2: Real) -> Real {
+    pub(crate) fn worst(&self, r2: Real) -> Real {
         if self.items.len() < self.limit { r2 } else { self.items[0].dist2.min(r2) }
     }
 
     /// Inserts `n` if it is nearer (by distance, then index) than the worst one held.
     #[inline]
-    fn offer(&mut self, n: Neighbour) {
+    pub(crate) fn offer(&mut self, n: Neighbour) {
         if self.items.len() < self.limit {
             self.items.push(n);
             let last = self.items.len() - 1;
@@ -97,10 +104,35 @@ impl Neighbours {
         }
     }
 
+    /// Sets the result to the `limit` nearest of the grid's `n` scratch candidates (all of them
+    /// when fewer), in no particular order; returns the k-th squared distance when there are k.
+    pub(crate) fn take_nearest(&mut self, n: usize) -> Option<Real> {
+        let cand = &mut self.scratch[..n];
+        let k = self.limit;
+        self.items.clear();
+        if n > k && k > 0 {
+            cand.select_nth_unstable_by(k - 1, by_distance_then_index);
+            self.overflowed += n - k;
+        }
+        self.items.extend_from_slice(&cand[..n.min(k)]);
+        (n >= k && k > 0).then(|| self.items.iter().fold(0.0, |m: Real, c| m.max(c.dist2)))
+    }
+
+    /// Current result limit (k).
+    pub(crate) fn limit(&self) -> usize {
+        self.limit
+    }
+
     /// Sorts nearest-first (ties by index, for deterministic output).
     pub fn sort(&mut self) {
-        self.items.sort_unstable_by(|a, b| a.dist2.total_cmp(&b.dist2).then(a.index.cmp(&b.index)));
+        self.items.sort_unstable_by(by_distance_then_index);
     }
+}
+
+/// The result order: nearer first, ties by index.
+#[inline]
+fn by_distance_then_index(a: &Neighbour, b: &Neighbour) -> std::cmp::Ordering {
+    a.dist2.total_cmp(&b.dist2).then(a.index.cmp(&b.index))
 }
 
 /// Total order used by the heap: farther is worse; at equal distance the higher index is worse.
@@ -168,6 +200,30 @@ pub struct QueryReport {
     pub leaves: usize,
     /// True when `max_leaves` stopped the search before it was exact.
     pub capped: bool,
+}
+
+/// An exact neighbour index over a built point set: lets the normal estimator run on the kd-tree
+/// or on the faster column grid ([`crate::grid_index::GridIndex`]) with identical results.
+pub trait NeighbourIndex {
+    /// Number of points indexed (the estimator checks it against its point slice).
+    fn indexed(&self) -> usize;
+    /// Neighbours of `q` per `query` into `out`, sorted by (distance, index) as [`KdTree::search`].
+    fn neighbours(&self, q: &Point, query: KnnQuery, out: &mut Neighbours);
+    /// The same neighbours in any order: for callers that only need the set (PCA), so an index
+    /// may skip the final sort.
+    fn neighbour_set(&self, q: &Point, query: KnnQuery, out: &mut Neighbours) {
+        self.neighbours(q, query, out);
+    }
+}
+
+impl NeighbourIndex for KdTree {
+    fn indexed(&self) -> usize {
+        self.len()
+    }
+
+    fn neighbours(&self, q: &Point, query: KnnQuery, out: &mut Neighbours) {
+        self.search(q, query, out);
+    }
 }
 
 /// The tree. Build once per point set; query many times.

@@ -9,14 +9,18 @@ use crate::cloud::PointCloud;
 use crate::dijkstra::{Dijkstra, DijkstraReport};
 use crate::error::{Error, check_range};
 use crate::graph::{Components, GraphReport, MeshGraph};
+use crate::grid_index::GridIndex;
 use crate::hand_pose::{ContactConfig, ContactPose, contact_poses};
-use crate::kdtree::KdTree;
 use crate::mesh::TriMesh;
 use crate::normals::{NormalConfig, NormalEstimator, NormalReport, NormalStatus};
 use crate::path::{PathBuilder, PathConfig, PathReport, PathSample};
 use crate::stroke_ends::{StrokeEnds, choose_ends};
 use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
 use crate::{Point, Real, Vector};
+
+/// Column edge of the normals' neighbour grid, in voxels: measured fastest for kNN-30 and the
+/// 2 cm hybrid search on the bench back at 5 and 10 mm (1: +10 %, 1.5: +5 %).
+const GRID_CELL_VOXELS: Real = 2.0;
 
 /// Everything the model pipeline needs, validated as a whole.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,7 +111,7 @@ pub struct StrokeReport {
 pub struct ModelBuilder {
     cfg: ModelConfig,
     voxel: VoxelGrid,
-    tree: KdTree,
+    grid: GridIndex,
     normals: NormalEstimator,
     valid: Vec<bool>,
     bpa: BallPivoting,
@@ -127,7 +131,7 @@ impl ModelBuilder {
         let b = Self {
             cfg: cfg.clone(),
             voxel: VoxelGrid::new(&cfg.voxel, cfg.max_input_points)?,
-            tree: KdTree::with_capacity(n),
+            grid: GridIndex::new(n),
             normals: NormalEstimator::new(&cfg.normals)?,
             valid: Vec::with_capacity(n),
             bpa: BallPivoting::new(&cfg.bpa, n)?,
@@ -167,7 +171,11 @@ impl ModelBuilder {
     /// Stage 1 for input that already is P (a downsampled cloud from a file).
     pub fn set_points(&mut self, points: &[Point], model: &mut Model) -> Result<(), Error> {
         if points.len() > model.points.capacity() {
-            return Err(Error::Capacity { what: "model points", got: points.len(), capacity: model.points.capacity() });
+            return Err(Error::Capacity {
+                what: "model points",
+                got: points.len(),
+                capacity: model.points.capacity(),
+            });
         }
         if !points.iter().all(crate::cloud::is_finite) {
             return Err(Error::NonFinite { what: "model point" });
@@ -183,14 +191,17 @@ impl ModelBuilder {
     }
 
     /// Stage 2: PCA normals of P, oriented toward the camera.
+    ///
+    /// Neighbours come from the column grid (exact, the kd-tree's sets, ~4× faster on P); any
+    /// [`crate::kdtree::NeighbourIndex`] works with [`NormalEstimator::step`] for other callers.
     pub fn estimate_normals(&mut self, model: &mut Model) -> Result<NormalReport, Error> {
         let pts = model.points.points();
-        self.tree.build(pts)?;
+        self.grid.build(pts, GRID_CELL_VOXELS * self.cfg.voxel.voxel_size)?;
         model.normals.clear();
         model.normals.resize(pts.len(), Vector::zeros());
         model.status.clear();
         model.status.resize(pts.len(), NormalStatus::Ok);
-        self.normals.step(pts, &self.tree, &mut model.normals, &mut model.status)
+        self.normals.step(pts, &self.grid, &mut model.normals, &mut model.status)
     }
 
     /// Stage 3: the Ball-Pivoting mesh over the points with valid normals.

@@ -12,10 +12,11 @@
 //! (second-smallest eigenvalue ≈ 0), or no dominant plane (smallest / middle eigenvalue above
 //! `max_flatness`).
 
+use crate::eigen3::symmetric_smallest_eigen;
 use crate::error::{Error, check_range};
-use crate::kdtree::{KdTree, KnnQuery, Neighbours};
+use crate::kdtree::{KnnQuery, NeighbourIndex, Neighbours};
 use crate::{Point, Real, Vector};
-use nalgebra::{Matrix3, SymmetricEigen};
+use nalgebra::Matrix3;
 
 /// How the neighbourhood of a point is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,17 +137,22 @@ impl NormalEstimator {
         Ok(Self { cfg: *cfg, nb: Neighbours::with_capacity(cap) })
     }
 
-    /// Estimates a normal for each of `points` (indexed by `tree`, built on the same slice).
+    /// Estimates a normal for each of `points` (indexed by `index`, built on the same slice: the
+    /// column grid for P, or a [`crate::kdtree::KdTree`]; both give the same neighbours).
     /// Flagged points get a zero normal and a non-Ok status.
-    pub fn step(
+    pub fn step<I: NeighbourIndex + ?Sized>(
         &mut self,
         points: &[Point],
-        tree: &KdTree,
+        index: &I,
         normals: &mut [Vector],
         status: &mut [NormalStatus],
     ) -> Result<NormalReport, Error> {
-        if tree.len() != points.len() {
-            return Err(Error::InputSize { what: "kd-tree points", got: tree.len(), expected: points.len() });
+        if index.indexed() != points.len() {
+            return Err(Error::InputSize {
+                what: "neighbour index points",
+                got: index.indexed(),
+                expected: points.len(),
+            });
         }
         for (what, got) in [("normals", normals.len()), ("normal status", status.len())] {
             if got != points.len() {
@@ -157,9 +163,10 @@ impl NormalEstimator {
         let query = self.cfg.query();
         let reference = self.cfg.orientation.normalize();
         for (i, p) in points.iter().enumerate() {
-            tree.search(p, query, &mut self.nb);
+            index.neighbour_set(p, query, &mut self.nb);
             let (n, s) = plane_normal(points, &self.nb, &self.cfg);
-            let n = if s == NormalStatus::Ok { orient(n, &reference, &mut rep.flipped) } else { Vector::zeros() };
+            let n =
+                if s == NormalStatus::Ok { orient(n, &reference, &mut rep.flipped) } else { Vector::zeros() };
             match s {
                 NormalStatus::Ok => rep.ok += 1,
                 NormalStatus::TooFewNeighbours => rep.too_few += 1,
@@ -179,35 +186,41 @@ pub fn plane_normal(points: &[Point], nb: &Neighbours, cfg: &NormalConfig) -> (V
     if n < cfg.min_neighbours {
         return (Vector::zeros(), NormalStatus::TooFewNeighbours);
     }
-    let cov = covariance(points, nb);
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_unstable_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let (l0, l1, l2) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]], eig.eigenvalues[order[2]]);
-    if !(l2 > 0.0) || l1 <= l2 * 1e-10 {
+    let ([l0, l1, l2], v) = symmetric_smallest_eigen(&covariance(points, nb));
+    if l2.is_nan() || l2 <= 0.0 || l1 <= l2 * 1e-10 {
         return (Vector::zeros(), NormalStatus::Collinear);
     }
     if l0.max(0.0) > cfg.max_flatness * l1 {
         return (Vector::zeros(), NormalStatus::NotPlanar);
     }
-    let v: Vector = eig.eigenvectors.column(order[0]).into_owned();
-    (v.normalize(), NormalStatus::Ok)
+    (v, NormalStatus::Ok)
 }
 
 /// Covariance matrix of the neighbour positions (mean-centred, divided by n, as Open3D).
+///
+/// One pass over the neighbours (in any order), of offsets from the first of them: the offsets
+/// are neighbourhood-sized, so `E[dd^T] − E[d]E[d]^T` loses no more than rounding of the
+/// neighbourhood's own extent, unlike raw camera coordinates ~1 m away.
 pub fn covariance(points: &[Point], nb: &Neighbours) -> Matrix3<Real> {
-    let n = nb.len() as Real;
-    let mut mean = Vector::zeros();
+    let Some(first) = nb.as_slice().first() else { return Matrix3::zeros() };
+    let o = points[first.index as usize].coords;
+    // Sums of d and of the upper triangle of d d^T: xx, xy, xz, yy, yz, zz.
+    let (mut s, mut t) = (Vector::zeros(), [0.0; 6]);
     for m in nb.as_slice() {
-        mean += points[m.index as usize].coords;
+        let d = points[m.index as usize].coords - o;
+        s += d;
+        t[0] += d.x * d.x;
+        t[1] += d.x * d.y;
+        t[2] += d.x * d.z;
+        t[3] += d.y * d.y;
+        t[4] += d.y * d.z;
+        t[5] += d.z * d.z;
     }
-    mean /= n;
-    let mut c = Matrix3::zeros();
-    for m in nb.as_slice() {
-        let d = points[m.index as usize].coords - mean;
-        c += d * d.transpose();
-    }
-    c / n
+    let inv = 1.0 / nb.len() as Real;
+    let c = s * inv;
+    let (xx, xy, xz) = (t[0] * inv - c.x * c.x, t[1] * inv - c.x * c.y, t[2] * inv - c.x * c.z);
+    let (yy, yz, zz) = (t[3] * inv - c.y * c.y, t[4] * inv - c.y * c.z, t[5] * inv - c.z * c.z);
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
 }
 
 /// Step 4: flip `n` so it points along `reference` (Open3D's `orient_normals_to_align_with_direction`).
@@ -224,19 +237,29 @@ pub fn orient(n: Vector, reference: &Vector, flipped: &mut usize) -> Vector {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::grid_index::GridIndex;
+    use crate::kdtree::KdTree;
 
     fn lcg(seed: &mut u64) -> Real {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((*seed >> 11) as Real) / ((1u64 << 53) as Real)
     }
 
+    /// Runs on the kd-tree and on the column grid and checks they agree exactly.
     fn run(points: &[Point], cfg: &NormalConfig) -> (Vec<Vector>, Vec<NormalStatus>, NormalReport) {
         let mut tree = KdTree::with_capacity(points.len());
         tree.build(points).unwrap();
+        let mut grid = GridIndex::new(points.len());
+        grid.build(points, 0.005).unwrap();
         let mut est = NormalEstimator::new(cfg).unwrap();
         let mut n = vec![Vector::zeros(); points.len()];
         let mut s = vec![NormalStatus::Ok; points.len()];
         let rep = est.step(points, &tree, &mut n, &mut s).unwrap();
+        let (mut n2, mut s2) = (n.clone(), s.clone());
+        assert_eq!(est.step(points, &grid, &mut n2, &mut s2).unwrap(), rep);
+        // Same neighbour sets; only the summation order (the grid skips the sort) differs.
+        assert_eq!(s2, s);
+        assert!(n.iter().zip(&n2).all(|(a, b)| (a - b).norm() < 1e-12));
         (n, s, rep)
     }
 
@@ -247,7 +270,13 @@ mod tests {
         let u = axis.cross(&Vector::x()).normalize();
         let v = axis.cross(&u);
         let pts: Vec<Point> = (0..2000)
-            .map(|_| Point::from(Vector::new(0.0, 0.0, 1.0) + u * (lcg(&mut seed) - 0.5) * 0.3 + v * (lcg(&mut seed) - 0.5) * 0.3))
+            .map(|_| {
+                Point::from(
+                    Vector::new(0.0, 0.0, 1.0)
+                        + u * (lcg(&mut seed) - 0.5) * 0.3
+                        + v * (lcg(&mut seed) - 0.5) * 0.3,
+                )
+            })
             .collect();
         for search in [NeighbourSearch::Knn { k: 30 }, NeighbourSearch::Hybrid { radius: 0.03, max_nn: 30 }] {
             let (n, s, rep) = run(&pts, &NormalConfig { search, ..Default::default() });
@@ -275,7 +304,10 @@ mod tests {
         assert!(rep.not_planar > 250, "{rep:?}");
         // Isolated points with a radius search: too few neighbours.
         let sparse: Vec<Point> = (0..10).map(|i| Point::new(i as Real, 0.0, 1.0)).collect();
-        let cfg = NormalConfig { search: NeighbourSearch::Hybrid { radius: 0.1, max_nn: 30 }, ..Default::default() };
+        let cfg = NormalConfig {
+            search: NeighbourSearch::Hybrid { radius: 0.1, max_nn: 30 },
+            ..Default::default()
+        };
         let (_, _, rep) = run(&sparse, &cfg);
         assert_eq!(rep.too_few, 10);
     }
@@ -283,7 +315,10 @@ mod tests {
     #[test]
     fn invalid_config_names_the_key() {
         let bad = NormalConfig { search: NeighbourSearch::Knn { k: 1 }, ..Default::default() };
-        assert!(matches!(NormalEstimator::new(&bad), Err(Error::InvalidConfig { key: "model.normals.k", .. })));
+        assert!(matches!(
+            NormalEstimator::new(&bad),
+            Err(Error::InvalidConfig { key: "model.normals.k", .. })
+        ));
         let bad = NormalConfig { orientation: Vector::zeros(), ..Default::default() };
         assert!(matches!(
             NormalEstimator::new(&bad),

@@ -89,10 +89,10 @@ pub fn choose_ends(
             let h = bottom - top;
             let s_target = Point::new(xc, top + start_fraction * h, 0.0);
             let g_target = Point::new(xc, bottom - goal_fraction * h, 0.0);
-            let s = nearest_in_image(vertices, &s_target, members)
-                .ok_or(Error::Empty { what: "component" })?;
-            let e = nearest_in_image(vertices, &g_target, members)
-                .ok_or(Error::Empty { what: "component" })?;
+            let s =
+                nearest_in_image(vertices, &s_target, members).ok_or(Error::Empty { what: "component" })?;
+            let e =
+                nearest_in_image(vertices, &g_target, members).ok_or(Error::Empty { what: "component" })?;
             Ok((s, e))
         }
     }

@@ -73,7 +73,12 @@ fn second_run_of_every_stage_allocates_nothing() {
         let stroke = b.stroke(&mut m).unwrap();
         let n = ALLOCS.load(Ordering::Relaxed) - before;
         if count {
-            println!("{} points, {} triangles, path {:.3} m: {n} allocations", m.points.len(), mesh.triangles, stroke.path.length);
+            println!(
+                "{} points, {} triangles, path {:.3} m: {n} allocations",
+                m.points.len(),
+                mesh.triangles,
+                stroke.path.length
+            );
         }
         (n, mesh.triangles)
     };
