@@ -3,8 +3,8 @@
 //!
 //! Stored as compressed sparse rows (CSR) over all vertex indices of P, so node ids are P's
 //! point ids and unused points are isolated nodes. Each undirected mesh edge appears once per
-//! direction. Built by sorting the 6 directed half-edges of every triangle and removing
-//! duplicates: O(T log T) with buffers sized at construction.
+//! direction. Built by a counting sort of the 6 directed half-edges of every triangle by source
+//! vertex and a dedup per vertex: O(V + T) with buffers sized at construction.
 
 use crate::error::Error;
 use crate::mesh::TriMesh;
@@ -16,7 +16,8 @@ pub struct MeshGraph {
     offsets: Vec<u32>,
     targets: Vec<u32>,
     weights: Vec<Real>,
-    half_edges: Vec<(u32, u32)>,
+    /// Fill position per vertex during the counting sort.
+    cursor: Vec<u32>,
     max_vertices: usize,
     max_triangles: usize,
 }
@@ -39,7 +40,7 @@ impl MeshGraph {
             offsets: Vec::with_capacity(max_vertices + 1),
             targets: Vec::with_capacity(6 * max_triangles),
             weights: Vec::with_capacity(6 * max_triangles),
-            half_edges: Vec::with_capacity(6 * max_triangles),
+            cursor: Vec::with_capacity(max_vertices),
             max_vertices,
             max_triangles,
         }
@@ -62,43 +63,67 @@ impl MeshGraph {
             });
         }
         let n = vertices.len() as u32;
-        self.half_edges.clear();
         for t in mesh.triangles() {
-            if t.iter().any(|&v| v >= n) {
+            if let Some(&bad) = t.iter().find(|&&v| v >= n) {
                 return Err(Error::InputSize {
                     what: "triangle vertex index",
-                    got: t[0].max(t[1]).max(t[2]) as usize,
+                    got: bad as usize,
                     expected: vertices.len(),
                 });
             }
-            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-                if a != b {
-                    self.half_edges.push((a, b));
-                    self.half_edges.push((b, a));
+        }
+        // Counting sort of the half-edges by source (two per triangle corner), then a small sort +
+        // dedup per vertex (its neighbours, ~6–12): O(T) overall instead of sorting 6T pairs.
+        self.offsets.clear();
+        self.offsets.resize(n as usize + 1, 0);
+        for t in mesh.triangles() {
+            for &v in t {
+                self.offsets[v as usize + 1] += 2;
+            }
+        }
+        for v in 0..n as usize {
+            self.offsets[v + 1] += self.offsets[v];
+        }
+        let total = self.offsets[n as usize] as usize;
+        self.targets.clear();
+        self.targets.resize(total, 0);
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.offsets[..n as usize]);
+        for t in mesh.triangles() {
+            for (a, b, c) in [(t[0], t[1], t[2]), (t[1], t[2], t[0]), (t[2], t[0], t[1])] {
+                let cur = &mut self.cursor[a as usize];
+                self.targets[*cur as usize] = b;
+                self.targets[*cur as usize + 1] = c;
+                *cur += 2;
+            }
+        }
+        // Compact: sort and dedup each vertex's slice, drop self-loops of degenerate triangles.
+        self.weights.clear();
+        let mut write = 0usize;
+        let mut connected = 0;
+        let mut begin = 0usize;
+        for v in 0..n as usize {
+            let end = self.offsets[v + 1] as usize;
+            self.targets[begin..end].sort_unstable();
+            self.offsets[v] = write as u32;
+            let start = write;
+            let mut last = u32::MAX;
+            for i in begin..end {
+                let w = self.targets[i];
+                if w != last && w != v as u32 {
+                    self.targets[write] = w;
+                    self.weights.push(edge_length(&vertices[v], &vertices[w as usize]));
+                    write += 1;
+                    last = w;
                 }
             }
-        }
-        self.half_edges.sort_unstable();
-        self.half_edges.dedup();
-        self.offsets.clear();
-        self.targets.clear();
-        self.weights.clear();
-        let mut e = 0;
-        let mut connected = 0;
-        for v in 0..n {
-            self.offsets.push(self.targets.len() as u32);
-            let begin = self.targets.len();
-            while e < self.half_edges.len() && self.half_edges[e].0 == v {
-                let w = self.half_edges[e].1;
-                self.targets.push(w);
-                self.weights.push(edge_length(&vertices[v as usize], &vertices[w as usize]));
-                e += 1;
-            }
-            if self.targets.len() > begin {
+            if write > start {
                 connected += 1;
             }
+            begin = end;
         }
-        self.offsets.push(self.targets.len() as u32);
+        self.offsets[n as usize] = write as u32;
+        self.targets.truncate(write);
         Ok(GraphReport { nodes: n as usize, connected_nodes: connected, edges: self.targets.len() / 2 })
     }
 
