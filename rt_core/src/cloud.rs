@@ -72,10 +72,11 @@ impl PointCloud {
 }
 
 /// Axis-aligned bounding box of `points`, or None when there is none.
-pub fn bounds(points: &[Point]) -> Option<(Point, Point)> {
-    let first = *points.first()?;
+pub fn bounds<'a>(points: impl IntoIterator<Item = &'a Point>) -> Option<(Point, Point)> {
+    let mut it = points.into_iter();
+    let first = *it.next()?;
     let (mut lo, mut hi) = (first, first);
-    for p in points {
+    for p in it {
         for k in 0..3 {
             lo[k] = lo[k].min(p[k]);
             hi[k] = hi[k].max(p[k]);

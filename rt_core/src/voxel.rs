@@ -92,7 +92,8 @@ impl VoxelGrid {
         let mut rep = VoxelReport { points_in: input.len(), ..Default::default() };
         let v = self.cfg.voxel_size;
         // Bounds over finite points only, like Open3D after RemoveNonFinitePoints.
-        let (lo, hi) = finite_bounds(input).ok_or(Error::Empty { what: "voxel input (no finite point)" })?;
+        let (lo, hi) = bounds(input.iter().filter(|p| is_finite(p)))
+            .ok_or(Error::Empty { what: "voxel input (no finite point)" })?;
         let origin = grid_origin(&lo, v);
         let mut bits = [0u32; 3];
         for k in 0..3 {
@@ -185,22 +186,6 @@ pub fn grid_origin(min_bound: &Point, v: Real) -> Point {
 #[inline]
 pub fn voxel_index(p: &Point, origin: &Point, v: Real) -> [u64; 3] {
     [0, 1, 2].map(|k| ((p[k] - origin[k]) / v).floor().max(0.0) as u64)
-}
-
-fn finite_bounds(input: &[Point]) -> Option<(Point, Point)> {
-    if input.iter().all(is_finite) {
-        return bounds(input);
-    }
-    let mut it = input.iter().filter(|p| is_finite(p));
-    let first = *it.next()?;
-    let (mut lo, mut hi) = (first, first);
-    for p in it {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    Some((lo, hi))
 }
 
 #[cfg(test)]

@@ -1,37 +1,13 @@
 //! Proof of the two-phase rule for Ball-Pivoting: after `BallPivoting::new` and one warm-up run,
 //! `step` performs zero heap allocations — on a normal run (seeds, pivots, re-activated boundary
 //! edges at the larger radii, invalid and non-finite points skipped) and on a run whose output
-//! fills up. A counting global allocator (the only `unsafe` here, forwarding to `System`) counts.
+//! fills up. The shared counting allocator (tests/alloc_counter) counts this thread's allocations.
 
 use rt_core::bpa::{BallPivoting, BpaConfig};
 use rt_core::mesh::TriMesh;
 use rt_core::{Point, Real, Vector};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call unchanged to the system allocator; only counts allocations.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: `p` came from `System.alloc` with layout `l`.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 /// A jittered 5 mm grid on a bumpy sheet facing the camera, with a hole (so boundary edges are
 /// re-pivoted at the larger radii), some invalid flags and a few non-finite points.
@@ -73,10 +49,10 @@ fn step_does_not_allocate_after_new() {
     let warm = bp.step(&p, &n, &ok, &mut out).unwrap();
     assert!(warm.triangles > p.len(), "{warm:?}");
     assert!(warm.per_radius_triangles.iter().skip(1).any(|&t| t > 0), "{warm:?}");
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = alloc_counter::this_thread();
     let again = bp.step(&p, &n, &ok, &mut out).unwrap();
     let full = bp.step(&p, &n, &ok, &mut small).unwrap();
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = alloc_counter::this_thread();
     assert_eq!(after - before, 0, "step allocated {} times", after - before);
     assert_eq!(again, warm);
     assert!(full.truncated && full.triangles == 100);

@@ -1,37 +1,13 @@
 //! Proof of the two-phase rule for the whole model pipeline: after `new()` and one warm-up run,
 //! running every stage again (extraction, voxel, normals, Ball-Pivoting, graph, Dijkstra, path,
-//! contact poses) performs zero heap allocations. A counting global allocator counts them.
+//! contact poses) performs zero heap allocations, counted on this thread by tests/alloc_counter.
 
 use rt_core::camera::{Distortion, Intrinsics};
 use rt_core::cloud::PointCloud;
 use rt_core::extract::{DepthFrame, ExtractConfig, Extractor};
 use rt_core::model::{ModelBuilder, ModelConfig};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call unchanged to the system allocator; only counts allocations.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: `p` came from `System.alloc` with layout `l`.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 /// A depth image of a curved patch (a cylinder facing the camera) at about 1 m.
 fn frame(intr: &Intrinsics) -> Vec<u16> {
@@ -65,13 +41,13 @@ fn second_run_of_every_stage_allocates_nothing() {
     let mut raw = PointCloud::with_capacity(depth.len());
     let (mut b, mut m) = ModelBuilder::new(&cfg).unwrap();
     let mut run = |count: bool| {
-        let before = ALLOCS.load(Ordering::Relaxed);
+        let before = alloc_counter::this_thread();
         ex.step(&DepthFrame { depth: &depth, labels: None }, &mut raw).unwrap();
         b.voxelize(raw.points(), &mut m).unwrap();
         b.estimate_normals(&mut m).unwrap();
         let mesh = b.mesh(&mut m).unwrap();
         let stroke = b.stroke(&mut m).unwrap();
-        let n = ALLOCS.load(Ordering::Relaxed) - before;
+        let n = alloc_counter::this_thread() - before;
         if count {
             println!(
                 "{} points, {} triangles, path {:.3} m: {n} allocations",
