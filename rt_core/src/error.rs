@@ -65,6 +65,24 @@ pub enum Error {
         /// The voxel edge length.
         voxel_m: f64,
     },
+    /// A computed transform is not a proper rigid motion (non-orthonormal or reflected).
+    #[error("{what} is not a rigid transform (|RtR - I| = {deviation:e})")]
+    NotRigid {
+        /// Which transform.
+        what: &'static str,
+        /// Largest deviation of RᵀR from the identity.
+        deviation: f64,
+    },
+    /// A run-time input (not a config key) is outside the range the stage accepts.
+    #[error("input {what} = {value}: {allowed}")]
+    OutOfRange {
+        /// Which input.
+        what: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
 }
 
 impl Error {
@@ -78,6 +96,8 @@ impl Error {
             Error::NonFinite { .. } => 104,
             Error::Disconnected { .. } => 200,
             Error::VoxelExtent { .. } => 201,
+            Error::NotRigid { .. } => 202,
+            Error::OutOfRange { .. } => 105,
         }
     }
 }

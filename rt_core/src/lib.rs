@@ -10,6 +10,7 @@
 
 pub mod bpa;
 pub mod camera;
+pub mod clock;
 pub mod cloud;
 pub mod dijkstra;
 pub mod eigen3;
@@ -18,12 +19,20 @@ pub mod extract;
 pub mod graph;
 pub mod grid_index;
 pub mod hand_pose;
+pub mod icp;
+pub mod interlock;
 pub mod kdtree;
 pub mod mesh;
 pub mod model;
+pub mod nn_index;
 pub mod normals;
 pub mod path;
+pub mod progress;
 pub mod stroke_ends;
+pub mod thinning;
+pub mod track_sample;
+pub mod tracker;
+pub mod trajectory;
 pub mod voxel;
 
 pub use error::Error;

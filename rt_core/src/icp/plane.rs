@@ -1,0 +1,60 @@
+//! Point-to-plane Gauss-Newton step (Chen & Medioni 1991), using P's normals:
+//! minimise Σ wᵢ ((T pᵢ − qᵢ) · nᵢ)² linearised about the current T, with nᵢ = R n(pᵢ).
+//!
+//! For a small motion (ω, τ) about the centre c, y ↦ y + ω × (y − c) + τ, so the residual's
+//! Jacobian is Jᵢ = [ (yᵢ − c) × nᵢ ; nᵢ ] and the step solves (Σ w J Jᵀ) δ = −Σ w J r. The same
+//! J Jᵀ, with the rotation rows divided by a length scale, is the constraint matrix whose
+//! smallest eigenvalue says how well the geometry pins each motion (see `health.rs`).
+
+use crate::{Point, Real, Vector};
+use nalgebra::{Isometry3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector6};
+
+/// Normal equations of the point-to-plane problem, accumulated per pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneSums {
+    /// Σ w J Jᵀ.
+    pub h: Matrix6<Real>,
+    /// Σ w J r.
+    pub g: Vector6<Real>,
+    /// Σ w.
+    pub w: Real,
+}
+
+impl Default for PlaneSums {
+    fn default() -> Self {
+        Self { h: Matrix6::zeros(), g: Vector6::zeros(), w: 0.0 }
+    }
+}
+
+/// The Jacobian row of one pair: [(y − c) × n ; n].
+#[inline]
+pub fn jacobian(y: &Point, c: &Point, n: &Vector) -> Vector6<Real> {
+    let m = (y - c).cross(n);
+    Vector6::new(m.x, m.y, m.z, n.x, n.y, n.z)
+}
+
+impl PlaneSums {
+    /// Adds the pair: y = T p (model point moved into Q), its normal n, the observed q.
+    #[inline]
+    pub fn add(&mut self, y: &Point, n: &Vector, q: &Point, c: &Point, w: Real) {
+        let j = jacobian(y, c, n);
+        let r = (y - q).dot(n);
+        self.h += (w * j) * j.transpose();
+        self.g += (w * r) * j;
+        self.w += w;
+    }
+
+    /// The updated transform after one Gauss-Newton step from `t`, or None if singular.
+    pub fn step(&self, t: &Isometry3<Real>, c: &Point) -> Option<Isometry3<Real>> {
+        let chol = self.h.cholesky()?;
+        let d = -chol.solve(&self.g);
+        if !d.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let rot = Rotation3::new(Vector::new(d[0], d[1], d[2]));
+        // y ↦ R_ω (y − c) + c + τ, applied after t.
+        let tr = c.coords + Vector::new(d[3], d[4], d[5]) - rot * c.coords;
+        let inc = Isometry3::from_parts(Translation3::from(tr), UnitQuaternion::from_rotation_matrix(&rot));
+        Some(inc * t)
+    }
+}

@@ -1,0 +1,88 @@
+//! Limits of the interlock, validated before anything moves.
+
+use crate::error::{Error, check_range};
+
+/// Every limit of the interlock; keys are `interlock.<field>`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InterlockConfig {
+    /// Lowest acceptable Eq. (2) fitness N_K / N_Q. Default 0.4: the paper's stop rule. (The
+    /// arm occluding the back brings fitness down to ~0.5, so a higher gate would stop every stroke.)
+    pub fitness_min: f64,
+    /// Highest acceptable inlier RMSE (m). Default 0.012: inliers lie within the 0.025 m
+    /// correspondence threshold, so even random pairs give only ~0.019 (uniform in the ball:
+    /// 0.025·√(3/5)); a good fit with D435 noise at 1 m and 5 mm voxels is ~0.007.
+    pub rmse_max_m: f64,
+    /// Oldest acceptable sample (s, capture time to now). Default 0.2 = 6 frames at 30 fps:
+    /// the back moves at most 0.1 m (at `max_speed_m_s`) before the robot starts stopping.
+    pub stale_max_s: f64,
+    /// Fastest plausible translation of the back between two samples (m/s), measured at the
+    /// interlock's reference point on the back. Default 0.5: far above a seated person's sway and
+    /// breathing (mm/s to cm/s), below an ICP flip to a wrong local minimum (cm in one frame).
+    pub max_speed_m_s: f64,
+    /// Fastest plausible rotation of the back between two samples (deg/s). Default 90: the
+    /// paper's waist moves at ≤ 1.06 deg/s; 90 deg/s is 3° per frame at 30 fps.
+    pub max_angular_speed_deg_s: f64,
+    /// Highest acceptable contact force magnitude (N). Default 20: a firm stroke with a soft ball,
+    /// an order of magnitude below the ISO/TS 15066 body-region limits for the back.
+    pub contact_force_max_n: f64,
+    /// Deadline misses tolerated within the last `deadline_window` cycles. Default 5.
+    pub deadline_overrun_budget: u32,
+    /// Length of the deadline-miss window (cycles, ≤ 1024). Default 100 = 1 s at 100 Hz.
+    pub deadline_window: u32,
+    /// Consecutive all-healthy cycles required before an arm or re-arm is accepted. Default 50 =
+    /// 0.5 s at 100 Hz (15 camera frames: one good frame is not enough to trust the tracking).
+    pub rearm_healthy_cycles: u64,
+}
+
+/// Largest `deadline_window`: the size of the fixed bit ring.
+pub const MAX_DEADLINE_WINDOW: u32 = 1024;
+
+impl Default for InterlockConfig {
+    fn default() -> Self {
+        Self {
+            fitness_min: 0.4,
+            rmse_max_m: 0.012,
+            stale_max_s: 0.2,
+            max_speed_m_s: 0.5,
+            max_angular_speed_deg_s: 90.0,
+            contact_force_max_n: 20.0,
+            deadline_overrun_budget: 5,
+            deadline_window: 100,
+            rearm_healthy_cycles: 50,
+        }
+    }
+}
+
+impl InterlockConfig {
+    /// Checks every value, naming the first bad key.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range("interlock.fitness_min", self.fitness_min, 0.0, 1.0, "0..=1")?;
+        check_range("interlock.rmse_max_m", self.rmse_max_m, 1e-4, 0.1, "1e-4..=0.1 m")?;
+        check_range("interlock.stale_max_s", self.stale_max_s, 0.01, 2.0, "0.01..=2 s")?;
+        check_range("interlock.max_speed_m_s", self.max_speed_m_s, 0.01, 5.0, "0.01..=5 m/s")?;
+        check_range(
+            "interlock.max_angular_speed_deg_s",
+            self.max_angular_speed_deg_s,
+            1.0,
+            720.0,
+            "1..=720 deg/s",
+        )?;
+        check_range("interlock.contact_force_max_n", self.contact_force_max_n, 0.1, 150.0, "0.1..=150 N")?;
+        let window = f64::from(self.deadline_window);
+        check_range("interlock.deadline_window", window, 1.0, f64::from(MAX_DEADLINE_WINDOW), "1..=1024")?;
+        check_range(
+            "interlock.deadline_overrun_budget",
+            f64::from(self.deadline_overrun_budget),
+            0.0,
+            window - 1.0,
+            "0..interlock.deadline_window (less than the window)",
+        )?;
+        check_range(
+            "interlock.rearm_healthy_cycles",
+            self.rearm_healthy_cycles as f64,
+            1.0,
+            1e6,
+            "1..=1000000",
+        )
+    }
+}

@@ -1,0 +1,404 @@
+use super::window::MissWindow;
+use super::*;
+use crate::Vector;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+const CYCLE_NS: u64 = 10_000_000; // 100 Hz
+const LATENCY_NS: u64 = 5_000_000;
+
+/// Drives an interlock at 100 Hz with a fresh identity sample every cycle.
+struct Harness {
+    il: Interlock,
+    now: u64,
+    seq: u64,
+}
+
+impl Harness {
+    fn new(cfg: InterlockConfig) -> Self {
+        Self { il: Interlock::new(&cfg).unwrap(), now: 1_000_000_000, seq: 0 }
+    }
+
+    fn armed() -> Self {
+        let mut h = Self::new(InterlockConfig::default());
+        h.healthy(50);
+        h.il.rearm(h.now).unwrap();
+        assert!(h.step(|_| {}).may_move);
+        h
+    }
+
+    fn step(&mut self, fault: impl FnOnce(&mut CycleInputs)) -> Verdict {
+        self.now += CYCLE_NS;
+        self.seq += 1;
+        let mut inp =
+            CycleInputs::healthy(self.now, Some(TrackSample::identity(self.seq, self.now - LATENCY_NS)));
+        fault(&mut inp);
+        self.il.evaluate(&inp)
+    }
+
+    fn healthy(&mut self, n: usize) -> Verdict {
+        let mut v = None;
+        for _ in 0..n {
+            v = Some(self.step(|_| {}));
+        }
+        v.unwrap()
+    }
+}
+
+fn sample_mut(inp: &mut CycleInputs) -> &mut TrackSample {
+    inp.sample.as_mut().unwrap()
+}
+
+/// Injects one fault into an armed interlock and checks the latched trip carries it.
+fn trips(reason: TripReason, fault: impl FnOnce(&mut CycleInputs)) -> Trip {
+    let mut h = Harness::armed();
+    let v = h.step(fault);
+    assert!(!v.may_move, "{reason:?} must stop the robot");
+    assert!(v.tripped_now);
+    let trip = v.trip.expect("latched");
+    assert_eq!(trip.reason, reason, "failing mask {:#x}", v.failing);
+    assert!(matches!(v.state, InterlockState::Tripped(t) if t.reason == reason && t.cycle == trip.cycle));
+    assert_ne!(v.failing & reason.bit(), 0);
+    assert_eq!(trip.seq, h.seq);
+    trip
+}
+
+#[test]
+fn starts_disarmed_and_never_moves_unarmed() {
+    let mut h = Harness::new(InterlockConfig::default());
+    let v = h.healthy(200);
+    assert_eq!(v.state, InterlockState::Disarmed);
+    assert!(!v.may_move && v.failing == 0 && v.trip.is_none());
+}
+
+#[test]
+fn arming_needs_the_healthy_streak() {
+    let mut h = Harness::new(InterlockConfig::default());
+    h.healthy(49);
+    assert_eq!(
+        h.il.rearm(h.now),
+        Err(RearmRefused::NotHealthyLongEnough { healthy_cycles: 49, required: 50 })
+    );
+    h.healthy(1);
+    assert_eq!(h.il.rearm(h.now), Ok(()));
+    assert!(h.step(|_| {}).may_move);
+}
+
+#[test]
+fn every_flag_reason_trips_with_value_one() {
+    type Fault = fn(&mut CycleInputs);
+    let cases: [(TripReason, Fault); 9] = [
+        (TripReason::IcpNotConverged, |i| sample_mut(i).converged = false),
+        (TripReason::IcpNonFinite, |i| sample_mut(i).finite = false),
+        (TripReason::IkInfeasible, |i| i.ik_infeasible = true),
+        (TripReason::JointLimit, |i| i.joint_limit = true),
+        (TripReason::WorkspaceLimit, |i| i.workspace_limit = true),
+        (TripReason::CameraLost, |i| i.camera_lost = true),
+        (TripReason::RobotLinkLost, |i| i.robot_link_lost = true),
+        (TripReason::OperatorStop, |i| i.operator_stop = true),
+        (TripReason::Shutdown, |i| i.shutdown = true),
+    ];
+    for (reason, fault) in cases {
+        let t = trips(reason, fault);
+        assert_eq!((t.value, t.limit), (1.0, 0.0), "{reason:?}");
+    }
+}
+
+#[test]
+fn numeric_reasons_carry_their_numbers() {
+    let t = trips(TripReason::FitnessLow, |i| sample_mut(i).fitness = 0.31);
+    assert_eq!((t.value, t.limit), (0.31, 0.4));
+    let t = trips(TripReason::RmseHigh, |i| sample_mut(i).rmse_m = 0.02);
+    assert_eq!((t.value, t.limit), (0.02, 0.012));
+    let t = trips(TripReason::ContactForceHigh, |i| i.contact_force_n = 25.0);
+    assert_eq!((t.value, t.limit), (25.0, 20.0));
+    let t = trips(TripReason::ContactForceHigh, |i| i.contact_force_n = -25.0);
+    assert_eq!(t.value, 25.0, "the magnitude is checked");
+    let t = trips(TripReason::ClockBackwards, |i| i.now_ns -= 2 * CYCLE_NS);
+    assert!((t.value + 0.01).abs() < 1e-12 && t.limit == 0.0, "{t:?}");
+}
+
+#[test]
+fn fitness_at_the_gate_passes() {
+    let mut h = Harness::armed();
+    assert!(h.step(|i| sample_mut(i).fitness = 0.4).may_move);
+    assert!(h.step(|i| sample_mut(i).rmse_m = 0.012).may_move);
+    assert!(h.step(|i| i.contact_force_n = 20.0).may_move);
+}
+
+#[test]
+fn stale_when_the_tracker_stops() {
+    let mut h = Harness::armed();
+    let mut cycles = 0;
+    let v = loop {
+        cycles += 1;
+        let v = h.step(|i| i.sample = None);
+        if !v.may_move {
+            break v;
+        }
+    };
+    let t = v.trip.unwrap();
+    assert_eq!(t.reason, TripReason::FrameStale);
+    assert!(t.value > 0.2 && t.value <= 0.2 + 1e-9 + CYCLE_NS as f64 * 1e-9, "{t:?}");
+    assert_eq!(t.limit, 0.2);
+    assert_eq!(cycles, 20, "0.2 s at 100 Hz, counting the 5 ms capture latency");
+}
+
+#[test]
+fn stale_when_no_sample_ever_arrived() {
+    let mut il = Interlock::new(&InterlockConfig::default()).unwrap();
+    let v = il.evaluate(&CycleInputs::healthy(1, None));
+    assert_eq!(v.failing, TripReason::FrameStale.bit());
+    let t = v.first_failing.unwrap();
+    assert_eq!((t.reason, t.value, t.seq), (TripReason::FrameStale, f64::INFINITY, NO_SEQ));
+    assert!(!v.may_move);
+    assert!(matches!(il.rearm(1), Err(RearmRefused::StillFailing(_))));
+}
+
+#[test]
+fn latch_holds_on_healthy_inputs_and_keeps_the_first_trip() {
+    let mut h = Harness::armed();
+    let first = h.step(|i| sample_mut(i).fitness = 0.31).trip.unwrap();
+    let v = h.step(|i| i.contact_force_n = 30.0);
+    assert_eq!(v.trip, Some(first), "a later failure does not overwrite the first trip");
+    assert_eq!(v.failing, TripReason::ContactForceHigh.bit());
+    assert_eq!(v.first_failing.unwrap().reason, TripReason::ContactForceHigh);
+    assert!(!v.tripped_now);
+    let v = h.healthy(100);
+    assert!(!v.may_move && v.failing == 0);
+    assert_eq!(v.state, InterlockState::Tripped(first));
+    assert_eq!(h.il.tripped_cycles(), 102);
+    assert_eq!(h.il.failing_since_trip(), TripReason::FitnessLow.bit() | TripReason::ContactForceHigh.bit());
+}
+
+#[test]
+fn rearm_refused_while_failing_and_before_the_streak_then_accepted() {
+    let mut h = Harness::armed();
+    h.step(|i| i.joint_limit = true);
+    assert_eq!(h.il.rearm(h.now), Err(RearmRefused::StillFailing(TripReason::JointLimit.bit())));
+    h.healthy(10);
+    assert_eq!(
+        h.il.rearm(h.now),
+        Err(RearmRefused::NotHealthyLongEnough { healthy_cycles: 10, required: 50 })
+    );
+    h.step(|i| i.joint_limit = true); // the streak restarts
+    h.healthy(49);
+    assert!(matches!(h.il.rearm(h.now), Err(RearmRefused::NotHealthyLongEnough { healthy_cycles: 49, .. })));
+    h.healthy(1);
+    assert_eq!(
+        h.il.rearm(h.now + 1_000_000_000),
+        Err(RearmRefused::NoRecentEvaluation { age_ns: 1_000_000_000 })
+    );
+    assert_eq!(h.il.rearm(h.now), Ok(()));
+    let v = h.step(|_| {});
+    assert!(v.may_move && v.trip.is_none() && v.state == InterlockState::Armed);
+    assert_eq!(h.il.tripped_cycles(), 0);
+}
+
+#[test]
+fn shutdown_never_rearms() {
+    let mut h = Harness::armed();
+    h.step(|i| i.shutdown = true);
+    h.healthy(500);
+    assert_eq!(h.il.rearm(h.now), Err(RearmRefused::ShutdownLatched));
+    // Also from Disarmed: a shutdown signal trips and latches even before arming.
+    let mut h = Harness::new(InterlockConfig::default());
+    let v = h.step(|i| i.shutdown = true);
+    assert_eq!(v.trip.unwrap().reason, TripReason::Shutdown);
+    h.healthy(100);
+    assert_eq!(h.il.rearm(h.now), Err(RearmRefused::ShutdownLatched));
+}
+
+#[test]
+fn disarmed_failures_are_reported_but_do_not_latch() {
+    let mut h = Harness::new(InterlockConfig::default());
+    let v = h.step(|i| i.operator_stop = true);
+    assert_eq!(v.state, InterlockState::Disarmed);
+    assert_eq!(v.failing, TripReason::OperatorStop.bit());
+    h.healthy(50);
+    assert_eq!(h.il.rearm(h.now), Ok(()));
+    h.il.disarm();
+    assert!(!h.step(|_| {}).may_move);
+}
+
+#[test]
+fn nan_anywhere_trips() {
+    type Fault = fn(&mut CycleInputs);
+    let cases: [Fault; 7] = [
+        |i| sample_mut(i).fitness = f64::NAN,
+        |i| sample_mut(i).rmse_m = f64::NAN,
+        |i| sample_mut(i).transform.translation.x = f64::NAN,
+        |i| sample_mut(i).transform.translation.z = f64::INFINITY,
+        |i| {
+            sample_mut(i).transform.rotation =
+                UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(f64::NAN, 0.0, 0.0, 0.0))
+        },
+        |i| {
+            sample_mut(i).transform.rotation =
+                UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(1.1, 0.0, 0.0, 0.0))
+        },
+        |i| i.contact_force_n = f64::NAN,
+    ];
+    for (k, fault) in cases.into_iter().enumerate() {
+        let mut h = Harness::armed();
+        let v = h.step(fault);
+        assert!(!v.may_move, "case {k}");
+        let r = v.trip.unwrap().reason;
+        let expect = if k == 6 { TripReason::ContactForceHigh } else { TripReason::IcpNonFinite };
+        assert_eq!(r, expect, "case {k}: mask {:#x}", v.failing);
+    }
+    let t = trips(TripReason::ContactForceHigh, |i| i.contact_force_n = f64::NAN);
+    assert!(t.value.is_nan());
+}
+
+#[test]
+fn deadline_budget_is_a_sliding_window() {
+    let cfg = InterlockConfig::default(); // 5 misses allowed in 100 cycles
+    let mut h = Harness::new(cfg);
+    h.healthy(50);
+    h.il.rearm(h.now).unwrap();
+    for _ in 0..5 {
+        assert!(h.step(|i| i.deadline_missed = true).may_move, "within the budget");
+        h.healthy(10);
+    }
+    let v = h.step(|i| i.deadline_missed = true);
+    let t = v.trip.unwrap();
+    assert_eq!((t.reason, t.value, t.limit), (TripReason::DeadlineOverrun, 6.0, 5.0));
+    // The failure clears once the first miss slides out of the window (100 cycles after it).
+    let mut cleared_after = 0;
+    while h.step(|_| {}).failing != 0 {
+        cleared_after += 1;
+    }
+    assert_eq!(cleared_after, 100 - 5 * 11 - 1, "cycles until the first miss leaves the window");
+    // Spread-out misses never trip.
+    let mut h = Harness::armed();
+    for k in 0..1000 {
+        assert!(h.step(|i| i.deadline_missed = k % 21 == 0).may_move);
+    }
+}
+
+#[test]
+fn miss_window_counts_exactly() {
+    let mut w = MissWindow::new(3);
+    assert_eq!([w.push(true), w.push(true), w.push(false), w.push(false), w.push(false)], [1, 2, 2, 1, 0]);
+    let mut w = MissWindow::new(1024);
+    for k in 0..5000 {
+        w.push(k % 2 == 0);
+    }
+    assert_eq!(w.misses(), 512);
+}
+
+/// A sample rotated by `deg` about `axis` through the point `pivot`, captured at `t_ns`.
+fn rotated(seq: u64, t_ns: u64, deg: f64, pivot: Point) -> TrackSample {
+    let r = UnitQuaternion::from_axis_angle(&Vector::y_axis(), deg.to_radians());
+    let t = Translation3::from(pivot.coords - r * pivot.coords);
+    TrackSample { transform: Isometry3::from_parts(t, r), ..TrackSample::identity(seq, t_ns) }
+}
+
+#[test]
+fn pose_jump_maths() {
+    let dt = 33_333_333;
+    let on_back = Point::new(0.0, 0.0, 1.0);
+    let a = TrackSample::identity(1, 0);
+    let m = motion(&a, &rotated(2, dt, 10.0, on_back), &on_back);
+    assert!((m.angular_speed_deg_s - 300.0).abs() < 1e-3 && m.speed_m_s < 1e-9, "{m:?}");
+    assert!(checks::pose_jump(&m, 0.5, 90.0).is_some());
+    let m = motion(&a, &rotated(2, dt, 0.5, on_back), &on_back);
+    assert!((m.angular_speed_deg_s - 15.0).abs() < 1e-3);
+    assert!(checks::pose_jump(&m, 0.5, 90.0).is_none());
+    // About the camera origin the back (1 m away) also translates: 2·sin(5°) m in 33 ms.
+    let m = motion(&a, &rotated(2, dt, 10.0, Point::origin()), &on_back);
+    assert!((m.speed_m_s - 2.0 * 5f64.to_radians().sin() * 30.0).abs() < 1e-6, "{m:?}");
+    // Pure translation: 2 cm in a frame is 0.6 m/s (trips), 1 cm is 0.3 m/s (passes).
+    let moved = |d: f64| TrackSample {
+        transform: Isometry3::translation(d, 0.0, 0.0),
+        ..TrackSample::identity(2, dt)
+    };
+    let f = checks::pose_jump(&motion(&a, &moved(0.02), &on_back), 0.5, 90.0).unwrap();
+    assert!((f.value - 0.6).abs() < 1e-6 && f.limit == 0.5);
+    assert!(checks::pose_jump(&motion(&a, &moved(0.01), &on_back), 0.5, 90.0).is_none());
+    // Small-angle accuracy of the angle formula.
+    let q = UnitQuaternion::from_axis_angle(&Vector::x_axis(), 1e-7);
+    assert!((rotation_angle(&q) - 1e-7).abs() < 1e-15);
+}
+
+#[test]
+fn pose_jump_trips_through_evaluate_and_needs_two_samples() {
+    let mut h = Harness::armed();
+    let (seq, now) = (h.seq + 1, h.now + 33_333_333);
+    let s = rotated(seq, now - LATENCY_NS, 10.0, Point::new(0.0, 0.0, 1.0));
+    let v = h.il.evaluate(&CycleInputs::healthy(now, Some(s)));
+    let t = v.trip.unwrap();
+    assert_eq!(t.reason, TripReason::PoseJump);
+    assert!(t.value > 200.0 && t.limit == 90.0, "deg/s: {t:?}");
+    // The very first sample has nothing to jump from.
+    let mut il = Interlock::new(&InterlockConfig::default()).unwrap();
+    let v = il.evaluate(&CycleInputs::healthy(10, Some(rotated(1, 5, 90.0, Point::origin()))));
+    assert_eq!(v.failing, 0);
+}
+
+#[test]
+fn non_increasing_capture_time_between_distinct_samples_trips() {
+    let mut h = Harness::armed();
+    let prev_t = h.now - LATENCY_NS;
+    let v = h.step(|i| sample_mut(i).t_capture_ns = prev_t);
+    let t = v.trip.unwrap();
+    assert_eq!((t.reason, t.value, t.limit), (TripReason::ClockBackwards, 0.0, 0.0));
+    // A capture time in the future is a clock fault too.
+    let t = trips(TripReason::ClockBackwards, |i| sample_mut(i).t_capture_ns = i.now_ns + 1);
+    assert!(t.value < 0.0);
+}
+
+#[test]
+fn older_or_repeated_samples_are_ignored() {
+    let mut h = Harness::armed();
+    let newest = *h.il.newest_sample().unwrap();
+    let old = TrackSample { fitness: 0.0, ..TrackSample::identity(newest.seq - 1, 0) };
+    let v = h.il.evaluate(&CycleInputs::healthy(h.now + CYCLE_NS, Some(old)));
+    assert!(v.may_move);
+    assert_eq!(h.il.newest_sample(), Some(&newest));
+}
+
+#[test]
+fn config_keys_are_named() {
+    let bad = |c: InterlockConfig| match c.validate() {
+        Err(Error::InvalidConfig { key, .. }) => key,
+        other => panic!("{other:?}"),
+    };
+    let d = InterlockConfig::default();
+    assert!(d.validate().is_ok());
+    assert_eq!(bad(InterlockConfig { fitness_min: 1.5, ..d }), "interlock.fitness_min");
+    assert_eq!(bad(InterlockConfig { fitness_min: f64::NAN, ..d }), "interlock.fitness_min");
+    assert_eq!(bad(InterlockConfig { rmse_max_m: 0.0, ..d }), "interlock.rmse_max_m");
+    assert_eq!(bad(InterlockConfig { stale_max_s: 5.0, ..d }), "interlock.stale_max_s");
+    assert_eq!(bad(InterlockConfig { max_speed_m_s: -1.0, ..d }), "interlock.max_speed_m_s");
+    assert_eq!(
+        bad(InterlockConfig { max_angular_speed_deg_s: 0.0, ..d }),
+        "interlock.max_angular_speed_deg_s"
+    );
+    assert_eq!(bad(InterlockConfig { contact_force_max_n: 1e3, ..d }), "interlock.contact_force_max_n");
+    assert_eq!(bad(InterlockConfig { deadline_window: 2048, ..d }), "interlock.deadline_window");
+    assert_eq!(
+        bad(InterlockConfig { deadline_overrun_budget: 100, ..d }),
+        "interlock.deadline_overrun_budget"
+    );
+    assert_eq!(bad(InterlockConfig { rearm_healthy_cycles: 0, ..d }), "interlock.rearm_healthy_cycles");
+    assert!(Interlock::new(&InterlockConfig { fitness_min: 2.0, ..d }).is_err());
+}
+
+#[test]
+fn reason_codes_are_stable() {
+    let codes: Vec<u16> = TripReason::ALL.iter().map(|r| r.code()).collect();
+    assert_eq!(codes, (1..=16).collect::<Vec<u16>>());
+    assert_eq!(TripReason::FitnessLow.code(), 1);
+    assert_eq!(TripReason::Shutdown.code(), 15);
+    assert_eq!(TripReason::ClockBackwards.code(), 16);
+    for r in TripReason::ALL {
+        assert_eq!(TripReason::from_code(r.code()), Some(r));
+        assert_eq!(TripReason::PRIORITY.iter().filter(|p| **p == r).count(), 1, "priority is a permutation");
+    }
+    assert_eq!(TripReason::from_code(0), None);
+    assert_eq!(TripReason::from_code(17), None);
+    let mask = TripReason::FitnessLow.bit() | TripReason::CameraLost.bit();
+    assert_eq!(TripReason::first_in(mask), Some(TripReason::CameraLost));
+    assert_eq!(TripReason::iter_mask(mask).count(), 2);
+}

@@ -1,0 +1,371 @@
+//! Nearest-neighbour index over the fixed model cloud P, for ICP's correspondence search.
+//!
+//! Why this structure: P never changes after the model is built, while Q is new every frame.
+//! So the index is built once over P and queried with `x = T⁻¹ q` for every point q of Q —
+//! nothing is built per frame. It is a uniform grid of cells of edge `cell_m` over P's bounding
+//! box grown by the correspondence threshold; each cell stores the *exact* candidate set of P
+//! points that can be the nearest neighbour of some point inside the cell:
+//!
+//!   C(c) = { p : d_min(p, c) ≤ min(D(c), τ) and, for each reference r, some x in c has
+//!            ‖x − p‖ ≤ ‖x − r‖ },  D(c) = min_p' d_max(p', c),
+//!
+//! with d_min / d_max the smallest / largest distance from p to the cell box, τ the threshold
+//! and the references the 8 points nearest the cell's centre. For any x in c, NN(x) ∈ C(c)
+//! because d(x, NN) ≤ d(x, p*) ≤ D(c), d(x, NN) ≥ d_min(NN, c) and NN is at least as close to x
+//! as every reference; a p with d_min > τ can never be a correspondence. The bisector test keeps
+//! the sets to the few points whose Voronoi cells can reach c. Cells farther than τ from all of P are
+//! empty, and a query outside the grid has no correspondence (the margin is ≥ τ).
+//!
+//! Bound: a query is one cell lookup plus at most `max_candidates` distance evaluations (a
+//! config value). A cell whose exact set is larger keeps its `max_candidates` nearest (by d_min)
+//! and is counted in [`IndexReport::truncated_cells`]: the bound always holds, exactness holds
+//! wherever that count is zero (it is on voxel-downsampled backs at the default cell size).
+//! Building is a one-time model cost: one nearest and one radius query on a kd-tree per cell.
+
+use crate::error::{Error, check_range};
+use crate::kdtree::{KdTree, KnnQuery, Neighbours};
+use crate::{Point, Real};
+
+/// Index parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IndexConfig {
+    /// Cell edge (m); about P's voxel size keeps candidate sets small.
+    pub cell_m: Real,
+    /// Correspondence threshold τ (m): no correspondence is farther.
+    pub max_distance_m: Real,
+    /// Per-cell candidate cap: the per-query cost bound.
+    pub max_candidates: usize,
+    /// Cap on the grid's cell count (memory bound: 4 bytes per cell + candidates).
+    pub max_cells: usize,
+}
+
+impl Default for IndexConfig {
+    fn default() -> Self {
+        Self { cell_m: 0.005, max_distance_m: 0.025, max_candidates: 24, max_cells: 4_000_000 }
+    }
+}
+
+impl IndexConfig {
+    /// Checks every value, naming the key.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range("icp.index_cell_m", self.cell_m, 1e-3, 0.1, "1e-3..=0.1 m")?;
+        check_range("icp.max_correspondence_m", self.max_distance_m, 1e-3, 0.2, "1e-3..=0.2 m")?;
+        check_range("icp.index_max_candidates", self.max_candidates as f64, 1.0, 256.0, "1..=256")?;
+        check_range("icp.index_max_cells", self.max_cells as f64, 1.0, 1e8, "1..=100000000")
+    }
+}
+
+/// What building the index found.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct IndexReport {
+    /// Cells in the grid.
+    pub cells: usize,
+    /// Cells with at least one candidate.
+    pub nonempty_cells: usize,
+    /// Candidate entries stored.
+    pub candidates: usize,
+    /// Largest candidate set kept.
+    pub max_per_cell: usize,
+    /// Cells whose exact set exceeded `max_candidates` (nearest kept).
+    pub truncated_cells: usize,
+}
+
+/// A stored candidate: its position (copied, in single precision, so a cell's candidates share
+/// one or two cache lines — the query is bound by memory latency, not arithmetic) and its index.
+/// Single precision decides only which candidate is nearest (6e-8 m resolution at 1 m); the
+/// distance returned is recomputed from P in double precision by the caller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    p: [f32; 3],
+    index: u32,
+}
+
+/// The grid. Built once; queries never allocate.
+#[derive(Debug, Clone)]
+pub struct ModelIndex {
+    origin: Point,
+    inv_cell: Real,
+    dims: [usize; 3],
+    offsets: Vec<u32>,
+    cands: Vec<Candidate>,
+    max_d2: Real,
+    report: IndexReport,
+}
+
+/// Squared distance from `p` to the box [lo, lo + h]³ (0 inside).
+#[inline]
+pub fn box_dist2_min(p: &Point, lo: &Point, h: Real) -> Real {
+    (0..3).map(|k| (lo[k] - p[k]).max(p[k] - (lo[k] + h)).max(0.0).powi(2)).sum()
+}
+
+/// Edge of the cubic tiles (in cells) the grid is stored in.
+const TILE: usize = 4;
+
+/// Storage slot of cell (ix, iy, iz): cells are stored in 4×4×4 tiles, so the cells a sweep of
+/// nearby queries touches share cache lines and pages (a row-major grid puts y-neighbours a
+/// whole z-row apart, and ICP's pass becomes bound by cache misses).
+#[inline]
+fn cell_slot(ix: usize, iy: usize, iz: usize, dims: &[usize; 3]) -> usize {
+    let (ty, tz) = (dims[1] / TILE, dims[2] / TILE);
+    let tile = ((ix / TILE) * ty + iy / TILE) * tz + iz / TILE;
+    tile * TILE * TILE * TILE + ((ix % TILE) * TILE + iy % TILE) * TILE + iz % TILE
+}
+
+/// Inverse of [`cell_slot`].
+fn slot_cell(slot: usize, dims: &[usize; 3]) -> [usize; 3] {
+    let (ty, tz) = (dims[1] / TILE, dims[2] / TILE);
+    let (tile, within) = (slot / (TILE * TILE * TILE), slot % (TILE * TILE * TILE));
+    let (tx_, rest) = (tile / (ty * tz), tile % (ty * tz));
+    let (ty_, tz_) = (rest / tz, rest % tz);
+    let (lx, ly, lz) = (within / (TILE * TILE), (within / TILE) % TILE, within % TILE);
+    [tx_ * TILE + lx, ty_ * TILE + ly, tz_ * TILE + lz]
+}
+
+/// How many of the points nearest a cell's centre serve as references in the bisector test.
+const REFERENCES: usize = 8;
+
+/// True when some point of the box [lo, lo + h]³ is at least as close to `p` as to `r`, i.e.
+/// the half-space ‖x − p‖ ≤ ‖x − r‖ ⇔ 2x·(r − p) ≤ ‖r‖² − ‖p‖² meets the box (its minimum over
+/// the box is at the corner chosen per axis by the sign of r − p). A p failing this for any r
+/// is nearer to r everywhere in the cell and can never be the nearest neighbour there.
+#[inline]
+pub fn closer_somewhere(p: &Point, r: &Point, lo: &Point, h: Real) -> bool {
+    let d = r - p;
+    let mut lhs = 0.0;
+    for k in 0..3 {
+        let x = if d[k] > 0.0 { lo[k] } else { lo[k] + h };
+        lhs += 2.0 * x * d[k];
+    }
+    lhs <= r.coords.norm_squared() - p.coords.norm_squared() + 1e-12
+}
+
+/// Squared distance from `p` to the farthest corner of the box [lo, lo + h]³.
+#[inline]
+pub fn box_dist2_max(p: &Point, lo: &Point, h: Real) -> Real {
+    (0..3).map(|k| (p[k] - lo[k]).abs().max((lo[k] + h - p[k]).abs()).powi(2)).sum()
+}
+
+impl ModelIndex {
+    /// Builds the index over `points` (P). Allocates: this is the construction phase.
+    pub fn build(cfg: &IndexConfig, points: &[Point]) -> Result<Self, Error> {
+        cfg.validate()?;
+        if points.is_empty() {
+            return Err(Error::Empty { what: "model cloud for the ICP index" });
+        }
+        let (lo, hi) = crate::cloud::bounds(points).ok_or(Error::Empty { what: "model cloud" })?;
+        let (h, tau) = (cfg.cell_m, cfg.max_distance_m);
+        let margin = tau + h;
+        let origin = Point::new(lo.x - margin, lo.y - margin, lo.z - margin);
+        // Cell counts rounded up to whole tiles.
+        let dims = [0, 1, 2]
+            .map(|k| ((((hi[k] - lo[k]) + 2.0 * margin) / h).ceil().max(1.0) as usize).div_ceil(TILE) * TILE);
+        let cells = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
+        if cells > cfg.max_cells {
+            return Err(Error::Capacity {
+                what: "ICP index cells (icp.index_max_cells)",
+                got: cells,
+                capacity: cfg.max_cells,
+            });
+        }
+        let mut tree = KdTree::with_capacity(points.len());
+        tree.build(points)?;
+        let mut nb = Neighbours::with_capacity(1024);
+        let mut offsets = Vec::with_capacity(cells + 1);
+        let mut cands = Vec::new();
+        let mut rep = IndexReport { cells, ..Default::default() };
+        let half_diag = 0.5 * h * (3.0 as Real).sqrt();
+        let mut kept: Vec<(Real, Candidate)> = Vec::with_capacity(1024);
+        // Cells in storage order: tile by tile, then within the tile (see `cell_slot`).
+        for slot in 0..cells {
+            let [ix, iy, iz] = slot_cell(slot, &dims);
+            {
+                {
+                    offsets.push(cands.len() as u32);
+                    let cl = Point::new(
+                        origin.x + ix as Real * h,
+                        origin.y + iy as Real * h,
+                        origin.z + iz as Real * h,
+                    );
+                    let centre = Point::new(cl.x + 0.5 * h, cl.y + 0.5 * h, cl.z + 0.5 * h);
+                    let Some(n0) = tree.nearest(&centre, Real::INFINITY, &mut nb) else { continue };
+                    if n0.dist2.sqrt() - half_diag > tau {
+                        continue;
+                    }
+                    let d_max = box_dist2_max(&points[n0.index as usize], &cl, h).sqrt();
+                    let bound = d_max.min(tau);
+                    tree.search(&centre, KnnQuery::radius(bound + half_diag, 1024), &mut nb);
+                    let overflowed = nb.overflowed > 0;
+                    // Tighten D(c) with every point found.
+                    let d_cell = nb
+                        .as_slice()
+                        .iter()
+                        .map(|n| box_dist2_max(&points[n.index as usize], &cl, h))
+                        .fold(d_max * d_max, Real::min);
+                    let limit2 = d_cell.min(tau * tau);
+                    // The points nearest the centre are the references of the bisector test.
+                    let refs = &nb.as_slice()[..nb.len().min(REFERENCES)];
+                    kept.clear();
+                    for n in nb.as_slice() {
+                        let p = points[n.index as usize];
+                        let dmin2 = box_dist2_min(&p, &cl, h);
+                        if dmin2 <= limit2
+                            && refs.iter().all(|r| closer_somewhere(&p, &points[r.index as usize], &cl, h))
+                        {
+                            kept.push((
+                                dmin2,
+                                Candidate { p: [p.x as f32, p.y as f32, p.z as f32], index: n.index },
+                            ));
+                        }
+                    }
+                    if overflowed && kept.len() <= cfg.max_candidates {
+                        rep.truncated_cells += 1; // the radius query itself was cut short
+                    }
+                    if kept.len() > cfg.max_candidates {
+                        rep.truncated_cells += 1;
+                        kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.index.cmp(&b.1.index)));
+                        kept.truncate(cfg.max_candidates);
+                    }
+                    if !kept.is_empty() {
+                        rep.nonempty_cells += 1;
+                        rep.max_per_cell = rep.max_per_cell.max(kept.len());
+                        cands.extend(kept.iter().map(|k| k.1));
+                    }
+                }
+            }
+        }
+        offsets.push(cands.len() as u32);
+        rep.candidates = cands.len();
+        cands.shrink_to_fit();
+        Ok(Self { origin, inv_cell: 1.0 / h, dims, offsets, cands, max_d2: tau * tau, report: rep })
+    }
+
+    /// What the build found.
+    pub fn report(&self) -> &IndexReport {
+        &self.report
+    }
+
+    /// The nearest model point to `x` within the threshold: (index into P, squared distance).
+    /// At most one cell lookup and `max_candidates` distance evaluations.
+    #[inline]
+    pub fn nearest(&self, x: &Point) -> Option<(u32, Real)> {
+        self.nearest_f32(x).map(|(i, d2)| (i, d2 as Real))
+    }
+
+    /// As [`ModelIndex::nearest`], with the squared distance in single precision.
+    #[inline]
+    pub fn nearest_f32(&self, x: &Point) -> Option<(u32, f32)> {
+        let fx = (x.x - self.origin.x) * self.inv_cell;
+        let fy = (x.y - self.origin.y) * self.inv_cell;
+        let fz = (x.z - self.origin.z) * self.inv_cell;
+        // `!(f >= 0)` also rejects NaN.
+        if !(fx >= 0.0 && fy >= 0.0 && fz >= 0.0) {
+            return None;
+        }
+        let (ix, iy, iz) = (fx as usize, fy as usize, fz as usize);
+        if ix >= self.dims[0] || iy >= self.dims[1] || iz >= self.dims[2] {
+            return None;
+        }
+        let c = cell_slot(ix, iy, iz, &self.dims);
+        let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+        let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
+        let mut best = (u32::MAX, self.max_d2 as f32);
+        for cand in &self.cands[a..b] {
+            let (dx, dy, dz) = (cand.p[0] - qx, cand.p[1] - qy, cand.p[2] - qz);
+            let d2 = dx * dx + dy * dy + dz * dz;
+            if d2 < best.1 || (d2 == best.1 && cand.index < best.0) {
+                best = (cand.index, d2);
+            }
+        }
+        (best.0 != u32::MAX).then_some(best)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(s: &mut u64) -> Real {
+        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*s >> 11) as Real) / ((1u64 << 53) as Real)
+    }
+
+    fn brute(p: &[Point], x: &Point, tau: Real) -> Option<(u32, Real)> {
+        let mut best: Option<(u32, Real)> = None;
+        for (i, q) in p.iter().enumerate() {
+            let d2 = (q - x).norm_squared();
+            if d2 <= tau * tau && best.is_none_or(|b| d2 < b.1) {
+                best = Some((i as u32, d2));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn nearest_is_exact_on_a_bumpy_sheet() {
+        let mut s = 9;
+        let p: Vec<Point> = (0..4000)
+            .map(|_| {
+                let (x, y) = (lcg(&mut s) * 0.3, lcg(&mut s) * 0.3);
+                Point::new(x, y, 1.0 + 0.02 * (20.0 * x).sin() * (15.0 * y).cos())
+            })
+            .collect();
+        let idx = ModelIndex::build(&IndexConfig { max_candidates: 256, ..Default::default() }, &p).unwrap();
+        assert_eq!(idx.report().truncated_cells, 0);
+        for _ in 0..5000 {
+            let x =
+                Point::new(lcg(&mut s) * 0.36 - 0.03, lcg(&mut s) * 0.36 - 0.03, 0.96 + lcg(&mut s) * 0.08);
+            let got = idx.nearest(&x);
+            let want = brute(&p, &x, 0.025);
+            assert_eq!(got.map(|g| g.0), want.map(|w| w.0), "at {x:?}");
+        }
+    }
+
+    #[test]
+    fn tiled_slots_are_a_bijection() {
+        let dims = [8, 12, 4];
+        let mut seen = vec![false; 8 * 12 * 4];
+        for ix in 0..8 {
+            for iy in 0..12 {
+                for iz in 0..4 {
+                    let s = cell_slot(ix, iy, iz, &dims);
+                    assert!(!seen[s]);
+                    seen[s] = true;
+                    assert_eq!(slot_cell(s, &dims), [ix, iy, iz]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn far_nan_and_outside_queries_have_no_neighbour() {
+        let p = vec![Point::new(0.0, 0.0, 1.0), Point::new(0.01, 0.0, 1.0)];
+        let idx = ModelIndex::build(&IndexConfig::default(), &p).unwrap();
+        assert!(idx.nearest(&Point::new(0.0, 0.0, 1.03)).is_none());
+        assert!(idx.nearest(&Point::new(Real::NAN, 0.0, 1.0)).is_none());
+        assert!(idx.nearest(&Point::new(5.0, 0.0, 1.0)).is_none());
+        assert_eq!(idx.nearest(&Point::new(0.004, 0.0, 1.0)).map(|n| n.0), Some(0));
+    }
+
+    #[test]
+    fn the_candidate_cap_bounds_every_cell_and_is_reported() {
+        let mut s = 4;
+        let p: Vec<Point> = (0..3000)
+            .map(|_| Point::new(lcg(&mut s) * 0.05, lcg(&mut s) * 0.05, lcg(&mut s) * 0.05))
+            .collect();
+        let idx = ModelIndex::build(&IndexConfig { max_candidates: 4, ..Default::default() }, &p).unwrap();
+        assert!(idx.report().max_per_cell <= 4);
+        assert!(idx.report().truncated_cells > 0);
+    }
+
+    #[test]
+    fn bad_config_and_empty_input_are_errors() {
+        let p = [Point::origin()];
+        assert!(matches!(
+            ModelIndex::build(&IndexConfig { cell_m: 0.0, ..Default::default() }, &p),
+            Err(Error::InvalidConfig { key: "icp.index_cell_m", .. })
+        ));
+        assert!(matches!(ModelIndex::build(&IndexConfig::default(), &[]), Err(Error::Empty { .. })));
+        let huge = [Point::origin(), Point::new(100.0, 100.0, 100.0)];
+        assert!(matches!(ModelIndex::build(&IndexConfig::default(), &huge), Err(Error::Capacity { .. })));
+    }
+}

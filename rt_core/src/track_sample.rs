@@ -1,0 +1,42 @@
+//! The tracker's per-frame result, as the control thread sees it.
+//!
+//! A small `Copy` record so that it crosses the tracker → control SPSC queue by value: the
+//! tracker fills it from its ICP report, the daemon hands the newest one to the interlock and the
+//! trajectory update.
+
+use crate::Real;
+use nalgebra::Isometry3;
+
+/// One tracking result: the pose change T of the back (P → Q) and how far it can be trusted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackSample {
+    /// Frame sequence number from the camera; distinct samples have distinct numbers.
+    pub seq: u64,
+    /// When the frame was captured (monotonic ns): the age and speed checks are measured on it.
+    pub t_capture_ns: u64,
+    /// T: maps the model cloud P (and the base stroke path) onto the current cloud Q.
+    pub transform: Isometry3<Real>,
+    /// Eq. (2) of the paper: N_K / N_Q, correspondences over points in the *current* cloud.
+    pub fitness: Real,
+    /// RMSE of the inlier correspondences (m).
+    pub rmse_m: Real,
+    /// ICP stopped on its convergence criteria, not on the iteration cap.
+    pub converged: bool,
+    /// The tracker found every number it computed finite (it may still be wrong: checked again).
+    pub finite: bool,
+}
+
+impl TrackSample {
+    /// A sample with the identity pose and perfect scores, for tests and simulations.
+    pub fn identity(seq: u64, t_capture_ns: u64) -> Self {
+        Self {
+            seq,
+            t_capture_ns,
+            transform: Isometry3::identity(),
+            fitness: 1.0,
+            rmse_m: 0.0,
+            converged: true,
+            finite: true,
+        }
+    }
+}

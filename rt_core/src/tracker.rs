@@ -1,0 +1,183 @@
+//! The per-frame tracker (paper Section II-D): the current cloud Q extracted the same way as P
+//! (mask → deproject → voxel), capped, then ICP from the previous frame's T.
+//!
+//! Every buffer is sized in [`Tracker::new`]; [`Tracker::step`] allocates nothing. Stage times
+//! come from the caller's clock (rt_core reads none).
+
+use crate::camera::Intrinsics;
+use crate::clock::Clock;
+use crate::cloud::PointCloud;
+use crate::error::{Error, check_range};
+use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
+use crate::icp::{Icp, IcpConfig, IcpReport};
+use crate::thinning::thin_to_cap;
+use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
+use crate::{Point, Real, Vector};
+use nalgebra::Isometry3;
+
+/// Tracker parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerConfig {
+    /// Mask and deprojection (as for P).
+    pub extract: ExtractConfig,
+    /// Voxel size (as for P).
+    pub voxel: VoxelConfig,
+    /// Cap on N_Q; excess is thinned deterministically.
+    pub max_points: usize,
+    /// ICP.
+    pub icp: IcpConfig,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        let icp = IcpConfig::default();
+        Self {
+            extract: ExtractConfig::default(),
+            voxel: VoxelConfig { voxel_size: 0.005 },
+            max_points: icp.max_points,
+            icp,
+        }
+    }
+}
+
+impl TrackerConfig {
+    /// Checks every value, naming the key.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.voxel.validate()?;
+        check_range("tracker.max_points", self.max_points as f64, 10.0, 1e6, "10..=1000000")?;
+        self.icp.validate()
+    }
+}
+
+/// Health of one frame, stage by stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackReport {
+    /// Extraction (None for a cloud given directly).
+    pub extract: Option<ExtractReport>,
+    /// Voxel stage.
+    pub voxel: VoxelReport,
+    /// Points thinned away by the cap.
+    pub thinned: usize,
+    /// The alignment and its health.
+    pub icp: IcpReport,
+    /// Extraction time (ns).
+    pub time_extract_ns: u64,
+    /// Voxel + thinning time (ns).
+    pub time_voxel_ns: u64,
+    /// ICP time (ns).
+    pub time_icp_ns: u64,
+}
+
+/// Extraction + ICP with warm start.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    cfg: TrackerConfig,
+    extractor: Option<Extractor>,
+    voxel: VoxelGrid,
+    raw: PointCloud,
+    down: PointCloud,
+    q: PointCloud,
+    icp: Icp,
+    last: Isometry3<Real>,
+}
+
+impl Tracker {
+    /// Sizes every buffer; builds the ICP index over the model P (`points`, `normals`).
+    /// `intrinsics` is None when only clouds will be given ([`Tracker::step_cloud`]).
+    pub fn new(
+        cfg: &TrackerConfig,
+        intrinsics: Option<&Intrinsics>,
+        points: &[Point],
+        normals: &[Vector],
+    ) -> Result<Self, Error> {
+        cfg.validate()?;
+        let extractor = intrinsics.map(|i| Extractor::new(i, &cfg.extract)).transpose()?;
+        let raw_cap = intrinsics.map_or(cfg.max_points * 8, |i| (i.width * i.height) as usize);
+        let icp_cfg = IcpConfig { max_points: cfg.max_points, ..cfg.icp };
+        Ok(Self {
+            cfg: *cfg,
+            extractor,
+            voxel: VoxelGrid::new(&cfg.voxel, raw_cap)?,
+            raw: PointCloud::with_capacity(raw_cap),
+            down: PointCloud::with_capacity(raw_cap),
+            q: PointCloud::with_capacity(cfg.max_points),
+            icp: Icp::new(&icp_cfg, points, normals)?,
+            last: Isometry3::identity(),
+        })
+    }
+
+    /// The ICP (for its index report and config).
+    pub fn icp(&self) -> &Icp {
+        &self.icp
+    }
+
+    /// The current cloud Q of the last frame.
+    pub fn current_cloud(&self) -> &[Point] {
+        self.q.points()
+    }
+
+    /// Sets the warm start (e.g. identity when a new stroke begins).
+    pub fn reset(&mut self, t: Isometry3<Real>) {
+        self.last = t;
+    }
+
+    /// Tracks one depth frame.
+    pub fn step(&mut self, frame: &DepthFrame, clock: &dyn Clock) -> Result<TrackReport, Error> {
+        let c0 = clock.now_ns();
+        let ex = self
+            .extractor
+            .as_mut()
+            .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
+        let extract = ex.step(frame, &mut self.raw)?;
+        let c1 = clock.now_ns();
+        let mut rep = self.track_raw(clock)?;
+        rep.extract = Some(extract);
+        rep.time_extract_ns = c1.saturating_sub(c0);
+        Ok(rep)
+    }
+
+    /// Tracks one already-deprojected cloud (e.g. from a file): voxel, cap, ICP.
+    pub fn step_cloud(&mut self, cloud: &[Point], clock: &dyn Clock) -> Result<TrackReport, Error> {
+        if cloud.len() > self.raw.capacity() {
+            return Err(Error::Capacity {
+                what: "tracker input cloud",
+                got: cloud.len(),
+                capacity: self.raw.capacity(),
+            });
+        }
+        self.raw.clear();
+        for p in cloud {
+            let _ = self.raw.push(*p);
+        }
+        self.track_raw(clock)
+    }
+
+    fn track_raw(&mut self, clock: &dyn Clock) -> Result<TrackReport, Error> {
+        let c1 = clock.now_ns();
+        let voxel = match self.voxel.step(self.raw.points(), &mut self.down) {
+            Ok(v) => v,
+            // No finite point at all: an empty Q, which ICP reports as fitness 0.
+            Err(Error::Empty { .. }) => {
+                self.down.clear();
+                VoxelReport { points_in: self.raw.len(), non_finite: self.raw.len(), ..Default::default() }
+            }
+            Err(e) => return Err(e),
+        };
+        let thinned = thin_to_cap(self.down.points(), self.cfg.max_points, &mut self.q);
+        let c2 = clock.now_ns();
+        let icp = self.icp.step(self.q.points(), &self.last, clock)?;
+        let c3 = clock.now_ns();
+        if icp.iterations > 0 {
+            self.last = icp.transform;
+        }
+        Ok(TrackReport {
+            extract: None,
+            voxel,
+            thinned,
+            icp,
+            time_extract_ns: 0,
+            time_voxel_ns: c2.saturating_sub(c1),
+            time_icp_ns: c3.saturating_sub(c2),
+        })
+    }
+}
