@@ -8,10 +8,15 @@ use rt_core::Real;
 use rt_core::bpa::BpaConfig;
 use rt_core::extract::{ExtractConfig, LabelSet, Roi};
 use rt_core::hand_pose::ContactConfig;
+use rt_core::icp::{IcpConfig, Kernel, Objective};
+use rt_core::interlock::InterlockConfig;
 use rt_core::model::ModelConfig;
+use rt_core::nn_index::IndexConfig;
 use rt_core::normals::{NeighbourSearch, NormalConfig};
 use rt_core::path::PathConfig;
+use rt_core::progress::StrokeConfig;
 use rt_core::stroke_ends::StrokeEnds;
+use rt_core::tracker::TrackerConfig;
 use rt_core::voxel::VoxelConfig;
 use serde::Deserialize;
 use std::path::Path;
@@ -64,6 +69,120 @@ pub struct FileConfig {
     pub mask: MaskSection,
     /// `[model]`: the one-time model pipeline.
     pub model: ModelSection,
+    /// `[tracker]`: the per-frame ICP.
+    pub tracker: TrackerSection,
+    /// `[interlock]`: the safety gate.
+    pub interlock: InterlockConfigSection,
+    /// `[stroke]`: the motion along the path.
+    pub stroke: StrokeMotionSection,
+}
+
+/// `[tracker]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerSection {
+    /// Cap on the points of Q (thinned deterministically beyond).
+    pub max_points: usize,
+    /// "point_to_point" (the paper's Eq. 1) or "point_to_plane".
+    pub objective: String,
+    /// "none", "huber" or "geman_mcclure".
+    pub kernel: String,
+    /// Kernel scale (m).
+    pub kernel_scale_m: Real,
+    /// Correspondence threshold τ (m).
+    pub max_correspondence_m: Real,
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Convergence: change of fitness.
+    pub relative_fitness: Real,
+    /// Convergence: change of inlier RMSE (m).
+    pub relative_rmse: Real,
+    /// Convergence: rotation of one update (rad).
+    pub delta_rotation_rad: Real,
+    /// Convergence: translation of one update (m).
+    pub delta_translation_m: Real,
+    /// Fewer correspondences: no update.
+    pub min_correspondences: usize,
+    /// Cell of the model index (m).
+    pub index_cell_m: Real,
+    /// Per-query candidate cap of the model index.
+    pub index_max_candidates: usize,
+}
+
+impl Default for TrackerSection {
+    fn default() -> Self {
+        let t = TrackerConfig::default();
+        Self {
+            max_points: t.max_points,
+            objective: "point_to_point".into(),
+            kernel: "none".into(),
+            kernel_scale_m: 0.01,
+            max_correspondence_m: t.icp.index.max_distance_m,
+            max_iterations: t.icp.max_iterations,
+            relative_fitness: t.icp.relative_fitness,
+            relative_rmse: t.icp.relative_rmse,
+            delta_rotation_rad: t.icp.delta_rotation_rad,
+            delta_translation_m: t.icp.delta_translation_m,
+            min_correspondences: t.icp.min_correspondences,
+            index_cell_m: t.icp.index.cell_m,
+            index_max_candidates: t.icp.index.max_candidates,
+        }
+    }
+}
+
+/// `[interlock]` (field for field rt_core's `InterlockConfig`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct InterlockConfigSection {
+    /// Stop below this fitness (N_K / N_Q).
+    pub fitness_min: f64,
+    /// Stop above this inlier RMSE (m).
+    pub rmse_max_m: f64,
+    /// Stop when the newest sample is older (s).
+    pub stale_max_s: f64,
+    /// Stop when the back moves faster (m/s).
+    pub max_speed_m_s: f64,
+    /// Stop when the back turns faster (deg/s).
+    pub max_angular_speed_deg_s: f64,
+    /// Stop above this contact force (N).
+    pub contact_force_max_n: f64,
+    /// Deadline misses allowed per window.
+    pub deadline_overrun_budget: u32,
+    /// Window of the budget (cycles).
+    pub deadline_window: u32,
+    /// Healthy cycles required before a re-arm.
+    pub rearm_healthy_cycles: u64,
+}
+
+impl Default for InterlockConfigSection {
+    fn default() -> Self {
+        let d = InterlockConfig::default();
+        Self {
+            fitness_min: d.fitness_min,
+            rmse_max_m: d.rmse_max_m,
+            stale_max_s: d.stale_max_s,
+            max_speed_m_s: d.max_speed_m_s,
+            max_angular_speed_deg_s: d.max_angular_speed_deg_s,
+            contact_force_max_n: d.contact_force_max_n,
+            deadline_overrun_budget: d.deadline_overrun_budget,
+            deadline_window: d.deadline_window,
+            rearm_healthy_cycles: d.rearm_healthy_cycles,
+        }
+    }
+}
+
+/// `[stroke]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct StrokeMotionSection {
+    /// Speed of the ball along the path (m/s), 0.01..=0.10.
+    pub speed_m_s: Real,
+}
+
+impl Default for StrokeMotionSection {
+    fn default() -> Self {
+        Self { speed_m_s: StrokeConfig::default().speed_m_s }
+    }
 }
 
 /// `[mask]`.
@@ -251,6 +370,12 @@ pub struct Config {
     pub extract: ExtractConfig,
     /// The model pipeline.
     pub model: ModelConfig,
+    /// The per-frame tracker (its extraction mirrors `extract`, its voxel size the model's).
+    pub tracker: TrackerConfig,
+    /// The safety gate.
+    pub interlock: InterlockConfig,
+    /// Motion along the path.
+    pub stroke: StrokeConfig,
 }
 
 impl Config {
@@ -364,7 +489,54 @@ impl FileConfig {
             coeffs: [0.0; 5],
         };
         extract.validate(&probe)?;
-        Ok(Config { extract, model })
+        let t = &self.tracker;
+        let bad = |key, allowed| rt_core::Error::InvalidConfig { key, value: f64::NAN, allowed };
+        let objective = match t.objective.as_str() {
+            "point_to_point" => Objective::PointToPoint,
+            "point_to_plane" => Objective::PointToPlane,
+            _ => return Err(bad("tracker.objective", "\"point_to_point\" or \"point_to_plane\"")),
+        };
+        let kernel = match t.kernel.as_str() {
+            "none" => Kernel::None,
+            "huber" => Kernel::Huber { k: t.kernel_scale_m },
+            "geman_mcclure" => Kernel::GemanMcClure { sigma: t.kernel_scale_m },
+            _ => return Err(bad("tracker.kernel", "\"none\", \"huber\" or \"geman_mcclure\"")),
+        };
+        let icp = IcpConfig {
+            index: IndexConfig {
+                cell_m: t.index_cell_m,
+                max_distance_m: t.max_correspondence_m,
+                max_candidates: t.index_max_candidates,
+                ..IndexConfig::default()
+            },
+            objective,
+            kernel,
+            max_iterations: t.max_iterations,
+            relative_fitness: t.relative_fitness,
+            relative_rmse: t.relative_rmse,
+            delta_rotation_rad: t.delta_rotation_rad,
+            delta_translation_m: t.delta_translation_m,
+            min_correspondences: t.min_correspondences,
+            max_points: t.max_points,
+        };
+        let tracker = TrackerConfig { extract, voxel: model.voxel, max_points: t.max_points, icp };
+        tracker.validate()?;
+        let i = &self.interlock;
+        let interlock = InterlockConfig {
+            fitness_min: i.fitness_min,
+            rmse_max_m: i.rmse_max_m,
+            stale_max_s: i.stale_max_s,
+            max_speed_m_s: i.max_speed_m_s,
+            max_angular_speed_deg_s: i.max_angular_speed_deg_s,
+            contact_force_max_n: i.contact_force_max_n,
+            deadline_overrun_budget: i.deadline_overrun_budget,
+            deadline_window: i.deadline_window,
+            rearm_healthy_cycles: i.rearm_healthy_cycles,
+        };
+        interlock.validate()?;
+        let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s };
+        stroke.validate()?;
+        Ok(Config { extract, model, tracker, interlock, stroke })
     }
 }
 
@@ -399,6 +571,14 @@ mod tests {
         assert!(e.to_string().contains("mask.labels"), "{e}");
         let e = Config::from_toml("[model.stroke]\nstart = [0.0, 0.0, 1.0]\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("model.stroke.goal"), "{e}");
+        let e = Config::from_toml("[tracker]\nobjective = \"plane\"\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("tracker.objective"), "{e}");
+        let e = Config::from_toml("[interlock]\nfitness_min = 1.5\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("interlock.fitness_min"), "{e}");
+        let e = Config::from_toml("[stroke]\nspeed_m_s = 0.5\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("stroke.speed_m_s"), "{e}");
+        let e = Config::from_toml("[tracker]\nmax_correspondence_m = 0.0\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("icp.max_correspondence_m"), "{e}");
         let e = Config::from_toml("[model.contact]\npress_depth_m = 0.06\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("model.contact.press_depth_m"), "{e}");
     }
