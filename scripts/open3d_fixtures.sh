@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Developer-run: regenerate the committed Open3D reference fixtures in
-# tests/fixtures/open3d/ (CI never runs this and never needs Open3D).
+# tests/fixtures/open3d/ (CI never runs this and never needs Open3D): the model
+# stages (open3d_fixtures.py: voxel, normals, BPA, summary.json) and the
+# tracker's ICP (open3d_icp_fixture.py: icp.json).
 #
 #   scripts/open3d_fixtures.sh
 #
@@ -26,3 +28,4 @@ if [[ ! -f "$BENCH/.stamp" || ! -f "$BENCH/P.ply" ]]; then
     "$SCRIPT_DIR/test-setup.sh"
 fi
 "$O3D_PY" "$SCRIPT_DIR/open3d_fixtures.py" --data "$BENCH" --out "$OUT"
+"$O3D_PY" "$SCRIPT_DIR/open3d_icp_fixture.py" --data "$BENCH" --out "$OUT"

@@ -39,6 +39,13 @@ fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(Real::NAN, Real::max)
 }
 
+/// The bench generator's waist motion: R = Ry(yaw) · Rx(pitch) about the pivot (degrees).
+fn waist_motion(pitch_deg: Real, yaw_deg: Real, pivot: &Vector3<Real>) -> Isometry3<Real> {
+    let r = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw_deg.to_radians())
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch_deg.to_radians());
+    Isometry3::from_parts(Translation3::from(pivot - r * pivot), r)
+}
+
 fn gt_transform(frame: &serde_json::Value) -> Isometry3<Real> {
     let rows: Vec<f64> = frame["T_gt"]
         .as_array()
@@ -113,22 +120,45 @@ fn main() {
     );
     let mut rows = Vec::new();
     let frames = meta["frames"].as_array().unwrap();
-    for seq in ["slow", "fast", "fast_t10", "occluded"] {
+    let motion = &meta["motion"];
+    let fps = motion["fps"].as_f64().unwrap();
+    let pivot = {
+        let v: Vec<f64> = motion["pivot"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        Vector3::new(v[0], v[1], v[2])
+    };
+    let rates: Vec<f64> =
+        motion["fast_deg_s"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let mut fast_estimates: Vec<Isometry3<Real>> = Vec::new();
+    for seq in ["slow", "fast", "fast_t10", "occluded", "occluded_hole"] {
         let mut row = Row { case: seq.into(), times_ms: vec![], rot_err_deg: vec![], detail: String::new() };
-        let mut init = Isometry3::identity();
-        let mut iters = Vec::new();
-        for f in frames.iter().filter(|f| f["sequence"] == seq) {
-            let pts = strokerd::input::read_ply_points(dir.join(f["file"].as_str().unwrap())).unwrap();
-            if seq == "occluded" {
-                // Warm start as the tracker would have it: from the previous fast frame's truth.
-                let prev = frames.iter().find(|g| g["file"] == f["prev_file"]).map(gt_transform);
-                init = prev.unwrap_or(init);
+        let seq_frames: Vec<&serde_json::Value> = frames.iter().filter(|f| f["sequence"] == seq).collect();
+        // Starts as bench_open3d.py's tracker mode: slow/fast from identity (the back is at P);
+        // fast_t10 on track at t0 − 1/fps; the occluded frames from the estimate of the frame
+        // before them in the fast sequence.
+        let mut init = match seq {
+            "fast_t10" => {
+                let tp = seq_frames[0]["t_s"].as_f64().unwrap() - 1.0 / fps;
+                waist_motion(rates[0] * tp, rates[1] * tp, &pivot)
             }
+            "occluded" | "occluded_hole" => {
+                let k = seq_frames[0]["index"].as_u64().unwrap() as usize;
+                fast_estimates.get(k.wrapping_sub(2)).copied().unwrap_or(Isometry3::identity())
+            }
+            _ => Isometry3::identity(),
+        };
+        let mut iters = Vec::new();
+        for f in seq_frames {
+            let pts = strokerd::input::read_ply_points(dir.join(f["file"].as_str().unwrap())).unwrap();
             let r = time_frame(&mut icp, &pts, &init, reps, &mut row.times_ms);
             let err = (gt_transform(f).inverse() * r.transform).rotation.angle().to_degrees();
             row.rot_err_deg.push(err);
             iters.push(r.iterations);
-            init = r.transform;
+            if seq == "fast" {
+                fast_estimates.push(r.transform);
+            }
+            if !seq.starts_with("occluded") {
+                init = r.transform;
+            }
         }
         row.detail =
             format!("iterations median {}", median(&iters.iter().map(|&i| i as f64).collect::<Vec<_>>()));
