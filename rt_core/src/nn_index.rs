@@ -251,6 +251,43 @@ impl ModelIndex {
         self.nearest_f32(x).map(|(i, d2)| (i, d2 as Real))
     }
 
+    /// As [`ModelIndex::nearest`], also returning the stored (single precision) position of
+    /// the model point, so a caller needs no second memory access into P.
+    #[inline]
+    pub fn nearest_with_point(&self, x: &Point) -> Option<(u32, Point)> {
+        let c = self.cell_of(x)?;
+        let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+        let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
+        let mut best: Option<&Candidate> = None;
+        let mut best_d2 = self.max_d2 as f32;
+        for cand in &self.cands[a..b] {
+            let (dx, dy, dz) = (cand.p[0] - qx, cand.p[1] - qy, cand.p[2] - qz);
+            let d2 = dx * dx + dy * dy + dz * dz;
+            if d2 < best_d2 || (d2 == best_d2 && best.is_some_and(|b| cand.index < b.index)) {
+                best = Some(cand);
+                best_d2 = d2;
+            }
+        }
+        best.map(|c| (c.index, Point::new(c.p[0] as Real, c.p[1] as Real, c.p[2] as Real)))
+    }
+
+    /// The storage slot of the cell holding `x`, or None outside the grid (or NaN).
+    #[inline]
+    fn cell_of(&self, x: &Point) -> Option<usize> {
+        let fx = (x.x - self.origin.x) * self.inv_cell;
+        let fy = (x.y - self.origin.y) * self.inv_cell;
+        let fz = (x.z - self.origin.z) * self.inv_cell;
+        // `!(f >= 0)` also rejects NaN.
+        if !(fx >= 0.0 && fy >= 0.0 && fz >= 0.0) {
+            return None;
+        }
+        let (ix, iy, iz) = (fx as usize, fy as usize, fz as usize);
+        if ix >= self.dims[0] || iy >= self.dims[1] || iz >= self.dims[2] {
+            return None;
+        }
+        Some(cell_slot(ix, iy, iz, &self.dims))
+    }
+
     /// As [`ModelIndex::nearest`], with the squared distance in single precision.
     #[inline]
     pub fn nearest_f32(&self, x: &Point) -> Option<(u32, f32)> {

@@ -272,12 +272,13 @@ impl Icp {
             }
             pass.finite += 1;
             let x = Point::from(ri * qi.coords + ti);
-            let Some((j, _)) = self.index.nearest_f32(&x) else {
+            // The index hands back the model point's stored position (single precision, 6e-8 m
+            // at 1 m): no second access into P on the hot loop.
+            let Some((j, p)) = self.index.nearest_with_point(&x) else {
                 self.corr.push(u32::MAX);
                 continue;
             };
-            let p = &self.p[j as usize];
-            // The exact distance, in double precision, decides the threshold and the RMSE.
+            let p = &p;
             let d2 = (p - x).norm_squared();
             if d2 > tau2 {
                 self.corr.push(u32::MAX);
