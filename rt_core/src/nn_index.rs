@@ -354,6 +354,11 @@ mod tests {
             let got = idx.nearest(&x);
             let want = brute(&p, &x, 0.025);
             assert_eq!(got.map(|g| g.0), want.map(|w| w.0), "at {x:?}");
+            let with_point = idx.nearest_with_point(&x);
+            assert_eq!(with_point.map(|g| g.0), want.map(|w| w.0));
+            if let Some((i, q)) = with_point {
+                assert!((q - p[i as usize]).norm() < 1e-6, "stored position of {i}");
+            }
         }
     }
 
