@@ -124,9 +124,8 @@ impl GridIndex {
         for c in 1..self.start.len() {
             self.start[c] += self.start[c - 1];
         }
-        self.pts.clear();
+        // Every slot is written once below: only the length matters (no clearing).
         self.pts.resize(points.len(), Point::origin());
-        self.idx.clear();
         self.idx.resize(points.len(), 0);
         for (i, p) in points.iter().enumerate() {
             let slot = &mut self.start[self.column_of[i] as usize];
@@ -168,16 +167,30 @@ impl GridIndex {
             let (x0, x1) = (fl(t[0] - sx, nx), fl(t[0] + sx, nx));
             if x0 <= x1 && t[0] + sx >= 0.0 {
                 let row = y as usize * self.nx;
-                for j in self.start[row + x0 as usize] as usize..self.start[row + x1 as usize + 1] as usize {
-                    if n == out.scratch.len() {
-                        // Keep the k nearest so far (the selection leaves them first in the
-                        // scratch); the k-th becomes the threshold.
-                        u = out.take_nearest(n).unwrap_or(u);
-                        n = out.len();
+                let (j0, j1) =
+                    (self.start[row + x0 as usize] as usize, self.start[row + x1 as usize + 1] as usize);
+                if n + (j1 - j0) <= out.scratch.len() {
+                    // The whole run fits: no compaction check per point.
+                    let dst = &mut out.scratch[n..n + (j1 - j0)];
+                    let mut m = 0;
+                    for (p, &i) in self.pts[j0..j1].iter().zip(&self.idx[j0..j1]) {
+                        let d2 = (p - q).norm_squared();
+                        dst[m] = Neighbour { dist2: d2, index: i };
+                        m += (d2 <= u) as usize;
                     }
-                    let d2 = (self.pts[j] - q).norm_squared();
-                    out.scratch[n] = Neighbour { dist2: d2, index: self.idx[j] };
-                    n += (d2 <= u) as usize;
+                    n += m;
+                } else {
+                    for j in j0..j1 {
+                        if n == out.scratch.len() {
+                            // Keep the k nearest so far (the selection leaves them first in the
+                            // scratch); the k-th becomes the threshold.
+                            u = out.take_nearest(n).unwrap_or(u);
+                            n = out.len();
+                        }
+                        let d2 = (self.pts[j] - q).norm_squared();
+                        out.scratch[n] = Neighbour { dist2: d2, index: self.idx[j] };
+                        n += (d2 <= u) as usize;
+                    }
                 }
             }
             y += 1.0;

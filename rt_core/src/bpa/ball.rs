@@ -61,8 +61,47 @@ pub(super) fn face_normal(a: &Point, b: &Point, c: &Point) -> Vector {
 
 /// Paper Sec. 4.2 "compatible" triangle: after orienting the face normal toward `n0`, all three
 /// vertex normals lie on its positive side (within [`NORMAL_EPS`]).
+///
+/// Without the normalisation when it cannot matter: for the unnormalised face normal g, a dot
+/// product `d = g·n` with `|d| > |g|₁ (1e-12 |n|₁ + 1e-15)` has (with rounding of every step
+/// bounded by a few ulp of `|g|₁ |n|₁`) the sign of the normalised one, whose magnitude then exceeds
+/// 1e-15 > [`NORMAL_EPS`]; so if all three are that far from zero the signs decide. Otherwise (and
+/// for tiny, huge or non-finite input) the test is computed exactly as stated.
 #[inline]
 pub(super) fn is_compatible(p: [&Point; 3], n: [&Vector; 3]) -> bool {
+    let g = (p[1] - p[0]).cross(&(p[2] - p[0]));
+    if let (Some(s0), Some(s1), Some(s2)) = (clear_sign(&g, n[0]), clear_sign(&g, n[1]), clear_sign(&g, n[2]))
+    {
+        // Oriented toward n0, the face normal has a positive dot with n0, and with n1 and n2 iff
+        // their signs agree with n0's.
+        return s1 == s0 && s2 == s0;
+    }
+    is_compatible_exact(p, n)
+}
+
+/// `Some(g · n > 0)` when that sign is also the sign of `face_normal · n` and that dot product is
+/// not within [`NORMAL_EPS`] of zero (see [`is_compatible`]); `None` when it might be.
+#[inline]
+fn clear_sign(g: &Vector, n: &Vector) -> Option<bool> {
+    let g1 = g.x.abs() + g.y.abs() + g.z.abs();
+    let d = g.dot(n);
+    let bound = g1 * (1e-12 * (n.x.abs() + n.y.abs() + n.z.abs()) + 1e-15);
+    (g1 > 1e-100 && d.abs() > bound).then_some(d > 0.0)
+}
+
+/// `face_normal(a, b, c) · n > −NORMAL_EPS`, without the normalisation when it cannot matter (as in
+/// [`is_compatible`]).
+#[inline]
+pub(super) fn faces_along(a: &Point, b: &Point, c: &Point, n: &Vector) -> bool {
+    match clear_sign(&(b - a).cross(&(c - a)), n) {
+        Some(positive) => positive,
+        None => face_normal(a, b, c).dot(n) > -NORMAL_EPS,
+    }
+}
+
+/// [`is_compatible`] by its definition.
+#[inline]
+fn is_compatible_exact(p: [&Point; 3], n: [&Vector; 3]) -> bool {
     let mut f = face_normal(p[0], p[1], p[2]);
     if f.dot(n[0]) < -NORMAL_EPS {
         f = -f;
@@ -132,6 +171,45 @@ mod tests {
         let l = Point::new(0.008, 0.0, 1.0);
         assert!(ball_center([&p[0], &p[1], &l], [&n, &n, &n], 0.01).is_none());
         assert!(ball_center([&p[0], &p[0], &p[1]], [&n, &n, &n], 0.01).is_none());
+    }
+
+    #[test]
+    fn sign_shortcuts_agree_with_the_normalised_tests() {
+        let mut s = 7u64;
+        let mut r = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        let mut fast = 0;
+        for i in 0..200_000 {
+            // Triangles of a few mm, some nearly degenerate, with unit, tiny and (nearly) in-plane
+            // normals, so both the shortcut and the fallback are exercised.
+            let scale = [1e-2, 1e-3, 1e-9, 1e-40][i % 4];
+            let a = Point::new(r(), r(), 1.0 + r());
+            let b = a + Vector::new(r(), r(), r()) * scale;
+            let c = if i % 7 == 0 { a + (b - a) * 2.0 } else { a + Vector::new(r(), r(), r()) * scale };
+            let f = (b - a).cross(&(c - a));
+            let mut n = [(); 3].map(|_| Vector::new(r(), r(), r()));
+            if i % 5 == 0 {
+                // Orthogonal to the face up to rounding.
+                n[1] = n[1] - f * (f.dot(&n[1]) / f.norm_squared().max(Real::MIN_POSITIVE));
+            }
+            if i % 11 == 0 {
+                n[2] *= 1e-14;
+            }
+            for v in &mut n[..] {
+                if i % 3 == 0 {
+                    *v = v.normalize();
+                }
+            }
+            let (p, nn) = ([&a, &b, &c], [&n[0], &n[1], &n[2]]);
+            assert_eq!(is_compatible(p, nn), is_compatible_exact(p, nn), "{p:?} {nn:?}");
+            for v in &n {
+                assert_eq!(faces_along(&a, &b, &c, v), face_normal(&a, &b, &c).dot(v) > -NORMAL_EPS);
+            }
+            fast += clear_sign(&f, &n[0]).is_some() as usize;
+        }
+        assert!(fast > 100_000, "{fast}");
     }
 
     #[test]

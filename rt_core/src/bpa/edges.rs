@@ -3,7 +3,10 @@
 //! The paper (Sec. 4.1) keeps, per edge, its two end vertices, the opposite vertex and the ball
 //! centre of the triangle it borders, and marks it *active* (front), *boundary* or inner. Here an
 //! edge stores its (oriented) ends and its one or two triangles; the lookup is an open-addressing
-//! hash table (linear probing, load ≤ ½) sized once, with no deletion (edges are never removed).
+//! hash table (linear probing, load ≤ ½) allocated once for the full capacity, with no deletion
+//! (edges are never removed). A run uses only a power-of-two prefix of it, as large as its edges
+//! need (doubled and re-indexed as they grow, O(1) amortised per edge): a small mesh keeps its
+//! lookups in cache, and clearing costs O(edges of the last run), not O(capacity).
 
 /// "No triangle / no edge" marker.
 pub(super) const NONE: u32 = u32::MAX;
@@ -31,12 +34,21 @@ pub(super) struct Edge {
 }
 
 /// Edges plus the hash index over their unordered end pairs.
+///
+/// The index uses a power-of-two prefix of its slots (`mask + 1` of them), doubled and rebuilt
+/// from the edge list whenever the edges would fill more than half of it: a small mesh touches a
+/// small, cache-resident table, and [`EdgeTable::clear`] only resets the slots its edges used.
 #[derive(Debug, Clone)]
 pub(super) struct EdgeTable {
     pub edges: Vec<Edge>,
     slots: Vec<u32>,
+    /// Slots in use minus one; `slots[..=mask]` is the index, the rest is all `NONE`.
+    mask: usize,
     cap: usize,
 }
+
+/// Slots of the index prefix after a clear (it grows from there).
+const MIN_SLOTS: usize = 1 << 12;
 
 #[inline]
 fn hash(a: u32, b: u32) -> usize {
@@ -50,13 +62,26 @@ impl EdgeTable {
     /// Room for `cap` edges; the index has the next power of two ≥ 2·cap slots.
     pub fn with_capacity(cap: usize) -> Self {
         let n_slots = (2 * cap.max(1)).next_power_of_two();
-        Self { edges: Vec::with_capacity(cap), slots: vec![NONE; n_slots], cap }
+        Self {
+            edges: Vec::with_capacity(cap),
+            slots: vec![NONE; n_slots],
+            mask: n_slots.min(MIN_SLOTS) - 1,
+            cap,
+        }
     }
 
-    /// Forgets every edge (O(slots), no allocation).
+    /// Forgets every edge (O(edges): only the slots in use are reset; no allocation).
     pub fn clear(&mut self) {
+        let mask = self.mask;
+        for (id, e) in self.edges.iter().enumerate() {
+            let mut i = hash(e.src, e.tgt) & mask;
+            while self.slots[i] != id as u32 {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = NONE;
+        }
         self.edges.clear();
-        self.slots.fill(NONE);
+        self.mask = self.slots.len().min(MIN_SLOTS) - 1;
     }
 
     /// Edges that can still be added.
@@ -68,7 +93,7 @@ impl EdgeTable {
     /// Open3D's `GetLinkingEdge`: the edge joining `a` and `b`, in either direction.
     #[inline]
     pub fn find(&self, a: u32, b: u32) -> Option<u32> {
-        let mask = self.slots.len() - 1;
+        let mask = self.mask;
         let mut i = hash(a, b) & mask;
         loop {
             let id = self.slots[i];
@@ -90,14 +115,30 @@ impl EdgeTable {
         }
         let id = self.edges.len() as u32;
         self.edges.push(Edge { src: a, tgt: b, tri0: NONE, tri1: NONE, kind: EdgeKind::Front });
-        let mask = self.slots.len() - 1;
-        let mut i = hash(a, b) & mask;
+        if 2 * self.edges.len() > self.mask + 1 {
+            // Double the prefix (≤ all slots, as 2·cap ≤ their count) and re-index every edge.
+            self.slots[..=self.mask].fill(NONE);
+            self.mask = 2 * self.mask + 1;
+            for id in 0..self.edges.len() {
+                let e = &self.edges[id];
+                self.place(hash(e.src, e.tgt), id as u32);
+            }
+        } else {
+            self.place(hash(a, b), id);
+        }
+        Some(id)
+    }
+
+    /// Puts `id` in the first free slot from `h` on.
+    #[inline]
+    fn place(&mut self, h: usize, id: u32) {
+        let mask = self.mask;
+        let mut i = h & mask;
         // Load ≤ ½ guarantees a free slot.
         while self.slots[i] != NONE {
             i = (i + 1) & mask;
         }
         self.slots[i] = id;
-        Some(id)
     }
 
     /// The edge `id` (ids come from [`EdgeTable::find`] / [`EdgeTable::insert`]).

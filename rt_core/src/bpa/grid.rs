@@ -1,8 +1,8 @@
 //! Fixed-capacity spatial hash grid for the radius queries of the pivot and the seed search.
 //!
 //! Rebuilt for each ball radius ρ with cell edge 2ρ, so a query of radius ≤ 2ρ (every query the
-//! mesher makes) scans at most 3 × 3 × 3 cells. Cells are hashed into `2^k ≥ 2·max_points`
-//! buckets by a counting sort (no allocation after construction); each slot keeps its point's cell
+//! mesher makes) scans at most 3 × 3 × 3 cells. Cells are hashed into `2^k ≥ 2·n` buckets (n the
+//! points indexed, within the `2·max_points` allocated) by a counting sort (no allocation after construction); each slot keeps its point's cell
 //! key, so cells colliding in one bucket are told apart and no point is reported twice. Results
 //! are unsorted (callers that need Open3D's nearest-first order sort them).
 //!
@@ -24,7 +24,7 @@ const AXIS_MASK: i64 = (1 << AXIS_BITS) - 1;
 
 #[derive(Debug, Clone)]
 pub(super) struct Grid {
-    /// Bucket b holds slots `start[b] .. start[b + 1]`.
+    /// Bucket b holds slots `start[b] .. start[b + 1]`, for the `2^(64 − shift)` buckets in use.
     start: Vec<u32>,
     cursor: Vec<u32>,
     slot_key: Vec<u64>,
@@ -82,7 +82,9 @@ impl Grid {
         let pts = &pts[..n];
         self.origin = crate::cloud::bounds(pts).map_or(Point::origin(), |b| b.0);
         self.inv_cell = 1.0 / cell;
-        self.start.fill(0);
+        let buckets = (2 * n).max(16).next_power_of_two().min(self.cursor.len());
+        self.shift = 64 - buckets.trailing_zeros();
+        self.start[..=buckets].fill(0);
         self.key_of.clear();
         for p in pts {
             let k = key(self.cell(p));
@@ -90,16 +92,13 @@ impl Grid {
             let b = self.bucket(k);
             self.start[b + 1] += 1;
         }
-        for b in 1..self.start.len() {
+        for b in 1..=buckets {
             self.start[b] += self.start[b - 1];
         }
-        let buckets = self.cursor.len();
-        self.cursor.copy_from_slice(&self.start[..buckets]);
-        self.slot_key.clear();
+        self.cursor[..buckets].copy_from_slice(&self.start[..buckets]);
+        // Every slot is written once below: only the length matters (no clearing).
         self.slot_key.resize(n, 0);
-        self.slot_index.clear();
         self.slot_index.resize(n, 0);
-        self.slot_point.clear();
         self.slot_point.resize(n, Point::origin());
         for (i, p) in pts.iter().enumerate() {
             let k = self.key_of[i];

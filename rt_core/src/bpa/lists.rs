@@ -2,7 +2,6 @@
 //! by one on demand, or all at once for the first radius, and cached in a fixed-size arena.
 
 use super::edges::NONE;
-use super::grid::Hit;
 use super::state::Mesher;
 use crate::{Point, Real};
 
@@ -34,14 +33,13 @@ impl Mesher {
     pub fn set_radius(&mut self, radius: Real) {
         self.list_radius = 2.0 * radius;
         self.grid.build(&self.pts, self.list_radius);
-        self.arena.clear();
+        self.arena_len = 0;
         self.list_start.fill(NONE);
-        self.list_sorted.fill(false);
     }
 
     /// Makes the list of the points within 2ρ of vertex `v` (itself included) — Open3D's
-    /// `SearchRadius(v, 2ρ)` — and says where it is; in no particular order (see
-    /// [`Mesher::load_sorted_list`]).
+    /// `SearchRadius(v, 2ρ)` — and says where it is; in no particular order (the seed search
+    /// sorts the part it needs).
     ///
     /// Every ρ-ball through `v` lies within 2ρ of it, so this list serves the seed test at `v`,
     /// the pivot about any edge from `v` (candidates and emptiness) and the re-activation test of
@@ -56,9 +54,12 @@ impl Mesher {
         let q = self.pts[vi];
         self.query(&q, self.list_radius, false);
         let len = self.nb.len();
-        if self.arena.len() + len <= self.arena.capacity() {
-            let start = self.arena.len() as u32;
-            self.arena.extend(self.nb.iter().map(|h| h.index));
+        if self.arena_len + len <= self.arena.len() {
+            let start = self.arena_len as u32;
+            for (dst, h) in self.arena[self.arena_len..self.arena_len + len].iter_mut().zip(&self.nb) {
+                *dst = h.index;
+            }
+            self.arena_len += len;
             self.list_start[vi] = start;
             self.list_len[vi] = len as u32;
             List::Arena(start, len as u32)
@@ -72,8 +73,10 @@ impl Mesher {
     /// Makes the 2ρ lists of all vertices at once, as [`Mesher::load_list`] would one by one, but
     /// gathering each grid cell's 3 × 3 × 3 block once for all of the cell's points instead of
     /// once per point. Used for the first radius, where nearly every vertex is pivoted about or
-    /// tried as a seed. Stops (leaving the rest to `load_list`) when the arena is full; skips a cell
-    /// whose block holds more than the gather buffer.
+    /// tried as a seed. Each point's list is filtered from the block without a branch on the data
+    /// (every index written, the ones within 2ρ kept). Stops (leaving the rest to `load_list`) when
+    /// the arena might not hold the next list (less room than the block's size); skips a cell whose
+    /// block holds more than the gather buffer.
     pub fn build_all_lists(&mut self) {
         let r2 = self.list_radius * self.list_radius;
         let n = self.grid.len();
@@ -101,55 +104,30 @@ impl Mesher {
                     if self.list_start[vi] != NONE {
                         continue;
                     }
-                    let start = self.arena.len();
-                    let mut dropped = false;
-                    for &(q, j) in &self.gather {
-                        if (q - p).norm_squared() <= r2 {
-                            if self.arena.len() - start >= self.max_nb {
-                                dropped = true;
-                            } else if self.arena.len() < self.arena.capacity() {
-                                self.arena.push(j);
-                            } else {
-                                // Arena full: undo this list, leave the rest to `load_list`.
-                                self.arena.truncate(start);
-                                return;
-                            }
-                        }
+                    let start = self.arena_len;
+                    if start + self.gather.len() > self.arena.len() {
+                        // The list might not fit: leave it and the rest to `load_list`.
+                        return;
                     }
-                    if dropped {
+                    // Write every gathered index, keep those within 2ρ (no branch on the data).
+                    let dst = &mut self.arena[start..start + self.gather.len()];
+                    let mut kept = 0;
+                    for &(q, j) in &self.gather {
+                        dst[kept] = j;
+                        kept += ((q - p).norm_squared() <= r2) as usize;
+                    }
+                    let mut end = start + kept;
+                    if end - start > self.max_nb {
+                        end = start + self.max_nb;
                         self.nb_overflows += 1;
                     }
+                    self.arena_len = end;
                     self.list_start[vi] = start as u32;
-                    self.list_len[vi] = (self.arena.len() - start) as u32;
+                    self.list_len[vi] = (end - start) as u32;
                 }
             }
             s = end;
         }
-    }
-
-    /// [`Mesher::load_list`], sorted nearest first with ties by index, the order in which Open3D's
-    /// kd-tree returns them and so in which its seed search tries them.
-    pub fn load_sorted_list(&mut self, v: u32) -> List {
-        let l = self.load_list(v);
-        if matches!(l, List::Arena(..)) && self.list_sorted[v as usize] {
-            return l;
-        }
-        let p = self.pts[v as usize];
-        let slice = match l {
-            List::Arena(s, n) => &mut self.arena[s as usize..(s + n) as usize],
-            List::Scratch => &mut self.scratch[..],
-        };
-        // Sort (distance, index) pairs in the query buffer, which is free now.
-        self.nb.clear();
-        self.nb.extend(
-            slice.iter().map(|&i| Hit { dist2: (self.pts[i as usize] - p).norm_squared(), index: i }),
-        );
-        self.nb.sort_unstable_by(|a, b| a.dist2.total_cmp(&b.dist2).then(a.index.cmp(&b.index)));
-        for (dst, h) in slice.iter_mut().zip(&self.nb) {
-            *dst = h.index;
-        }
-        self.list_sorted[v as usize] = true;
-        l
     }
 
     /// The indices of a list made by [`Mesher::load_list`].

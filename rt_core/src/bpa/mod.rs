@@ -19,15 +19,18 @@
 //!   [`BpaConfig::max_neighbours`] points, and one that had more is counted in
 //!   [`BpaReport::neighbour_overflows`] (and makes the report `truncated`);
 //! - at most `triangles_per_point × max_points` triangles (a surface has ≈ 2 per point), at most
-//!   3 edges per triangle (hash index with twice as many slots), front and boundary lists as large
+//!   3 edges per triangle (hash index with twice as many slots, of which a run uses the prefix its
+//!   edges need), front and boundary lists as large
 //!   as the edge table; and the output mesh's own capacity. When any is full the run stops adding
 //!   triangles and reports [`BpaReport::truncated`].
 //!
 //! Cost: per radius, O(N) to index the points; per pivot, one pass over the list of the edge's
 //! first vertex (k ≤ `max_neighbours` points; a ball position per candidate) plus one emptiness
-//! test over the same list per candidate tried, smallest angle first (usually one); per seed try,
-//! O(k²) pairs. Measured on the 13 183-point synthetic back (radii 5/10/20 mm): ≈ 20 ms, and the
-//! same 19 161 triangles, in the same order, as Open3D 0.20.
+//! test over the same list per candidate tried, smallest angle first (usually one; if not, the
+//! other candidates are sorted once, O(k log k), and the point found inside the last ball is
+//! tested first); per seed try, O(k + m log m + m²) for its m orphan neighbours. Measured on the
+//! 13 183-point synthetic back (radii 5/10/20 mm, one thread): ≈ 16 ms, and the same 19 161
+//! triangles, in the same order, as Open3D 0.20.
 
 mod ball;
 mod edges;

@@ -59,16 +59,24 @@ impl Mesher {
 
         // A side longer than 2ρ means a circumradius above ρ: no ball (margin for rounding).
         let side2 = 4.0 * r2 * (1.0 + 1e-9);
+        // First the entries within reach of `tgt` too (about half), without a branch on the data:
+        // every index is written, the ones that pass are kept.
+        let mut near = std::mem::take(&mut self.near);
+        let nl = self.list(list).len().min(near.capacity());
+        near.clear();
+        near.resize(nl, 0);
+        let mut kept = 0;
+        for &c in &self.list(list)[..nl] {
+            near[kept] = c;
+            let ok =
+                (c != src) & (c != tgt) & (c != opp) & ((self.pts[c as usize] - pt).norm_squared() <= side2);
+            kept += ok as usize;
+        }
+        near.truncate(kept);
         // Index of the smallest key, tracked while collecting (the usual winner).
         let mut first = 0;
-        for &c in self.list(list) {
-            if c == src || c == tgt || c == opp {
-                continue;
-            }
+        for &c in &near {
             let pc = self.pts[c as usize];
-            if (pc - pt).norm_squared() > side2 {
-                continue;
-            }
             let d = pc - mp;
             let (x, y, z) = (d.dot(&u), d.dot(&w), d.dot(&v));
             let h2 = x * x + y * y;
@@ -100,37 +108,52 @@ impl Mesher {
             }
         }
 
-        // Smallest key first: extract minima instead of sorting (the first one is usually taken).
+        // Smallest key first: the minimum tracked above is usually taken; if it is not, the rest
+        // are sorted once (by key, then index: a total order, so the same sequence as repeated
+        // extraction of minima).
         let empty_r = radius - 1e-16;
         let empty_r2 = empty_r * empty_r;
         let mut found = None;
-        let next = |cands: &[Cand]| {
-            (0..cands.len())
-                .min_by(|&i, &j| {
-                    let (x, y) = (&cands[i], &cands[j]);
-                    x.key.total_cmp(&y.key).then(x.index.cmp(&y.index))
-                })
-                .unwrap_or(usize::MAX)
-        };
         let mut fold = FoldTest::new(&ps, &pt, &po, &mp);
-        let mut best = first;
-        while best < cands.len() {
-            let Cand { index: c, cos, sin, .. } = cands.swap_remove(best);
-            let center = mp + rho * (cos * u + sin * w);
-            let empty = || {
-                self.list(list).iter().all(|&m| {
-                    (center - self.pts[m as usize]).norm_squared() >= empty_r2
-                        || m == src
-                        || m == tgt
-                        || m == c
-                })
+        // The point that made the last tried ball non-empty: a ball at a nearby angle usually
+        // contains it too, so it is tested first (the verdict does not depend on the order).
+        let mut witness = None;
+        // `None` while trying `first`; then the position in the sorted rest.
+        let mut rest: Option<usize> = None;
+        loop {
+            let cand = match rest {
+                None if cands.is_empty() => break,
+                None => cands.swap_remove(first),
+                Some(i) if i < cands.len() => cands[i],
+                Some(_) => break,
             };
-            if !fold.folds_back(&self.pts[c as usize]) && empty() {
-                found = Some((c, center));
-                break;
+            let Cand { index: c, cos, sin, .. } = cand;
+            let center = mp + rho * (cos * u + sin * w);
+            let inside = |m: u32| {
+                !((center - self.pts[m as usize]).norm_squared() >= empty_r2
+                    || m == src
+                    || m == tgt
+                    || m == c)
+            };
+            if !fold.folds_back(&self.pts[c as usize]) {
+                if witness.is_some_and(inside) {
+                    // Not empty.
+                } else if let Some(&m) = self.list(list).iter().find(|&&m| inside(m)) {
+                    witness = Some(m);
+                } else {
+                    found = Some((c, center));
+                    break;
+                }
             }
-            best = next(&cands);
+            rest = match rest {
+                None => {
+                    cands.sort_unstable_by(|x, y| x.key.total_cmp(&y.key).then(x.index.cmp(&y.index)));
+                    Some(0)
+                }
+                Some(i) => Some(i + 1),
+            };
         }
+        self.near = near;
         self.put_cands(cands);
         found
     }
@@ -226,21 +249,26 @@ impl Mesher {
 /// The two segment distances are skipped when they provably exceed the threshold: if q on
 /// [m, p] is within ε of a segment lying in the triangle's plane, then q is within ε of the plane,
 /// so its parameter is below ε/h (h: distance of p to the plane) and it is within ε·|p − m|/h of
-/// m; so it cannot happen when m is farther than ε + ε·|p − m|/h from both segments.
+/// m; so it cannot happen when m is farther than ε + ε·|p − m|/h from both segments. That is
+/// checked first with a lower bound of m's distance to the segments, its distance to their lines
+/// (`n_len / (2 · |o − s|)` and `n_len / (2 · |o − t|)`, m being the midpoint of s–t), and only if
+/// that is not enough with the segment distances themselves.
 struct FoldTest<'a> {
     s: &'a Point,
     t: &'a Point,
     o: &'a Point,
     m: &'a Point,
-    /// |(t − s) × (o − s)|, to turn the triple product into h.
+    /// |(t − s) × (o − s)|, to turn the triple product into h (computed on first need).
     n_len: Real,
+    /// A lower bound of the distance from m to the segments s–o, t–o (computed with `n_len`).
+    m_lower: Real,
     /// Distance from m to the nearer of the segments s–o, t–o (computed on first need).
     m_dist: Option<Real>,
 }
 
 impl<'a> FoldTest<'a> {
     fn new(s: &'a Point, t: &'a Point, o: &'a Point, m: &'a Point) -> Self {
-        Self { s, t, o, m, n_len: 0.0, m_dist: None }
+        Self { s, t, o, m, n_len: 0.0, m_lower: 0.0, m_dist: None }
     }
 
     fn folds_back(&mut self, p: &Point) -> bool {
@@ -248,16 +276,24 @@ impl<'a> FoldTest<'a> {
             return false;
         }
         let (s, t, o, m) = (self.s, self.t, self.o, self.m);
-        let m_dist = *self
-            .m_dist
-            .get_or_insert_with(|| segment_distance(m, m, s, o).min(segment_distance(m, m, t, o)));
         if self.n_len == 0.0 {
             self.n_len = (t - s).cross(&(o - s)).norm();
+            // Line distances (m is s–t's midpoint up to rounding: a 1e-3 relative margin).
+            let longer = (o - s).norm_squared().max((o - t).norm_squared()).sqrt();
+            self.m_lower = 0.999 * 0.5 * self.n_len / longer;
         }
         // |triple| = h · n_len; bound with a factor-2 margin for rounding.
         let triple = (self.t - self.s).dot(&(self.o - self.s).cross(&(p - self.s))).abs();
         let eps = COPLANAR_EPS;
-        if m_dist * triple >= 2.0 * eps * (triple + (p - self.m).norm() * self.n_len) {
+        let bound = 2.0 * eps * (triple + (p - self.m).norm() * self.n_len);
+        // `>=` is false for NaN, which falls through to the exact test.
+        if self.m_lower * triple >= bound {
+            return false;
+        }
+        let m_dist = *self
+            .m_dist
+            .get_or_insert_with(|| segment_distance(m, m, s, o).min(segment_distance(m, m, t, o)));
+        if m_dist * triple >= bound {
             return false;
         }
         segment_distance(self.m, p, self.s, self.o) < eps || segment_distance(self.m, p, self.t, self.o) < eps

@@ -2,7 +2,7 @@
 //! the front, the neighbour index, and the one mutation of the mesh, [`Mesher::create_triangle`]
 //! (paper Sec. 4.1 "join": add a triangle, create or close its three edges).
 
-use super::ball::{NORMAL_EPS, face_normal};
+use super::ball::faces_along;
 use super::edges::{EdgeKind, EdgeTable, NONE};
 use super::front::Front;
 use super::grid::{Grid, Hit};
@@ -51,14 +51,20 @@ pub(super) struct Mesher {
     pub max_nb: usize,
     /// Pivot candidates with a ball, ≤ `max_nb` long (see `find_candidate`).
     pub cands: Vec<Cand>,
-    /// Cached 2ρ neighbour lists of the current radius (see [`Mesher::load_list`]): indices,
-    /// nearest first; `list_start[v]` is `NONE` until `v`'s list is made.
+    /// Cached 2ρ neighbour lists of the current radius (see [`Mesher::load_list`]): indices, in
+    /// no particular order; `list_start[v]` is `NONE` until `v`'s list is made.
+    /// `arena` has its full length from construction (so lists are written in place, with no
+    /// clearing); `arena_len` of it is in use.
     pub arena: Vec<u32>,
+    pub arena_len: usize,
     pub list_start: Vec<u32>,
     pub list_len: Vec<u32>,
-    pub list_sorted: Vec<bool>,
     /// The list of one vertex when the arena is full.
     pub scratch: Vec<u32>,
+    /// The orphan neighbours of a seed candidate (see `try_seed`), ≤ `max_nb` long.
+    pub orphans: Vec<u32>,
+    /// The list entries within reach of both ends of the edge being pivoted (see `find_candidate`).
+    pub near: Vec<u32>,
     /// Points of a 3 × 3 × 3 cell block, for [`Mesher::build_all_lists`].
     pub gather: Vec<(Point, u32)>,
     pub list_radius: Real,
@@ -86,11 +92,13 @@ impl Mesher {
             nb: Vec::with_capacity(max_nb),
             max_nb,
             cands: Vec::with_capacity(max_nb),
-            arena: Vec::with_capacity(LIST_ENTRIES_PER_POINT * max_points),
+            arena: vec![0; LIST_ENTRIES_PER_POINT * max_points],
+            arena_len: 0,
             list_start: Vec::with_capacity(max_points),
             list_len: Vec::with_capacity(max_points),
-            list_sorted: Vec::with_capacity(max_points),
             scratch: Vec::with_capacity(max_nb),
+            orphans: Vec::with_capacity(max_nb),
+            near: Vec::with_capacity(max_nb),
             gather: Vec::with_capacity(GATHER_PER_NEIGHBOUR * max_nb),
             list_radius: 0.0,
             full: false,
@@ -122,8 +130,6 @@ impl Mesher {
         self.list_start.resize(self.pts.len(), NONE);
         self.list_len.clear();
         self.list_len.resize(self.pts.len(), 0);
-        self.list_sorted.clear();
-        self.list_sorted.resize(self.pts.len(), false);
     }
 
     /// Moves the candidate buffer out (no allocation) so it can be filled while a list is read.
@@ -215,9 +221,9 @@ impl Mesher {
             ids[k] = e;
         }
         let [p0, p1, p2] = v.map(|i| self.pts[i as usize]);
-        let n = face_normal(&p0, &p1, &p2);
         let [o0, o1, o2] = v.map(|i| self.orig[i as usize]);
-        let tri = if n.dot(&self.nrm[v[0] as usize]) > -NORMAL_EPS { [o0, o1, o2] } else { [o0, o2, o1] };
+        let along = faces_along(&p0, &p1, &p2, &self.nrm[v[0] as usize]);
+        let tri = if along { [o0, o1, o2] } else { [o0, o2, o1] };
         // Capacity was checked above.
         let _ = out.push(tri);
         Some(ids)
