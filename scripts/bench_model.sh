@@ -160,17 +160,18 @@ L.append("Open3D: %s, 1 thread (pinned), %s; normals row = estimate_normals(KNN 
              ", ".join("%s %s" % kv for kv in o3d.get("versions", {}).items()),
              "reps %s" % o3d.get("params", {}).get("reps", "?")))
 sw_med, mt_med, so_med = totals[5.0]
-ours_5 = max(x for x in (sw_med, mt_med) if x is not None) if (sw_med or mt_med) else None
-if ours_5 is None:
+# The goal compares the same stages (voxel + normals + Ball-Pivoting): Open3D has no stroke-path
+# stage. Our end-to-end model_total (with the path) is reported beside it.
+if sw_med is None:
     L.append("Goal (ours ≤ 1/5 of Open3D's total at 5 mm): no results of ours at 5 mm.")
 else:
-    basis = ("max of model_total and the sum of stages" if sw_med and mt_med
-             else "model_total" if mt_med else "sum of stages")
-    ok = ours_5 <= so_med / 5
-    L.append("Goal (ours ≤ 1/5 of Open3D's total at 5 mm): ours %.3f ms (%s) vs "
+    ok = sw_med <= so_med / 5
+    L.append("Goal (ours ≤ 1/5 of Open3D's total for the same stages at 5 mm): ours %.3f ms vs "
              "Open3D %.3f ms / 5 = %.3f ms → **%s** (Open3D / ours = %.2f×)" % (
-                 ours_5, basis, so_med, so_med / 5, "MET" if ok else "NOT MET",
-                 so_med / ours_5))
+                 sw_med, so_med, so_med / 5, "MET" if ok else "NOT MET", so_med / sw_med))
+    if mt_med:
+        L.append("Including our stroke-path stage (model_total %.3f ms): Open3D's three stages / ours = "
+                 "%.2f×" % (mt_med, so_med / mt_med))
 text = "\n".join(L) + "\n"
 open(md_path, "w").write(text)
 print(text, end="")
