@@ -43,7 +43,10 @@ fn a_thousand_frames_allocate_nothing() {
                     if d == 0 {
                         0
                     } else {
-                        d.saturating_add(((i as u32).wrapping_mul(2654435761).wrapping_add(k * 97) >> 30) as u16).saturating_sub(1)
+                        d.saturating_add(
+                            ((i as u32).wrapping_mul(2654435761).wrapping_add(k * 97) >> 30) as u16,
+                        )
+                        .saturating_sub(1)
                     }
                 })
                 .collect()

@@ -93,7 +93,8 @@ impl Tracker {
         cfg.validate()?;
         let extractor = intrinsics.map(|i| Extractor::new(i, &cfg.extract)).transpose()?;
         // Clouds given directly may be a whole 848×480 frame's worth.
-        let raw_cap = intrinsics.map_or((cfg.max_points * 8).max(848 * 480), |i| (i.width * i.height) as usize);
+        let raw_cap =
+            intrinsics.map_or((cfg.max_points * 8).max(848 * 480), |i| (i.width * i.height) as usize);
         let icp_cfg = IcpConfig { max_points: cfg.max_points, ..cfg.icp };
         Ok(Self {
             cfg: *cfg,
