@@ -73,6 +73,7 @@ fn voxel_centroids_match_open3d() {
             .zip(theirs.chunks_exact(3))
             .map(|(a, b)| (a.x - b[0]).abs().max((a.y - b[1]).abs()).max((a.z - b[2]).abs()))
             .fold(0.0, f64::max);
+        println!("{mm} mm: {} centroids, worst deviation from Open3D {worst:e} m", ours.len());
         assert!(worst <= 1e-6, "{mm} mm: worst centroid deviation {worst:e} m");
     }
 }
