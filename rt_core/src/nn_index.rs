@@ -248,7 +248,7 @@ impl ModelIndex {
     /// At most one cell lookup and `max_candidates` distance evaluations.
     #[inline]
     pub fn nearest(&self, x: &Point) -> Option<(u32, Real)> {
-        self.nearest_f32(x).map(|(i, d2)| (i, d2 as Real))
+        self.nearest_with_point(x).map(|(i, p)| (i, (p - x).norm_squared()))
     }
 
     /// As [`ModelIndex::nearest`], also returning the stored (single precision) position of
@@ -286,34 +286,6 @@ impl ModelIndex {
             return None;
         }
         Some(cell_slot(ix, iy, iz, &self.dims))
-    }
-
-    /// As [`ModelIndex::nearest`], with the squared distance in single precision.
-    #[inline]
-    pub fn nearest_f32(&self, x: &Point) -> Option<(u32, f32)> {
-        let fx = (x.x - self.origin.x) * self.inv_cell;
-        let fy = (x.y - self.origin.y) * self.inv_cell;
-        let fz = (x.z - self.origin.z) * self.inv_cell;
-        // `!(f >= 0)` also rejects NaN.
-        if !(fx >= 0.0 && fy >= 0.0 && fz >= 0.0) {
-            return None;
-        }
-        let (ix, iy, iz) = (fx as usize, fy as usize, fz as usize);
-        if ix >= self.dims[0] || iy >= self.dims[1] || iz >= self.dims[2] {
-            return None;
-        }
-        let c = cell_slot(ix, iy, iz, &self.dims);
-        let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
-        let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
-        let mut best = (u32::MAX, self.max_d2 as f32);
-        for cand in &self.cands[a..b] {
-            let (dx, dy, dz) = (cand.p[0] - qx, cand.p[1] - qy, cand.p[2] - qz);
-            let d2 = dx * dx + dy * dy + dz * dz;
-            if d2 < best.1 || (d2 == best.1 && cand.index < best.0) {
-                best = (cand.index, d2);
-            }
-        }
-        (best.0 != u32::MAX).then_some(best)
     }
 }
 
