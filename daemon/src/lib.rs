@@ -3,4 +3,5 @@
 pub mod config;
 pub mod input;
 pub mod model_job;
+pub mod recording;
 pub mod synth;
