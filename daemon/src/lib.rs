@@ -1,7 +1,9 @@
 //! `strokerd`: the service around rt_core — configuration, I/O backends, the command line.
 
+pub mod camera;
 pub mod config;
 pub mod input;
 pub mod model_job;
 pub mod recording;
+pub mod sim_job;
 pub mod synth;

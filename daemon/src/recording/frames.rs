@@ -153,7 +153,13 @@ impl FrameFileReader {
         let (width, height) = (u32_at(8), u32_at(12));
         let depth_scale = f32::from_le_bytes(h[16..20].try_into().unwrap_or([0; 4]));
         let frames = u64::from_le_bytes(h[20..28].try_into().unwrap_or([0; 8]));
-        if width == 0 || height == 0 || width > 8192 || height > 8192 || depth_scale.is_nan() || depth_scale <= 0.0 {
+        if width == 0
+            || height == 0
+            || width > 8192
+            || height > 8192
+            || depth_scale.is_nan()
+            || depth_scale <= 0.0
+        {
             return Err(bad(format!("bad header: {width}x{height}, depth scale {depth_scale}")));
         }
         let fb = frame_bytes(width, height);

@@ -1,0 +1,88 @@
+//! Depth-camera backends behind one trait, so the capture thread runs the same on the simulator,
+//! a live RealSense and a recorded .bag.
+//!
+//! A backend fills a caller-owned [`FrameSlot`] in place: the capture thread allocates its slots
+//! once and never again, whichever backend feeds it.
+
+pub mod frame;
+pub mod sim;
+
+pub use frame::{FrameInfo, FrameSlot};
+
+use thiserror::Error;
+
+/// Why a backend could not deliver a frame.
+///
+/// Codes are part of the interface (telemetry, exit statuses): never renumber, only append.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum CameraError {
+    /// A finite source (a recording, a scripted simulation) has no more frames: stop, not a fault.
+    #[error("the camera stream has ended")]
+    EndOfStream,
+    /// No frame arrived within the backend's wait; the caller may retry or declare the camera lost.
+    #[error("no frame within {after_ms} ms")]
+    Timeout {
+        /// How long the backend waited.
+        after_ms: u64,
+    },
+    /// The slot was allocated for another resolution than the camera delivers.
+    #[error("frame slot is {slot_width}x{slot_height} but the camera delivers {width}x{height}")]
+    SlotMismatch {
+        /// Slot width (pixels).
+        slot_width: u32,
+        /// Slot height (pixels).
+        slot_height: u32,
+        /// Camera width (pixels).
+        width: u32,
+        /// Camera height (pixels).
+        height: u32,
+    },
+    /// The device or its driver reported an error (message as the driver worded it).
+    #[error("camera device error: {0}")]
+    Device(String),
+}
+
+impl CameraError {
+    /// Stable numeric code of the error kind (600 block).
+    pub fn code(&self) -> u16 {
+        match self {
+            CameraError::EndOfStream => 600,
+            CameraError::Timeout { .. } => 601,
+            CameraError::SlotMismatch { .. } => 602,
+            CameraError::Device(_) => 603,
+        }
+    }
+}
+
+/// A source of depth frames (and, when it can, BodyPix-style part labels aligned with them).
+///
+/// `Send` so that the backend can be moved into the capture thread.
+pub trait CameraBackend: Send {
+    /// The depth stream's intrinsics, fixed for the backend's lifetime.
+    fn intrinsics(&self) -> rt_core::camera::Intrinsics;
+    /// Metres per depth unit of the frames this backend writes.
+    fn depth_scale(&self) -> f32;
+    /// Blocks until the next frame and writes it into `slot` (which must match
+    /// [`CameraBackend::intrinsics`]' size); must not allocate once warmed up.
+    fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_distinct_and_messages_name_the_problem() {
+        let all = [
+            CameraError::EndOfStream,
+            CameraError::Timeout { after_ms: 200 },
+            CameraError::SlotMismatch { slot_width: 640, slot_height: 480, width: 848, height: 480 },
+            CameraError::Device("usb reset".into()),
+        ];
+        let mut codes: Vec<u16> = all.iter().map(CameraError::code).collect();
+        codes.dedup();
+        assert_eq!(codes, [600, 601, 602, 603]);
+        assert!(all[2].to_string().contains("640x480") && all[2].to_string().contains("848x480"));
+        assert!(all[1].to_string().contains("200 ms"));
+    }
+}

@@ -1,0 +1,238 @@
+//! Tests of the moving body: determinism, twist, bow, breathing, sudden moves, marker, contact.
+
+use nalgebra::{Isometry3, UnitQuaternion};
+use rt_core::{Point, Vector};
+
+use super::*;
+
+fn quiet() -> BodyConfig {
+    BodyConfig { breathing: Breathing { amplitude_m: 0.0, ..Breathing::default() }, ..BodyConfig::default() }
+}
+
+fn rot_y(psi: f64, x: Vector) -> Vector {
+    UnitQuaternion::from_axis_angle(&Vector::y_axis(), psi) * x
+}
+
+#[test]
+fn same_seed_and_config_give_identical_points() {
+    let cfg = BodyConfig {
+        seed: 11,
+        motion: WaistMotion::table1(Axes::Both, SpeedLevel::Middle),
+        sudden: vec![SuddenMove::lean(2.0, 3.0)],
+        ..BodyConfig::default()
+    };
+    let (a, b) = (Body::new(&cfg), Body::new(&cfg));
+    let other = Body::new(&BodyConfig { seed: 12, ..cfg.clone() });
+    let (pa, pb, po) = (a.surface_at(2.2), b.surface_at(2.2), other.surface_at(2.2));
+    let mut differs = false;
+    for i in 0..20 {
+        for j in 0..20 {
+            let (u, v) = (-0.18 + 0.018 * i as f64, 0.02 + 0.025 * j as f64);
+            assert_eq!(pa.point(u, v).coords.map(f64::to_bits), pb.point(u, v).coords.map(f64::to_bits));
+            assert_eq!(pa.normal(u, v).map(f64::to_bits), pb.normal(u, v).map(f64::to_bits));
+            differs |= (pa.point(u, v) - po.point(u, v)).norm() > 1e-4;
+        }
+    }
+    assert!(differs);
+    assert_eq!(a.marker_pose(2.2), b.marker_pose(2.2));
+}
+
+#[test]
+fn default_placement_marker_and_labels() {
+    let body = Body::new(&quiet());
+    let pose = body.surface_at(0.0);
+    let c = pose.point(0.0, 0.5 * body.shape.height);
+    assert!((c - Point::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+    assert!(pose.normal(0.0, 0.5 * body.shape.height).z < -0.99);
+    // Marker on the spine between the blades, facing the camera, x to the right.
+    assert_eq!(body.marker_uv, [0.0, body.shape.blade_v]);
+    let m = body.marker_pose(0.0);
+    let r = m.rotation.to_rotation_matrix();
+    assert!(r.matrix().column(2).z < -0.99 && r.matrix().column(0).x > 0.99);
+    assert!((m.translation.vector - pose.point(0.0, body.shape.blade_v).coords).norm() < 1e-12);
+    assert_eq!(body.part_label(0.0, 0.3), 13);
+    assert_eq!(body.part_label(0.0, body.shape.height + 0.01), -1);
+    assert_eq!(body.part_label(body.shape.half_width, 0.3), -1);
+}
+
+#[test]
+fn tangents_and_normals_match_finite_differences_under_motion() {
+    let body = Body::new(&BodyConfig { seed: 5, ..BodyConfig::default() });
+    let pose = body.surface_with(0.12, 0.2, 0.0);
+    let h = 1e-6;
+    for &(u, v) in &[(0.0, 0.1), (0.07, 0.3), (-0.15, 0.45), (0.12, 0.02)] {
+        let s = pose.eval(u, v);
+        let fu = (pose.point(u + h, v) - pose.point(u - h, v)) / (2.0 * h);
+        let fv = (pose.point(u, v + h) - pose.point(u, v - h)) / (2.0 * h);
+        assert!((s.du - fu).norm() < 1e-6 && (s.dv - fv).norm() < 1e-6, "{u} {v}");
+    }
+}
+
+#[test]
+fn twist_grows_with_height_as_g_specifies() {
+    let body = Body::new(&quiet());
+    let (hgt, vj) = (body.shape.height, body.joint_v());
+    let theta = 10f64.to_radians();
+    let (rest, tw) = (body.surface_with(0.0, 0.0, 0.0), body.surface_with(0.0, theta, 0.0));
+    // The marker's +u axis turns by θ·g(h_marker) about the vertical axis.
+    let vm = body.marker_uv[1];
+    let psi = theta * (vj - vm) / vj;
+    let x = |p: &BodyPose| body.marker_pose_on(p).rotation * Vector::x();
+    assert!((x(&tw) - rot_y(psi, x(&rest))).norm() < 1e-9);
+    assert!(psi > 0.5 * theta && psi < theta);
+    // The marker's normal is tilted a little more by the shear: a twisted back is not rigid.
+    let z = |p: &BodyPose| body.marker_pose_on(p).rotation * Vector::z();
+    let tilt = (z(&tw) - rot_y(psi, z(&rest))).norm();
+    assert!(tilt > 1e-3 && tilt < 0.06, "{tilt}");
+    // Nothing moves at the waist; the top turns by the full θ about the axis.
+    let axis = Vector::new(0.0, 0.0, 1.0 + body.joint.axis_depth_m);
+    for u in [-0.15, 0.0, 0.1] {
+        assert!((tw.point(u, hgt) - rest.point(u, hgt)).norm() < 1e-12);
+        let (a, b) = (rest.point(u, 0.06).coords - axis, tw.point(u, 0.06).coords - axis);
+        assert!((b - rot_y(theta * (vj - 0.06) / vj, a)).norm() < 1e-12);
+    }
+    // twist_gain 0: a rigid turn by θ everywhere.
+    let rigid =
+        Body::new(&BodyConfig { joint: WaistJoint { twist_gain: 0.0, ..WaistJoint::default() }, ..quiet() });
+    let (r0, r1) = (rigid.surface_with(0.0, 0.0, 0.0), rigid.surface_with(0.0, theta, 0.0));
+    let xr = |p: &BodyPose| rigid.marker_pose_on(p).rotation * Vector::x();
+    assert!((xr(&r1) - rot_y(theta, xr(&r0))).norm() < 1e-9);
+    let (a, b) = (r0.point(0.1, hgt).coords - axis, r1.point(0.1, hgt).coords - axis);
+    assert!((b - rot_y(theta, a)).norm() < 1e-12);
+    // Power profile: g(h) = h².
+    let joint = WaistJoint { twist_profile: TwistProfile::Power(2.0), ..WaistJoint::default() };
+    let sq = Body::new(&BodyConfig { joint, ..quiet() });
+    let (s0, s1) = (sq.surface_with(0.0, 0.0, 0.0), sq.surface_with(0.0, theta, 0.0));
+    let xs = |p: &BodyPose| sq.marker_pose_on(p).rotation * Vector::x();
+    let h = (vj - vm) / vj;
+    assert!((xs(&s1) - rot_y(theta * h * h, xs(&s0))).norm() < 1e-9);
+}
+
+#[test]
+fn pitch_is_rigid_about_the_waist_and_bows_away() {
+    let body = Body::new(&quiet());
+    let theta = 8f64.to_radians();
+    let (rest, bow) = (body.surface_with(0.0, 0.0, 0.0), body.surface_with(theta, 0.0, 0.0));
+    let j = Point::new(0.0, body.joint_v() - 0.5 * body.shape.height, 1.0 + body.joint.axis_depth_m);
+    let r = UnitQuaternion::from_axis_angle(&Vector::x_axis(), -theta);
+    for &(u, v) in &[(0.0, 0.0), (0.1, 0.2), (-0.17, 0.5), (0.05, body.shape.height)] {
+        let expect = j + r * (rest.point(u, v) - j);
+        assert!((bow.point(u, v) - expect).norm() < 1e-12);
+        assert!((bow.normal(u, v) - r * rest.normal(u, v)).norm() < 1e-12);
+    }
+    assert!(bow.point(0.0, 0.0).z > rest.point(0.0, 0.0).z + 0.05);
+    let rel = body.marker_pose_on(&bow).rotation * body.marker_pose_on(&rest).rotation.inverse();
+    assert!(rel.angle_to(&r) < 1e-9);
+}
+
+#[test]
+fn breathing_moves_along_the_normal_with_its_amplitude_and_period() {
+    let body = Body::new(&BodyConfig::default());
+    let (u, v) = (0.05, 0.25);
+    let rest = body.surface_with(0.0, 0.0, 0.0);
+    let n = rest.normal(u, v);
+    let disp = |t: f64| body.surface_at(t).point(u, v) - rest.point(u, v);
+    assert!((disp(1.0) - 0.002 * n).norm() < 1e-12);
+    assert!(disp(0.0).norm() < 1e-12 && (disp(2.3) - disp(6.3)).norm() < 1e-12);
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for i in 0..400 {
+        let d = disp(i as f64 * 0.01).dot(&n);
+        (lo, hi) = (lo.min(d), hi.max(d));
+    }
+    assert!((hi - 0.002).abs() < 1e-6 && (lo + 0.002).abs() < 1e-6);
+    // The breathing offset leaves the normal unchanged (a parallel surface).
+    assert!((body.surface_at(1.0).normal(u, v) - n).norm() < 1e-3);
+}
+
+#[test]
+fn sudden_lean_shows_at_its_time_and_is_gone_after() {
+    let cfg =
+        BodyConfig { sudden: vec![SuddenMove::lean(5.0, 4.0), SuddenMove::scratch(8.0, 3.0)], ..quiet() };
+    let body = Body::new(&cfg);
+    let before = body.marker_pose(4.9);
+    let angle = |m: Isometry3<f64>| m.rotation.angle_to(&before.rotation).to_degrees();
+    assert!((angle(body.marker_pose(5.3)) - 4.0).abs() < 1e-6);
+    assert_eq!(body.marker_pose(5.7), before);
+    let scratch = angle(body.marker_pose(8.2));
+    assert!(scratch > 1.0 && scratch < 3.0, "{scratch}");
+    assert_eq!(body.marker_pose(8.5), before);
+    assert_eq!(body.waist_angles(5.3).1, 0.0);
+}
+
+#[test]
+fn contact_on_a_flat_back_is_an_exact_spring() {
+    let body = Body::with_shape(BackShape::flat(0.2, 0.5), &quiet());
+    let pose = body.surface_at(0.0);
+    let spring = SpringModel::default();
+    for d in [0.0, 0.001, 0.005, 0.02] {
+        let c = contact(&pose, &Point::new(0.02, -0.03, 1.0 - 0.05 + d), 0.05, 0.0, &spring);
+        assert!((c.penetration_m + d).abs() < 1e-12, "{d}: {}", c.penetration_m);
+        assert!((c.force_n - 300.0 * d).abs() < 1e-9);
+        assert!((c.force - Vector::new(0.0, 0.0, -300.0 * d)).norm() < 1e-9);
+        assert!((c.nearest - Point::new(0.02, -0.03, 1.0)).norm() < 1e-12 && !c.at_edge);
+    }
+    let apart = contact(&pose, &Point::new(0.0, 0.0, 0.94), 0.05, 0.0, &spring);
+    assert!(
+        (apart.penetration_m - 0.01).abs() < 1e-12 && apart.force_n == 0.0 && apart.force == Vector::zeros()
+    );
+    // Damping adds while pressing in and never makes the ball stick while pulling out.
+    let damped = SpringModel { damping_n_s_m: 10.0, ..spring };
+    let c = contact(&pose, &Point::new(0.0, 0.0, 0.96), 0.05, -0.01, &damped);
+    assert!((c.force_n - (3.0 + 0.1)).abs() < 1e-9);
+    let c = contact(&pose, &Point::new(0.0, 0.0, 0.96), 0.05, 1.0, &damped);
+    assert_eq!(c.force_n, 0.0);
+    // Beside the back.
+    assert!(contact(&pose, &Point::new(0.4, 0.0, 1.0), 0.05, 0.0, &spring).at_edge);
+}
+
+#[test]
+fn contact_on_a_moving_curved_back_finds_the_analytic_point() {
+    let cfg =
+        BodyConfig { motion: WaistMotion::table1(Axes::Both, SpeedLevel::Higher), ..BodyConfig::default() };
+    let body = Body::new(&cfg);
+    let pose = body.surface_at(12.0);
+    // Off the spine groove: its ~2 cm radius of curvature is narrower than the 5 cm ball, which
+    // then touches the groove's flanks, nearer than the analytic point below its centre.
+    let near = contact(
+        &pose,
+        &(pose.point(0.0, 0.2) + 0.046 * pose.normal(0.0, 0.2)),
+        0.05,
+        0.0,
+        &SpringModel::default(),
+    );
+    assert!(near.penetration_m < -0.004 && near.uv[0].abs() > 1e-3);
+    for &(u, v, d) in &[(0.05, 0.15, 0.004), (0.1, 0.35, 0.01), (-0.08, 0.45, 0.0), (0.06, 0.1, -0.02)] {
+        let (p, n) = (pose.point(u, v), pose.normal(u, v));
+        let c = contact(&pose, &(p + (0.05 - d) * n), 0.05, 0.0, &SpringModel::default());
+        assert!((c.penetration_m + d).abs() < 1e-7, "{u} {v}: {}", c.penetration_m);
+        assert!((c.nearest - p).norm() < 1e-6 && (c.uv[0] - u).abs() < 1e-5 && (c.uv[1] - v).abs() < 1e-5);
+        assert!((c.force_n - 300.0 * d.max(0.0)).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn the_body_renders_through_the_patch_interface() {
+    use crate::camera::FrameSlot;
+    use crate::camera::sim::render::{DepthRenderer, Patch, RenderConfig};
+    let body = Body::new(&BodyConfig { seed: 4, ..BodyConfig::default() });
+    let pose = body.surface_at(1.5);
+    let mut r = DepthRenderer::new(&RenderConfig::d435_848x480());
+    let mut slot = FrameSlot::new(848, 480);
+    r.render(&[&pose as &dyn Patch], &[], 9, &mut slot.depth, &mut slot.labels);
+    let intr = RenderConfig::d435_848x480().intrinsics;
+    // The marker's centre projects onto a torso_back pixel at its depth (± noise and 1 mm steps).
+    let m = body.marker_pose(1.5).translation.vector;
+    let (px, py) =
+        (intr.fx as f64 * m.x / m.z + intr.ppx as f64, intr.fy as f64 * m.y / m.z + intr.ppy as f64);
+    let i = py as usize * 848 + px as usize;
+    assert_eq!(slot.labels[i], 13);
+    assert!(
+        slot.depth[i] == 0 || (slot.depth[i] as f64 - 1000.0 * m.z).abs() < 8.0,
+        "{} {}",
+        slot.depth[i],
+        m.z
+    );
+    let back = slot.labels.iter().filter(|&&l| l == 13).count();
+    // About fx·fy·width·height/z² = 425² · 0.4 · 0.55 / 1² ≈ 40 k pixels.
+    assert!((25_000..50_000).contains(&back), "{back}");
+}

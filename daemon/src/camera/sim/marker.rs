@@ -1,0 +1,64 @@
+//! Ground truth: the paper's AR marker on the back and the BodyPix label of the back.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
+use rt_core::extract::TORSO_BACK;
+
+use rt_core::{Point, Real};
+
+use super::pose::{Body, BodyPose};
+use super::render::Patch;
+
+/// Side of the square marker patch (m), as in the paper.
+pub const MARKER_SIZE_M: f64 = 0.07;
+/// BodyPix id outside the back (background).
+pub const BACKGROUND: i8 = -1;
+
+impl BodyPose<'_> {
+    /// Pose of a frame glued to the deformed surface at (u, v), camera frame: origin on the
+    /// surface, z = outward normal, x = the +u tangent made orthogonal to z, y = z × x.
+    pub fn frame_at(&self, u: f64, v: f64) -> Isometry3<f64> {
+        let s = self.eval(u, v);
+        let z = s.normal();
+        let x = (s.du - s.du.dot(&z) * z).normalize();
+        let y = z.cross(&x);
+        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+        Isometry3::from_parts(Translation3::from(s.p.coords), UnitQuaternion::from_rotation_matrix(&r))
+    }
+}
+
+/// BodyPix part id of the back at (u, v): torso_back (13) on it, background outside.
+fn back_label(shape: &super::body::BackShape, u: f64, v: f64) -> i8 {
+    if shape.contains(u, v) { TORSO_BACK } else { BACKGROUND }
+}
+
+/// The renderer tessellates the back's (u, v) rectangle and culls what [`Patch::label`] marks −1.
+impl Patch for BodyPose<'_> {
+    fn domain(&self) -> [Real; 4] {
+        let ([u0, u1], [v0, v1]) = self.shape.uv_bounds();
+        [u0, u1, v0, v1]
+    }
+    fn point(&self, u: Real, v: Real) -> Point {
+        BodyPose::point(self, u, v)
+    }
+    fn label(&self, u: Real, v: Real) -> i8 {
+        back_label(self.shape, u, v)
+    }
+}
+
+impl Body {
+    /// True pose of the marker at time t (camera frame), to score orientation error per axis as
+    /// the paper's Table IV does.
+    pub fn marker_pose(&self, t: f64) -> Isometry3<f64> {
+        self.marker_pose_on(&self.surface_at(t))
+    }
+
+    /// The marker's pose on an already computed surface (saves re-evaluating the motion).
+    pub fn marker_pose_on(&self, pose: &BodyPose) -> Isometry3<f64> {
+        pose.frame_at(self.marker_uv[0], self.marker_uv[1])
+    }
+
+    /// BodyPix part id at surface parameter (u, v): torso_back (13) on the back, else background.
+    pub fn part_label(&self, u: f64, v: f64) -> i8 {
+        back_label(&self.shape, u, v)
+    }
+}

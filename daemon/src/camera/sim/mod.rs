@@ -1,0 +1,28 @@
+//! The simulated world behind the camera: a moving, deforming human back (this module's body
+//! part) and, in the renderer's files, the D435 that images it.
+
+pub mod body;
+pub mod contact;
+pub mod marker;
+pub mod motion;
+pub mod pose;
+// The D435 image renderer (depth + labels, sensor and segmenter models, occluders).
+pub mod labels;
+pub mod noise;
+pub mod occluder;
+pub mod raster;
+pub mod render;
+pub mod scene;
+
+#[cfg(test)]
+mod body_tests;
+
+pub use body::BackShape;
+pub use contact::{Contact, SpringModel, contact};
+pub use labels::LabelNoiseConfig;
+pub use marker::MARKER_SIZE_M;
+pub use motion::{Axes, Breathing, MotionProfile, SpeedLevel, SuddenMove, WaistMotion};
+pub use noise::NoiseConfig;
+pub use occluder::Primitive;
+pub use pose::{Body, BodyConfig, BodyPose, SurfacePoint, TwistProfile, WaistJoint};
+pub use render::{DepthRenderer, Patch, RenderConfig, RenderReport};

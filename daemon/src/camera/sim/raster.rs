@@ -1,0 +1,159 @@
+//! The z-buffer and the patch tessellator: parametric surfaces become ~1-pixel triangles that are
+//! rasterised with perspective-correct depth (1/z interpolated in screen space), nearest wins.
+//!
+//! Pixel centres sit at integer coordinates, as librealsense counts them, so a rendered depth
+//! deprojected with `rt_core::camera::deproject_pixel_to_point` lands on the surface.
+
+use super::render::Patch;
+use rt_core::camera::Intrinsics;
+use rt_core::{Point, Real};
+
+/// Vertices closer than this (m) are behind the image plane for our purposes; their triangles
+/// are skipped (the sensor's Min-Z removes anything that near anyway).
+const NEAR_M: Real = 0.01;
+
+/// The clean (noise-free) image of the scene: depth, surface label and incidence per pixel.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Image width (pixels).
+    pub width: usize,
+    /// Image height (pixels).
+    pub height: usize,
+    /// z of the nearest surface (m); `f32::INFINITY` where nothing was hit.
+    pub z: Vec<f32>,
+    /// BodyPix part id of that surface; −1 where nothing (or a non-person) was hit.
+    pub label: Vec<i8>,
+    /// |cos| of the angle between the view ray and the surface normal (1 = facing the camera).
+    pub cos: Vec<f32>,
+}
+
+impl Frame {
+    /// A cleared frame; the only allocation of the renderer's image buffers.
+    pub fn new(width: usize, height: usize) -> Self {
+        let n = width * height;
+        Self { width, height, z: vec![f32::INFINITY; n], label: vec![-1; n], cos: vec![1.0; n] }
+    }
+
+    /// Resets every pixel to "nothing hit" without reallocating.
+    pub fn clear(&mut self) {
+        self.z.fill(f32::INFINITY);
+        self.label.fill(-1);
+        self.cos.fill(1.0);
+    }
+
+    /// Depth test and write: keeps the sample only if it is nearer than what the pixel holds.
+    #[inline]
+    pub fn write(&mut self, i: usize, z: f32, label: i8, cos: f32) {
+        if z < self.z[i] {
+            self.z[i] = z;
+            self.label[i] = label;
+            self.cos[i] = cos;
+        }
+    }
+}
+
+/// One tessellated vertex: camera-frame point and its projection (column, row, 1/z).
+#[derive(Debug, Clone, Copy, Default)]
+struct Vertex {
+    p: [Real; 3],
+    s: [Real; 3],
+}
+
+/// Streams a patch's (u, v) grid two rows at a time, so its buffers are fixed-size.
+#[derive(Debug, Clone)]
+pub struct Tessellator {
+    prev: Vec<Vertex>,
+    cur: Vec<Vertex>,
+}
+
+impl Tessellator {
+    /// Room for `max_cols` vertices per grid row; wider patches are tessellated more coarsely.
+    pub fn new(max_cols: usize) -> Self {
+        let max_cols = max_cols.max(2);
+        Self { prev: vec![Vertex::default(); max_cols], cur: vec![Vertex::default(); max_cols] }
+    }
+
+    /// Rasterises `patch` into `frame` with grid step about `step` (m); returns the triangle count.
+    pub fn draw(&mut self, frame: &mut Frame, intr: &Intrinsics, patch: &dyn Patch, step: Real) -> u32 {
+        let [u0, u1, v0, v1] = patch.domain();
+        if !(u1 > u0 && v1 > v0 && step > 0.0) {
+            return 0;
+        }
+        let cap = self.prev.len() - 1;
+        let nu = (((u1 - u0) / step).ceil() as usize).clamp(1, cap);
+        let nv = (((v1 - v0) / step).ceil() as usize).max(1);
+        let (du, dv) = ((u1 - u0) / nu as Real, (v1 - v0) / nv as Real);
+        let mut tris = 0;
+        for j in 0..=nv {
+            let v = v0 + dv * j as Real;
+            for i in 0..=nu {
+                self.cur[i] = vertex(intr, patch.point(u0 + du * i as Real, v));
+            }
+            if j > 0 {
+                for i in 0..nu {
+                    let label = patch.label(u0 + du * (i as Real + 0.5), v - 0.5 * dv);
+                    let (a, b, c, d) = (self.prev[i], self.prev[i + 1], self.cur[i], self.cur[i + 1]);
+                    tris += triangle(frame, a, b, d, label) + triangle(frame, a, d, c, label);
+                }
+            }
+            std::mem::swap(&mut self.prev, &mut self.cur);
+        }
+        tris
+    }
+}
+
+/// Projects a camera-frame point with the pinhole model (the D435 depth stream is rectified).
+fn vertex(intr: &Intrinsics, p: Point) -> Vertex {
+    let iz = 1.0 / p.z;
+    let s =
+        [intr.fx as Real * p.x * iz + intr.ppx as Real, intr.fy as Real * p.y * iz + intr.ppy as Real, iz];
+    Vertex { p: [p.x, p.y, p.z], s }
+}
+
+/// Fills the pixel centres inside one triangle (edges inclusive, so shared edges leave no gaps).
+fn triangle(frame: &mut Frame, a: Vertex, b: Vertex, c: Vertex, label: i8) -> u32 {
+    if a.p[2] < NEAR_M || b.p[2] < NEAR_M || c.p[2] < NEAR_M {
+        return 0;
+    }
+    let (sa, sb, sc) = (a.s, b.s, c.s);
+    let area = edge(sa, sb, sc);
+    if area.abs() < 1e-12 || !area.is_finite() {
+        return 0;
+    }
+    let x0 = sa[0].min(sb[0]).min(sc[0]).ceil().max(0.0);
+    let x1 = sa[0].max(sb[0]).max(sc[0]).floor().min(frame.width as Real - 1.0);
+    let y0 = sa[1].min(sb[1]).min(sc[1]).ceil().max(0.0);
+    let y1 = sa[1].max(sb[1]).max(sc[1]).floor().min(frame.height as Real - 1.0);
+    if x0 > x1 || y0 > y1 {
+        return 0;
+    }
+    let cos = incidence(a.p, b.p, c.p);
+    let inv = 1.0 / area;
+    for y in y0 as usize..=y1 as usize {
+        for x in x0 as usize..=x1 as usize {
+            let p = [x as Real, y as Real, 0.0];
+            let (w0, w1, w2) = (edge(sb, sc, p) * inv, edge(sc, sa, p) * inv, edge(sa, sb, p) * inv);
+            if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 {
+                let iz = w0 * sa[2] + w1 * sb[2] + w2 * sc[2];
+                frame.write(y * frame.width + x, (1.0 / iz) as f32, label, cos);
+            }
+        }
+    }
+    1
+}
+
+/// Twice the signed area of (a, b, p) in screen space.
+#[inline]
+fn edge(a: [Real; 3], b: [Real; 3], p: [Real; 3]) -> Real {
+    (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+}
+
+/// |cos| between the triangle's normal and the ray to its centroid.
+fn incidence(a: [Real; 3], b: [Real; 3], c: [Real; 3]) -> f32 {
+    let (e1, e2) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+    let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+    let r = [a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]];
+    let dot = n[0] * r[0] + n[1] * r[1] + n[2] * r[2];
+    let norm = ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])).sqrt();
+    if norm > 0.0 { (dot.abs() / norm) as f32 } else { 0.0 }
+}

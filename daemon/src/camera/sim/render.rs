@@ -1,0 +1,162 @@
+//! The simulated D435 image: depth (Z16, 1 mm) and BodyPix-style part labels of a scene made of
+//! parametric patches (the body) and analytic primitives (arm links, the ball, the wall).
+//!
+//! Pipeline per frame: clear the z-buffer; tessellate and rasterise each patch; ray-cast each
+//! primitive; apply the sensor model ([`super::noise`]) to depth and the segmenter model
+//! ([`super::labels`]) to labels. Every buffer is allocated in [`DepthRenderer::new`];
+//! [`DepthRenderer::render`] allocates nothing.
+
+use super::labels::{self, LABEL_SLOTS, LabelNoiseConfig};
+use super::noise::{self, NoiseConfig};
+use super::occluder::Primitive;
+use super::raster::{Frame, Tessellator};
+use rt_core::camera::{Distortion, Intrinsics, pixel_to_ray};
+use rt_core::{Point, Real};
+
+/// A surface patch given parametrically: the renderer tessellates (u, v) and rasterises.
+pub trait Patch {
+    /// The parameter rectangle u0, u1, v0, v1 (metres along the surface, so the grid step is a length).
+    fn domain(&self) -> [Real; 4];
+    /// The surface point at (u, v), camera frame (x right, y down, z forward).
+    fn point(&self, u: Real, v: Real) -> Point;
+    /// BodyPix part id at (u, v) (13 torso_back for the back).
+    fn label(&self, u: Real, v: Real) -> i8;
+}
+
+/// Camera, tessellation and imperfection settings of the simulated depth stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderConfig {
+    /// Depth intrinsics (pinhole; the D435 depth stream is rectified, coefficients zero).
+    pub intrinsics: Intrinsics,
+    /// Patch grid step (m): 2 mm projects to ~0.85 px at 1 m with fx 425.
+    pub tess_step_m: Real,
+    /// Most grid vertices per patch row; wider patches get a coarser step instead of an allocation.
+    pub max_grid_cols: usize,
+    /// Depth sensor model.
+    pub noise: NoiseConfig,
+    /// Segmenter model.
+    pub labels: LabelNoiseConfig,
+}
+
+impl RenderConfig {
+    /// 848x480, the D435's recommended depth mode (intrinsics as the bench generator's).
+    pub fn d435_848x480() -> Self {
+        Self::with_intrinsics(intrinsics(848, 480, 425.0, 423.5, 239.5))
+    }
+
+    /// 640x480 with the intrinsics of the real unit in librealsense's test recording.
+    pub fn d435_640x480() -> Self {
+        Self::with_intrinsics(intrinsics(640, 480, 390.43, 331.39, 242.19))
+    }
+
+    /// Default tessellation and imperfections for the given camera.
+    pub fn with_intrinsics(intrinsics: Intrinsics) -> Self {
+        let (noise, labels) = (NoiseConfig::default(), LabelNoiseConfig::default());
+        Self { intrinsics, tess_step_m: 0.002, max_grid_cols: 2048, noise, labels }
+    }
+}
+
+impl Default for RenderConfig {
+    fn default() -> Self {
+        Self::d435_848x480()
+    }
+}
+
+fn intrinsics(width: u32, height: u32, f: f32, ppx: f32, ppy: f32) -> Intrinsics {
+    Intrinsics { width, height, ppx, ppy, fx: f, fy: f, model: Distortion::BrownConrady, coeffs: [0.0; 5] }
+}
+
+/// What one frame contained: where depth went missing and how much of each part is visible.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RenderReport {
+    /// Pixels with a depth value.
+    pub valid_pixels: u32,
+    /// Pixels whose ray hit nothing.
+    pub no_surface: u32,
+    /// Random (i.i.d.) dropouts.
+    pub dropped_iid: u32,
+    /// Dropouts at grazing incidence.
+    pub dropped_grazing: u32,
+    /// Dropouts at depth edges.
+    pub dropped_edge: u32,
+    /// Measured depth nearer than Min-Z.
+    pub too_close: u32,
+    /// Measured depth beyond the max range.
+    pub too_far: u32,
+    /// Patch triangles that covered at least one pixel centre's bounding box.
+    pub triangles: u32,
+    /// Final label image counts, index id + 1 (index 0 = background −1, 14 = torso_back).
+    pub label_pixels_per_part: [u32; LABEL_SLOTS],
+}
+
+/// Renders frames of one camera mode into caller-provided images, allocation-free.
+#[derive(Debug, Clone)]
+pub struct DepthRenderer {
+    cfg: RenderConfig,
+    frame: Frame,
+    rays: Vec<[f32; 2]>,
+    tess: Tessellator,
+    scratch: Vec<u8>,
+}
+
+impl DepthRenderer {
+    /// Allocates the z-buffer, label, incidence and scratch images, the per-pixel ray table and
+    /// the tessellation rows once.
+    pub fn new(cfg: &RenderConfig) -> Self {
+        let intr = &cfg.intrinsics;
+        let (w, h) = (intr.width as usize, intr.height as usize);
+        let rays = (0..w * h).map(|i| pixel_to_ray(intr, [(i % w) as f32, (i / w) as f32])).collect();
+        let scratch = vec![0; w * h];
+        Self { cfg: *cfg, frame: Frame::new(w, h), rays, tess: Tessellator::new(cfg.max_grid_cols), scratch }
+    }
+
+    /// The configuration the renderer was built with.
+    pub fn config(&self) -> &RenderConfig {
+        &self.cfg
+    }
+
+    /// The noise-free image of the last frame (z in metres, labels before label noise).
+    pub fn clean(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// Renders one frame: `out_depth` (Z16, 1 mm, 0 = none) and `out_labels` (−1 = background),
+    /// both width × height row-major. The same `seed` and scene give bit-identical images.
+    ///
+    /// # Panics
+    /// If an output slice is not width × height long.
+    pub fn render(
+        &mut self,
+        patches: &[&dyn Patch],
+        prims: &[Primitive],
+        seed: u64,
+        out_depth: &mut [u16],
+        out_labels: &mut [i8],
+    ) -> RenderReport {
+        let (w, n) = (self.frame.width, self.frame.z.len());
+        assert!(out_depth.len() == n && out_labels.len() == n, "output images must be {w} × height");
+        let intr = self.cfg.intrinsics;
+        let mut report = RenderReport::default();
+        self.frame.clear();
+        for p in patches {
+            report.triangles += self.tess.draw(&mut self.frame, &intr, *p, self.cfg.tess_step_m);
+        }
+        let (fx, fy, pp) = (intr.fx as Real, intr.fy as Real, [intr.ppx as Real, intr.ppy as Real]);
+        for prim in prims {
+            prim.draw(&mut self.frame, &self.rays, fx, fy, pp);
+        }
+        noise::apply(&self.cfg.noise, intr.fx, &self.frame, seed, out_depth, &mut report);
+        out_labels.copy_from_slice(&self.frame.label);
+        labels::apply(&self.cfg.labels, w, seed, out_labels, &mut self.scratch);
+        labels::count(out_labels, &mut report.label_pixels_per_part);
+        report
+    }
+}
+
+#[cfg(test)]
+#[path = "render_tests.rs"]
+mod tests;
+
+#[cfg(test)]
+#[path = "occluder_tests.rs"]
+mod occluder_tests;

@@ -1,0 +1,141 @@
+//! The simulated camera backend: the moving body plus the person's arms and head, the wall
+//! behind, optional occluders (the robot's arm and ball, later fed from the HSR kinematics),
+//! imaged by the simulated D435 at a fixed frame rate in simulated time.
+
+use super::{Body, BodyConfig, DepthRenderer, Primitive, RenderConfig};
+use crate::camera::{CameraBackend, CameraError, FrameInfo, FrameSlot};
+use nalgebra::{Isometry3, Vector3};
+use rt_core::camera::Intrinsics;
+use rt_core::{Point, Real};
+
+/// Most primitives one frame can carry (arms, head, wall, occluders).
+pub const MAX_PRIMITIVES: usize = 16;
+
+/// Everything the simulated world needs.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// The body, its motion and where it stands.
+    pub body: BodyConfig,
+    /// The D435 image model.
+    pub render: RenderConfig,
+    /// Frames per second (30 default; 60 and 90 are D435 modes too).
+    pub fps: Real,
+    /// Seed of the per-frame sensor noise (the body has its own).
+    pub noise_seed: u64,
+    /// Distance of the wall behind the person (m).
+    pub wall_m: Real,
+    /// Extra occluders, in the camera frame (e.g. the robot's arm links).
+    pub occluders: heapless::Vec<Primitive, 8>,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            body: BodyConfig::default(),
+            render: RenderConfig::default(),
+            fps: 30.0,
+            noise_seed: 1,
+            wall_m: 2.5,
+            occluders: heapless::Vec::new(),
+        }
+    }
+}
+
+/// Ground truth of one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundTruth {
+    /// Frame number.
+    pub seq: u64,
+    /// Simulated time (s).
+    pub t_s: Real,
+    /// Waist pitch and yaw (rad).
+    pub pitch_rad: Real,
+    /// See `pitch_rad`.
+    pub yaw_rad: Real,
+    /// The marker patch's pose in the camera frame.
+    pub marker: Isometry3<Real>,
+}
+
+/// The simulator as a camera backend.
+pub struct SimCamera {
+    cfg: SimConfig,
+    body: Body,
+    renderer: DepthRenderer,
+    prims: heapless::Vec<Primitive, MAX_PRIMITIVES>,
+    seq: u64,
+}
+
+impl SimCamera {
+    /// Builds the body and the renderer (all image buffers are allocated here).
+    pub fn new(cfg: &SimConfig) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            body: Body::new(&cfg.body),
+            renderer: DepthRenderer::new(&cfg.render),
+            prims: heapless::Vec::new(),
+            seq: 0,
+        }
+    }
+
+    /// The body (for ground truth and contact queries).
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
+    /// Simulated capture time of frame `seq` (s).
+    pub fn time_of(&self, seq: u64) -> Real {
+        seq as Real / self.cfg.fps
+    }
+
+    /// Ground truth of frame `seq`.
+    pub fn ground_truth(&self, seq: u64) -> GroundTruth {
+        let t = self.time_of(seq);
+        let (pitch_rad, yaw_rad) = self.body.waist_angles(t);
+        GroundTruth { seq, t_s: t, pitch_rad, yaw_rad, marker: self.body.marker_pose(t) }
+    }
+
+    /// The person's arms (capsules beside the back, moving with it) and head (a sphere above
+    /// the neck), from the body's surface at time t.
+    fn body_parts(&mut self, t: Real) {
+        self.prims.clear();
+        let pose = self.body.surface_at(t);
+        let ([u0, u1], [v0, v1]) = self.body.shape.uv_bounds();
+        let h = v1 - v0;
+        // Camera x is the person's left (they face away): left arms carry the left ids.
+        for (u, side, label) in [(u0, -1.0, 3i8), (u1, 1.0, 5i8)] {
+            let a = pose.point(u, v0 + 0.08 * h) + Vector3::new(side * 0.05, 0.0, -0.01);
+            let b = pose.point(u, v0 + 0.55 * h) + Vector3::new(side * 0.06, 0.0, -0.02);
+            let _ = self.prims.push(Primitive::Capsule { a, b, radius: 0.045, label });
+        }
+        let neck = pose.point(0.5 * (u0 + u1), v0);
+        let head = Point::new(neck.x, neck.y - 0.13, neck.z + 0.03);
+        let _ = self.prims.push(Primitive::Sphere { centre: head, radius: 0.10, label: 0 });
+        let _ = self.prims.push(Primitive::wall(self.cfg.wall_m));
+        for o in &self.cfg.occluders {
+            let _ = self.prims.push(*o);
+        }
+    }
+}
+
+impl CameraBackend for SimCamera {
+    fn intrinsics(&self) -> Intrinsics {
+        self.cfg.render.intrinsics
+    }
+
+    fn depth_scale(&self) -> f32 {
+        super::noise::DEPTH_UNIT_M
+    }
+
+    fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {
+        let i = self.cfg.render.intrinsics;
+        slot.check_size(i.width, i.height)?;
+        let seq = self.seq;
+        let t = self.time_of(seq);
+        self.body_parts(t);
+        let pose = self.body.surface_at(t);
+        let seed = self.cfg.noise_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seq;
+        self.renderer.render(&[&pose], &self.prims, seed, &mut slot.depth, &mut slot.labels);
+        self.seq += 1;
+        Ok(FrameInfo { seq, t_capture_ns: (t * 1e9) as u64, has_labels: true })
+    }
+}

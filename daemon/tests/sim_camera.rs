@@ -1,0 +1,82 @@
+//! The simulated camera as the daemon will use it: deterministic frames, no allocation per
+//! frame after warm-up, and `strokerd sim` writing a recording that reads back.
+
+use std::process::Command;
+use strokerd::camera::sim::scene::{SimCamera, SimConfig};
+use strokerd::camera::sim::{Axes, SpeedLevel, WaistMotion};
+use strokerd::camera::{CameraBackend, FrameSlot};
+use strokerd::recording::FrameFileReader;
+
+#[global_allocator]
+static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
+
+fn moving() -> SimConfig {
+    let mut c = SimConfig::default();
+    c.body.motion = WaistMotion::table1(Axes::Both, SpeedLevel::Higher);
+    c
+}
+
+#[test]
+fn same_seed_and_config_give_bit_identical_frames() {
+    let (mut a, mut b) = (SimCamera::new(&moving()), SimCamera::new(&moving()));
+    let i = a.intrinsics();
+    let (mut sa, mut sb) = (FrameSlot::new(i.width, i.height), FrameSlot::new(i.width, i.height));
+    for _ in 0..4 {
+        let (fa, fb) = (a.next_frame(&mut sa).unwrap(), b.next_frame(&mut sb).unwrap());
+        assert_eq!(fa, fb);
+        assert!(sa.depth == sb.depth && sa.labels == sb.labels, "frame {} differs", fa.seq);
+    }
+    let mut other = moving();
+    other.noise_seed = 99;
+    let mut c = SimCamera::new(&other);
+    let mut sc = FrameSlot::new(i.width, i.height);
+    for _ in 0..4 {
+        c.next_frame(&mut sc).unwrap();
+    }
+    assert_ne!(sa.depth, sc.depth, "another noise seed must change the noise");
+    assert!(sa.labels.iter().filter(|&&l| l == 13).count() > 20_000, "the back is in view");
+}
+
+#[test]
+fn frames_allocate_nothing_after_warm_up() {
+    let mut cam = SimCamera::new(&moving());
+    let i = cam.intrinsics();
+    let mut slot = FrameSlot::new(i.width, i.height);
+    cam.next_frame(&mut slot).unwrap();
+    let (_, n) = alloc_counter::count_in(|| {
+        for _ in 0..30 {
+            cam.next_frame(&mut slot).unwrap();
+        }
+    });
+    assert_eq!(n, 0, "allocations in 30 simulated frames");
+}
+
+#[test]
+fn strokerd_sim_writes_a_recording_that_reads_back() {
+    let out = std::env::temp_dir().join(format!("strokerd-sim-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(env!("CARGO_BIN_EXE_strokerd"))
+        .args(["sim", "--seconds", "0.2", "--motion", "yaw", "--speed", "lower", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = FrameFileReader::open(&out.join("frames.bin")).unwrap();
+    assert_eq!((r.width, r.height, r.frames), (848, 480, 6));
+    let (mut d, mut l) = (vec![0u16; 848 * 480], vec![0i8; 848 * 480]);
+    assert_eq!(r.read(5, &mut d, &mut l).unwrap().0, 5);
+    let gt: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("ground_truth.json")).unwrap()).unwrap();
+    assert_eq!(gt["frames"].as_array().unwrap().len(), 6);
+    assert!(gt["frames"][5]["yaw_deg"].as_f64().unwrap() > 0.0);
+    for f in ["depth_first.png", "labels_middle.png", "depth_last.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_strokerd"))
+        .args(["sim", "--fps", "25", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--fps"));
+    let _ = std::fs::remove_dir_all(&out);
+}
