@@ -80,3 +80,44 @@ fn strokerd_sim_writes_a_recording_that_reads_back() {
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--fps"));
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn deprojected_back_lies_on_the_analytic_surface_within_the_noise_rms() {
+    use strokerd::camera::sim::{SpringModel, contact};
+    let cfg = moving();
+    let mut cam = SimCamera::new(&cfg);
+    let intr = cam.intrinsics();
+    let mut slot = FrameSlot::new(intr.width, intr.height);
+    for _ in 0..10 {
+        cam.next_frame(&mut slot).unwrap(); // a moved, twisted back
+    }
+    let t = cam.time_of(9);
+    let pose = cam.body().surface_at(t);
+    let noise = cfg.render.noise;
+    let (mut sum2, mut n) = (0.0f64, 0usize);
+    for (i, (&d, &l)) in slot.depth.iter().zip(&slot.labels).enumerate().step_by(7) {
+        if d == 0 || l != 13 {
+            continue;
+        }
+        let (u, v) = ((i % intr.width as usize) as f32, (i / intr.width as usize) as f32);
+        let z = d as f32 * cam.depth_scale();
+        let p = rt_core::camera::deproject_pixel_to_point(&intr, [u, v], z);
+        let x = rt_core::Point::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        let c = contact(&pose, &x, 0.0, 0.0, &SpringModel::default());
+        if c.at_edge {
+            continue;
+        }
+        // Depth noise acts along the ray; its component along the surface normal is what the
+        // distance to the surface sees: σ_n = σ_z · |cos(incidence)| (plus 1 mm quantisation).
+        let ray = x.coords.normalize();
+        let normal = pose.normal(c.uv[0], c.uv[1]);
+        let sigma_z = noise.rms_m(z, intr.fx) as f64;
+        let sigma = ((sigma_z * sigma_z) + 1e-6 / 12.0).sqrt() * ray.dot(&normal).abs();
+        sum2 += (c.penetration_m / sigma).powi(2);
+        n += 1;
+    }
+    let ratio = (sum2 / n as f64).sqrt();
+    println!("{n} back pixels: RMS distance to the analytic surface = {ratio:.3} × the noise model's");
+    assert!(n > 2000);
+    assert!((0.85..=1.15).contains(&ratio), "distance RMS is {ratio:.3} × the model's");
+}
