@@ -75,6 +75,8 @@ pub struct FileConfig {
     pub interlock: InterlockConfigSection,
     /// `[stroke]`: the motion along the path.
     pub stroke: StrokeMotionSection,
+    /// `[sim]`: the simulated world (`strokerd sim`).
+    pub sim: crate::sim_config::SimSection,
 }
 
 /// `[tracker]`.
@@ -376,6 +378,8 @@ pub struct Config {
     pub interlock: InterlockConfig,
     /// Motion along the path.
     pub stroke: StrokeConfig,
+    /// The simulated world, as written (validated; `SimSection::to_config` builds it).
+    pub sim: crate::sim_config::SimSection,
 }
 
 impl Config {
@@ -536,7 +540,8 @@ impl FileConfig {
         interlock.validate()?;
         let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s };
         stroke.validate()?;
-        Ok(Config { extract, model, tracker, interlock, stroke })
+        self.sim.to_config()?;
+        Ok(Config { extract, model, tracker, interlock, stroke, sim: self.sim.clone() })
     }
 }
 
@@ -579,6 +584,10 @@ mod tests {
         assert!(e.to_string().contains("stroke.speed_m_s"), "{e}");
         let e = Config::from_toml("[tracker]\nmax_correspondence_m = 0.0\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("icp.max_correspondence_m"), "{e}");
+        let e = Config::from_toml("[sim]\nfps = 25.0\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("sim.fps"), "{e}");
+        let e = Config::from_toml("[sim]\nsudden = [[1.0, 45.0, 0.0]]\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("sim.sudden[].pitch_deg"), "{e}");
         let e = Config::from_toml("[model.contact]\npress_depth_m = 0.06\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("model.contact.press_depth_m"), "{e}");
     }

@@ -5,5 +5,6 @@ pub mod config;
 pub mod input;
 pub mod model_job;
 pub mod recording;
+pub mod sim_config;
 pub mod sim_job;
 pub mod synth;

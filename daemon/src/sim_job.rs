@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-/// What the person does during the scene.
+/// A motion preset chosen on the command line (overrides `[sim]`'s speeds).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SimMotion {
     /// Standing still (breathing only).
@@ -23,17 +23,15 @@ pub enum SimMotion {
     Evaluation(Axes),
 }
 
-/// Options of one `strokerd sim` run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SimJob {
-    /// Scene length (s).
-    pub seconds: f64,
-    /// Frames per second.
-    pub fps: f64,
-    /// Body shape seed (noise seeds derive from it).
-    pub seed: u64,
-    /// The motion.
-    pub motion: SimMotion,
+impl SimMotion {
+    /// The waist motion of the preset.
+    pub fn waist(&self) -> WaistMotion {
+        match *self {
+            SimMotion::Still => WaistMotion::still(),
+            SimMotion::Table1(axes, level) => WaistMotion::table1(axes, level),
+            SimMotion::Evaluation(axes) => WaistMotion::evaluation(axes),
+        }
+    }
 }
 
 /// What the run produced.
@@ -45,23 +43,16 @@ pub struct SimSummary {
     pub render_s: f64,
 }
 
-/// Renders the scene into `out_dir`.
-pub fn run_sim(job: &SimJob, out_dir: &Path) -> Result<SimSummary, RecordingError> {
+/// Renders `seconds` of the scene `cfg` into `out_dir`.
+pub fn run_sim(cfg: &SimConfig, seconds: f64, out_dir: &Path) -> Result<SimSummary, RecordingError> {
     let io = |source| RecordingError::Io { path: out_dir.to_path_buf(), source };
     std::fs::create_dir_all(out_dir).map_err(io)?;
-    let mut cfg = SimConfig { fps: job.fps, noise_seed: job.seed ^ 0x5EED, ..SimConfig::default() };
-    cfg.body.seed = job.seed;
-    cfg.body.motion = match job.motion {
-        SimMotion::Still => WaistMotion::still(),
-        SimMotion::Table1(axes, level) => WaistMotion::table1(axes, level),
-        SimMotion::Evaluation(axes) => WaistMotion::evaluation(axes),
-    };
-    let mut cam = SimCamera::new(&cfg);
+    let mut cam = SimCamera::new(cfg);
     let intr = cam.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
     let mut rec =
         FrameFileWriter::create(&out_dir.join("frames.bin"), intr.width, intr.height, cam.depth_scale())?;
-    let n = (job.seconds * job.fps).round().max(1.0) as u64;
+    let n = (seconds * cfg.fps).round().max(1.0) as u64;
     let mut gt = String::from("{\n \"generator\": \"strokerd sim\",\n");
     let _ = writeln!(
         gt,
@@ -77,7 +68,7 @@ pub fn run_sim(job: &SimJob, out_dir: &Path) -> Result<SimSummary, RecordingErro
     let _ = writeln!(
         gt,
         " \"seed\": {}, \"fps\": {}, \"motion\": \"{:?}\",\n \"frames\": [",
-        job.seed, job.fps, job.motion
+        cfg.body.seed, cfg.fps, cfg.body.motion
     );
     let previews = [0, n / 2, n - 1];
     let mut render_s = 0.0;

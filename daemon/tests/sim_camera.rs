@@ -77,7 +77,7 @@ fn strokerd_sim_writes_a_recording_that_reads_back() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--fps"));
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("sim.fps"));
     let _ = std::fs::remove_dir_all(&out);
 }
 

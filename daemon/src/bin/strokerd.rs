@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use strokerd::camera::sim::{Axes, SpeedLevel};
 use strokerd::config::Config;
 use strokerd::model_job::{ModelInput, run_model};
-use strokerd::sim_job::{SimJob, SimMotion, run_sim};
+use strokerd::sim_job::{SimMotion, run_sim};
 
 #[derive(Parser)]
 #[command(name = "strokerd", version, about = "Back-stroking daemon for the Toyota HSR")]
@@ -41,7 +41,7 @@ enum Command {
     },
     /// Render a scene of the simulated world (recording, ground truth, PNG previews).
     Sim {
-        /// Configuration file (TOML), validated; the scene options are the flags below.
+        /// Configuration file (TOML); its [sim] section describes the scene, the flags override it.
         #[arg(long)]
         config: Option<PathBuf>,
         /// Output directory.
@@ -50,15 +50,15 @@ enum Command {
         /// Scene length (s).
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
-        /// Frames per second (30, 60 or 90 as the D435).
-        #[arg(long, default_value_t = 30.0)]
-        fps: f64,
-        /// Body shape seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// still | pitch | yaw | both (the paper's Table I axes).
-        #[arg(long, default_value = "both")]
-        motion: String,
+        /// Frames per second (30, 60 or 90 as the D435); overrides [sim] fps.
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Body shape seed; overrides [sim] seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// still | pitch | yaw | both: a Table I preset overriding [sim]'s speeds.
+        #[arg(long)]
+        motion: Option<String>,
         /// lower | middle | higher (Table I) or evaluation (0.45 / 0.50 deg/s).
         #[arg(long, default_value = "higher")]
         speed: String,
@@ -84,41 +84,57 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Sim { config, out, seconds, fps, seed, motion, speed } => {
-            if let Err(code) = load(config.as_ref()) {
-                return code;
+            let cfg = match load(config.as_ref()) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let mut sim = cfg.sim.clone();
+            if let Some(f) = fps {
+                sim.fps = f;
             }
-            let axes = match motion.as_str() {
-                "still" => None,
-                "pitch" => Some(Axes::Pitch),
-                "yaw" => Some(Axes::Yaw),
-                "both" => Some(Axes::Both),
-                other => {
+            if let Some(s) = seed {
+                sim.seed = s;
+            }
+            let mut scene = match sim.to_config() {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("strokerd: error {}: {e}", e.code());
+                    return ExitCode::from(2);
+                }
+            };
+            let axes = match motion.as_deref() {
+                None => None,
+                Some("still") => Some(None),
+                Some("pitch") => Some(Some(Axes::Pitch)),
+                Some("yaw") => Some(Some(Axes::Yaw)),
+                Some("both") => Some(Some(Axes::Both)),
+                Some(other) => {
                     eprintln!("strokerd: error 502: --motion {other}: expected still, pitch, yaw or both");
                     return ExitCode::from(2);
                 }
             };
-            let motion = match (axes, speed.as_str()) {
-                (None, _) => SimMotion::Still,
-                (Some(a), "lower") => SimMotion::Table1(a, SpeedLevel::Lower),
-                (Some(a), "middle") => SimMotion::Table1(a, SpeedLevel::Middle),
-                (Some(a), "higher") => SimMotion::Table1(a, SpeedLevel::Higher),
-                (Some(a), "evaluation") => SimMotion::Evaluation(a),
-                (_, other) => {
-                    eprintln!(
-                        "strokerd: error 502: --speed {other}: expected lower, middle, higher or evaluation"
-                    );
-                    return ExitCode::from(2);
-                }
-            };
-            let valid = seconds.is_finite()
-                && seconds > 0.0
-                && seconds <= 3600.0
-                && [30.0, 60.0, 90.0].contains(&fps);
-            if !valid {
-                eprintln!("strokerd: error 502: --seconds must be in (0, 3600] and --fps one of 30, 60, 90");
+            if let Some(axes) = axes {
+                let preset = match (axes, speed.as_str()) {
+                    (None, _) => SimMotion::Still,
+                    (Some(a), "lower") => SimMotion::Table1(a, SpeedLevel::Lower),
+                    (Some(a), "middle") => SimMotion::Table1(a, SpeedLevel::Middle),
+                    (Some(a), "higher") => SimMotion::Table1(a, SpeedLevel::Higher),
+                    (Some(a), "evaluation") => SimMotion::Evaluation(a),
+                    (_, other) => {
+                        eprintln!(
+                            "strokerd: error 502: --speed {other}: expected lower, middle, higher or evaluation"
+                        );
+                        return ExitCode::from(2);
+                    }
+                };
+                scene.body.motion = preset.waist();
+            }
+            if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
+                eprintln!("strokerd: error 502: --seconds {seconds}: expected (0, 3600]");
                 return ExitCode::from(2);
             }
-            match run_sim(&SimJob { seconds, fps, seed, motion }, &out) {
+            let fps = scene.fps;
+            match run_sim(&scene, seconds, &out) {
                 Ok(s) => {
                     println!(
                         "sim: {} frames ({seconds} s at {fps} fps) rendered in {:.2} s = {:.1} fps ({:.1}x real time)",

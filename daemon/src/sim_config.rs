@@ -1,0 +1,136 @@
+//! `[sim]`: the simulated world's settings in the TOML file, validated into a [`SimConfig`].
+//!
+//! Kept apart from `config.rs` because the robot never reads it: only `strokerd sim` (and later
+//! the daemon's simulator backends and the evaluation) do.
+
+use crate::camera::sim::scene::SimConfig;
+use crate::camera::sim::{LabelNoiseConfig, MotionProfile, RenderConfig, SuddenMove, WaistMotion};
+use nalgebra::Isometry3;
+use rt_core::error::check_range;
+use serde::Deserialize;
+
+/// `[sim]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSection {
+    /// Body shape seed (the sensor noise derives its own).
+    pub seed: u64,
+    /// "848x480" or "640x480".
+    pub resolution: String,
+    /// 30, 60 or 90.
+    pub fps: f64,
+    /// Distance from the camera to the back's centre (m).
+    pub distance_m: f64,
+    /// Distance of the wall behind (m).
+    pub wall_m: f64,
+    /// Waist pitch speed (deg/s, constant; 0 = still).
+    pub pitch_deg_s: f64,
+    /// Waist yaw speed (deg/s, constant; 0 = still).
+    pub yaw_deg_s: f64,
+    /// Share of the waist yaw the shoulders turn by beyond the hips (1 = all of it).
+    pub twist_gain: f64,
+    /// Breathing amplitude (m) and rate (Hz).
+    pub breathing_m: f64,
+    /// See `breathing_m`.
+    pub breathing_hz: f64,
+    /// Sudden moves: `[[time_s, pitch_deg, yaw_deg], …]`, each a 0.5 s raised-cosine bump.
+    pub sudden: Vec<[f64; 3]>,
+    /// D435 subpixel accuracy (0.08 typical) and an extra factor on the resulting RMS.
+    pub subpixel: f32,
+    /// See `subpixel`.
+    pub noise_factor: f32,
+    /// i.i.d. dropout probability.
+    pub dropout: f32,
+    /// Segmenter noise: torso boundary growth in pixels (< 0 erodes) and stray blobs per frame.
+    pub label_grow_px: i32,
+    /// See `label_grow_px`.
+    pub label_blobs: u32,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        let n = RenderConfig::default().noise;
+        Self {
+            seed: 1,
+            resolution: "848x480".into(),
+            fps: 30.0,
+            distance_m: 1.0,
+            wall_m: 2.5,
+            pitch_deg_s: 0.0,
+            yaw_deg_s: 0.0,
+            twist_gain: 1.0,
+            breathing_m: 0.002,
+            breathing_hz: 0.25,
+            sudden: Vec::new(),
+            subpixel: n.subpixel,
+            noise_factor: n.extra_factor,
+            dropout: n.dropout,
+            label_grow_px: 0,
+            label_blobs: 0,
+        }
+    }
+}
+
+impl SimSection {
+    /// Validates every value (naming the key) and builds the simulator's config.
+    pub fn to_config(&self) -> Result<SimConfig, rt_core::Error> {
+        let bad = |key, value: f64, allowed| rt_core::Error::InvalidConfig { key, value, allowed };
+        let render = match self.resolution.as_str() {
+            "848x480" => RenderConfig::d435_848x480(),
+            "640x480" => RenderConfig::d435_640x480(),
+            _ => return Err(bad("sim.resolution", f64::NAN, "\"848x480\" or \"640x480\"")),
+        };
+        if ![30.0, 60.0, 90.0].contains(&self.fps) {
+            return Err(bad("sim.fps", self.fps, "30, 60 or 90 (D435 depth modes)"));
+        }
+        check_range("sim.distance_m", self.distance_m, 0.3, 3.0, "0.3..=3 m")?;
+        check_range(
+            "sim.wall_m",
+            self.wall_m,
+            self.distance_m + 0.3,
+            10.0,
+            "0.3 m beyond the back ..= 10 m",
+        )?;
+        check_range("sim.pitch_deg_s", self.pitch_deg_s, -10.0, 10.0, "-10..=10 deg/s")?;
+        check_range("sim.yaw_deg_s", self.yaw_deg_s, -10.0, 10.0, "-10..=10 deg/s")?;
+        check_range("sim.twist_gain", self.twist_gain, 0.0, 2.0, "0..=2")?;
+        check_range("sim.breathing_m", self.breathing_m, 0.0, 0.02, "0..=0.02 m")?;
+        check_range("sim.breathing_hz", self.breathing_hz, 0.0, 1.0, "0..=1 Hz")?;
+        check_range("sim.subpixel", self.subpixel as f64, 0.0, 1.0, "0..=1")?;
+        check_range("sim.noise_factor", self.noise_factor as f64, 0.0, 20.0, "0..=20")?;
+        check_range("sim.dropout", self.dropout as f64, 0.0, 0.5, "0..=0.5")?;
+        check_range("sim.label_grow_px", self.label_grow_px as f64, -20.0, 20.0, "-20..=20 px")?;
+        check_range("sim.label_blobs", self.label_blobs as f64, 0.0, 100.0, "0..=100")?;
+        let mut cfg = SimConfig {
+            render,
+            fps: self.fps,
+            noise_seed: self.seed ^ 0x5EED,
+            wall_m: self.wall_m,
+            ..SimConfig::default()
+        };
+        cfg.render.noise.subpixel = self.subpixel;
+        cfg.render.noise.extra_factor = self.noise_factor;
+        cfg.render.noise.dropout = self.dropout;
+        cfg.render.labels = LabelNoiseConfig {
+            torso_grow_px: self.label_grow_px,
+            blobs: self.label_blobs,
+            ..LabelNoiseConfig::typical()
+        };
+        let b = &mut cfg.body;
+        b.seed = self.seed;
+        b.body_to_camera = Isometry3::translation(0.0, 0.0, self.distance_m);
+        b.joint.twist_gain = self.twist_gain;
+        b.breathing.amplitude_m = self.breathing_m;
+        b.breathing.rate_hz = self.breathing_hz;
+        let profile =
+            |s: f64| if s == 0.0 { MotionProfile::Still } else { MotionProfile::Constant { speed_deg_s: s } };
+        b.motion = WaistMotion { pitch: profile(self.pitch_deg_s), yaw: profile(self.yaw_deg_s) };
+        for &[t, pitch, yaw] in &self.sudden {
+            check_range("sim.sudden[].time_s", t, 0.0, 3600.0, "0..=3600 s")?;
+            check_range("sim.sudden[].pitch_deg", pitch, -20.0, 20.0, "-20..=20 deg")?;
+            check_range("sim.sudden[].yaw_deg", yaw, -20.0, 20.0, "-20..=20 deg")?;
+            b.sudden.push(SuddenMove { start_s: t, duration_s: 0.5, pitch_deg: pitch, yaw_deg: yaw });
+        }
+        Ok(cfg)
+    }
+}
