@@ -588,6 +588,17 @@ mod tests {
         assert!(e.to_string().contains("sim.fps"), "{e}");
         let e = Config::from_toml("[sim]\nsudden = [[1.0, 45.0, 0.0]]\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("sim.sudden[].pitch_deg"), "{e}");
+        let e = Config::from_toml("[sim]\ncapsules = [[0.0, 0.0, 0.8, 0.1, 0.0, 0.8, 0.0]]\n", "f.toml")
+            .unwrap_err();
+        assert!(e.to_string().contains("sim.capsules[].radius"), "{e}");
+        let e =
+            Config::from_toml("[sim]\nbody_pose = [0.0, 0.0, 1.0, 0.0, 90.0, 0.0]\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("sim.body_pose.pitch_deg"), "{e}");
+        let ok = Config::from_toml(
+            "[sim]\nbody_pose = [0.0, 0.1, 1.1, 0.0, -20.0, 0.0]\nspheres = [[0.0, 0.0, 0.8, 0.05]]\n",
+            "f.toml",
+        );
+        assert_eq!(ok.unwrap().sim.to_config().unwrap().occluders.len(), 1);
         let e = Config::from_toml("[model.contact]\npress_depth_m = 0.06\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("model.contact.press_depth_m"), "{e}");
     }

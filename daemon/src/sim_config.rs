@@ -4,7 +4,7 @@
 //! the daemon's simulator backends and the evaluation) do.
 
 use crate::camera::sim::scene::SimConfig;
-use crate::camera::sim::{LabelNoiseConfig, MotionProfile, RenderConfig, SuddenMove, WaistMotion};
+use crate::camera::sim::{LabelNoiseConfig, MotionProfile, Primitive, RenderConfig, SuddenMove, WaistMotion};
 use nalgebra::Isometry3;
 use rt_core::error::check_range;
 use serde::Deserialize;
@@ -23,6 +23,14 @@ pub struct SimSection {
     pub distance_m: f64,
     /// Distance of the wall behind (m).
     pub wall_m: f64,
+    /// Full pose of the back in the camera frame instead of `distance_m`:
+    /// `[x, y, z, roll_deg, pitch_deg, yaw_deg]` (e.g. a head camera looking down at the back).
+    pub body_pose: Option<[f64; 6]>,
+    /// Occluders in the camera frame (the robot's arm links, the ball), label −1:
+    /// capsules `[ax, ay, az, bx, by, bz, radius]` …
+    pub capsules: Vec<[f64; 7]>,
+    /// … and spheres `[x, y, z, radius]` (m).
+    pub spheres: Vec<[f64; 4]>,
     /// Waist pitch speed (deg/s, constant; 0 = still).
     pub pitch_deg_s: f64,
     /// Waist yaw speed (deg/s, constant; 0 = still).
@@ -56,6 +64,9 @@ impl Default for SimSection {
             fps: 30.0,
             distance_m: 1.0,
             wall_m: 2.5,
+            body_pose: None,
+            capsules: Vec::new(),
+            spheres: Vec::new(),
             pitch_deg_s: 0.0,
             yaw_deg_s: 0.0,
             twist_gain: 1.0,
@@ -118,7 +129,30 @@ impl SimSection {
         };
         let b = &mut cfg.body;
         b.seed = self.seed;
-        b.body_to_camera = Isometry3::translation(0.0, 0.0, self.distance_m);
+        b.body_to_camera = match self.body_pose {
+            None => Isometry3::translation(0.0, 0.0, self.distance_m),
+            Some([x, y, z, r, p, w]) => {
+                check_range("sim.body_pose.z", z, 0.3, 3.0, "0.3..=3 m in front of the camera")?;
+                for (key, v) in [("sim.body_pose.x", x), ("sim.body_pose.y", y)] {
+                    check_range(key, v, -1.0, 1.0, "-1..=1 m")?;
+                }
+                for (key, a) in [
+                    ("sim.body_pose.roll_deg", r),
+                    ("sim.body_pose.pitch_deg", p),
+                    ("sim.body_pose.yaw_deg", w),
+                ] {
+                    check_range(key, a, -60.0, 60.0, "-60..=60 deg")?;
+                }
+                Isometry3::from_parts(
+                    nalgebra::Translation3::new(x, y, z),
+                    nalgebra::UnitQuaternion::from_euler_angles(
+                        r.to_radians(),
+                        p.to_radians(),
+                        w.to_radians(),
+                    ),
+                )
+            }
+        };
         b.joint.twist_gain = self.twist_gain;
         b.breathing.amplitude_m = self.breathing_m;
         b.breathing.rate_hz = self.breathing_hz;
@@ -130,6 +164,26 @@ impl SimSection {
             check_range("sim.sudden[].pitch_deg", pitch, -20.0, 20.0, "-20..=20 deg")?;
             check_range("sim.sudden[].yaw_deg", yaw, -20.0, 20.0, "-20..=20 deg")?;
             b.sudden.push(SuddenMove { start_s: t, duration_s: 0.5, pitch_deg: pitch, yaw_deg: yaw });
+        }
+        let occluders = self.capsules.len() + self.spheres.len();
+        if occluders > 8 {
+            return Err(bad("sim.capsules", occluders as f64, "at most 8 capsules and spheres together"));
+        }
+        for c in &self.capsules {
+            check_range("sim.capsules[].radius", c[6], 0.005, 0.3, "0.005..=0.3 m")?;
+            if !c.iter().all(|v| v.is_finite()) {
+                return Err(bad("sim.capsules[]", f64::NAN, "finite coordinates"));
+            }
+            let (a, b) = (rt_core::Point::new(c[0], c[1], c[2]), rt_core::Point::new(c[3], c[4], c[5]));
+            let _ = cfg.occluders.push(Primitive::Capsule { a, b, radius: c[6], label: -1 });
+        }
+        for s in &self.spheres {
+            check_range("sim.spheres[].radius", s[3], 0.005, 0.3, "0.005..=0.3 m")?;
+            if !s.iter().all(|v| v.is_finite()) {
+                return Err(bad("sim.spheres[]", f64::NAN, "finite coordinates"));
+            }
+            let centre = rt_core::Point::new(s[0], s[1], s[2]);
+            let _ = cfg.occluders.push(Primitive::Sphere { centre, radius: s[3], label: -1 });
         }
         Ok(cfg)
     }
