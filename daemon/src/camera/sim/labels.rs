@@ -29,18 +29,25 @@ impl LabelNoiseConfig {
     }
 }
 
-/// Applies the label noise in place; `scratch` holds `labels.len()` bytes.
-pub fn apply(cfg: &LabelNoiseConfig, w: usize, seed: u64, labels: &mut [i8], scratch: &mut [u8]) {
+/// Applies the label noise in place; `scratch` holds `labels.len()` bytes and `counts` `w` entries.
+pub fn apply(
+    cfg: &LabelNoiseConfig,
+    w: usize,
+    seed: u64,
+    labels: &mut [i8],
+    scratch: &mut [u8],
+    counts: &mut [u32],
+) {
     let h = labels.len() / w.max(1);
     let k = cfg.torso_grow_px.clamp(-100, 100);
-    if k != 0 {
+    if k != 0 && w > 0 && h > 0 {
         let (r, grow) = (k.unsigned_abs() as usize, k > 0);
         for (s, l) in scratch.iter_mut().zip(labels.iter()) {
             *s = (*l == TORSO_BACK) as u8;
         }
         // Separable min/max filter: rows into the high bit, then columns back into bit 0.
-        window(scratch, w, h, r, grow, true);
-        window(scratch, w, h, r, grow, false);
+        window_rows(scratch, w, h, r, grow);
+        window_cols(scratch, w, h, r, grow, counts);
         for (l, s) in labels.iter_mut().zip(scratch.iter()) {
             let inside = *s & 1 == 1;
             if grow && inside {
@@ -71,35 +78,75 @@ pub fn apply(cfg: &LabelNoiseConfig, w: usize, seed: u64, labels: &mut [i8], scr
     }
 }
 
-/// One pass of a sliding any/all filter of half-width `r` (window clipped at the image border).
-/// Rows read bit 0 and write bit 1; columns read bit 1 and write bit 0.
-fn window(m: &mut [u8], w: usize, h: usize, r: usize, any: bool, rows: bool) {
-    let (lines, len) = if rows { (h, w) } else { (w, h) };
-    let (rbit, wbit) = if rows { (1u8, 2u8) } else { (2u8, 1u8) };
-    let idx = |line: usize, p: usize| if rows { line * w + p } else { p * w + line };
-    for line in 0..lines {
-        let mut count = (0..r.min(len)).filter(|&p| m[idx(line, p)] & rbit != 0).count();
-        for p in 0..len {
-            if p + r < len && m[idx(line, p + r)] & rbit != 0 {
-                count += 1;
+/// Whether a window of `span` pixels holding `count` set ones passes the any/all filter.
+#[inline]
+fn hit(count: u32, span: u32, any: bool) -> bool {
+    if any { count > 0 } else { count == span }
+}
+
+/// Row pass of a sliding any/all filter of half-width `r` (window clipped at the image border):
+/// reads bit 0, writes bit 1.
+fn window_rows(m: &mut [u8], w: usize, h: usize, r: usize, any: bool) {
+    for line in m[..w * h].chunks_exact_mut(w) {
+        let mut count = line[..r.min(w)].iter().filter(|&&b| b & 1 != 0).count() as u32;
+        for p in 0..w {
+            if p + r < w {
+                count += (line[p + r] & 1) as u32;
             }
-            if p > r && m[idx(line, p - r - 1)] & rbit != 0 {
-                count -= 1;
+            if p > r {
+                count -= (line[p - r - 1] & 1) as u32;
             }
-            let span = (p + r).min(len - 1) + 1 - p.saturating_sub(r);
-            let hit = if any { count > 0 } else { count == span };
-            let i = idx(line, p);
-            m[i] = if hit { m[i] | wbit } else { m[i] & !wbit };
+            let span = ((p + r).min(w - 1) + 1 - p.saturating_sub(r)) as u32;
+            line[p] = if hit(count, span, any) { line[p] | 2 } else { line[p] & !2 };
+        }
+    }
+}
+
+/// Column pass of the same filter, swept row by row with one running count per column (so the
+/// image is read contiguously): reads bit 1, writes bit 0. `counts` holds at least `w` entries.
+fn window_cols(m: &mut [u8], w: usize, h: usize, r: usize, any: bool, counts: &mut [u32]) {
+    let counts = &mut counts[..w];
+    counts.fill(0);
+    for row in m[..r.min(h) * w].chunks_exact(w) {
+        for (c, &b) in counts.iter_mut().zip(row) {
+            *c += ((b >> 1) & 1) as u32;
+        }
+    }
+    for p in 0..h {
+        if p + r < h {
+            let add = &m[(p + r) * w..(p + r + 1) * w];
+            for (c, &b) in counts.iter_mut().zip(add) {
+                *c += ((b >> 1) & 1) as u32;
+            }
+        }
+        if p > r {
+            let sub = &m[(p - r - 1) * w..(p - r) * w];
+            for (c, &b) in counts.iter_mut().zip(sub) {
+                *c -= ((b >> 1) & 1) as u32;
+            }
+        }
+        let span = ((p + r).min(h - 1) + 1 - p.saturating_sub(r)) as u32;
+        for (px, &c) in m[p * w..(p + 1) * w].iter_mut().zip(counts.iter()) {
+            *px = if hit(c, span, any) { *px | 1 } else { *px & !1 };
         }
     }
 }
 
 /// Pixel counts per label value (index id + 1); ids outside −1..=23 are not counted.
 pub fn count(labels: &[i8], out: &mut [u32; LABEL_SLOTS]) {
-    out.fill(0);
-    for &l in labels {
-        if let Some(c) = out.get_mut((l as i32 + 1) as usize) {
-            *c += 1;
+    // Four interleaved histograms over all 256 byte values (index id + 1, wrapping), so runs of
+    // one label do not serialise on a single counter.
+    let mut hist = [[0u32; 256]; 4];
+    let mut quads = labels.chunks_exact(4);
+    for q in &mut quads {
+        for (hh, &l) in hist.iter_mut().zip(q) {
+            hh[(l as u8).wrapping_add(1) as usize] += 1;
         }
+    }
+    for &l in quads.remainder() {
+        hist[0][(l as u8).wrapping_add(1) as usize] += 1;
+    }
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = hist.iter().map(|hh| hh[k]).sum();
     }
 }

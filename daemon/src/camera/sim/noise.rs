@@ -101,69 +101,87 @@ pub fn apply(
     let key = mix(seed ^ 0x5EED_DE97_u64);
     let (min_mm, max_mm) = (cfg.min_z(fx) / DEPTH_UNIT_M, cfg.max_z_m / DEPTH_UNIT_M);
     let graze_span = (cfg.grazing_cos_start - cfg.grazing_cos_end).max(f32::EPSILON);
-    let z = &frame.z;
-    let is_edge = |i: usize, x: usize, y: usize| {
-        let zi = z[i];
-        let jump = |j: usize| (z[j] - zi).abs() > cfg.edge_jump_m; // inf - finite = inf
-        (x > 0 && jump(i - 1))
-            || (x + 1 < w && jump(i + 1))
-            || (y > 0 && jump(i - w))
-            || (y + 1 < h && jump(i + w))
-    };
-    let (mut x, mut y) = (0usize, 0usize);
-    let [mut b0, mut b1, mut b2, mut b3] = [0u64; 4];
-    let mut normals: Option<(f32, f32)> = None;
-    for i in 0..w * h {
-        if i > 0 {
-            x += 1;
-            if x == w {
-                (x, y) = (0, y + 1);
+    let (z, cos) = (&frame.z[..w * h], &frame.cos[..w * h]);
+    let out = &mut out[..w * h];
+    let edge_jump = cfg.edge_jump_m;
+    // Each pair of pixels (2m, 2m + 1) has its own generator k, giving four 64-bit draws
+    // mix(k ^ 0..=3): one uniform per pixel, then two normals per pair from one Box–Muller.
+    let (mut k, mut normals) = (0u64, None);
+    for y in 0..h {
+        let row = y * w;
+        for x in 0..w {
+            let i = row + x;
+            let s = i & 1;
+            if s == 0 {
+                (k, normals) = (mix(key ^ (i >> 1) as u64), None);
+            }
+            out[i] = 0;
+            let zi = z[i];
+            if !zi.is_finite() {
+                report.no_surface += 1;
+                continue;
+            }
+            // One uniform decides every dropout kind in turn (edge, grazing, i.i.d.).
+            let mut u = unit(mix(k ^ s as u64)) as f32;
+            let p_edge = if cfg.edge_drop > 0.0 {
+                let jump = |j: usize| (z[j] - zi).abs() > edge_jump; // inf - finite = inf
+                let edge = (x > 0 && jump(i - 1))
+                    || (x + 1 < w && jump(i + 1))
+                    || (y > 0 && jump(i - w))
+                    || (y + 1 < h && jump(i + w));
+                if edge { cfg.edge_drop } else { 0.0 }
+            } else {
+                0.0
+            };
+            if u < p_edge {
+                report.dropped_edge += 1;
+                continue;
+            }
+            if p_edge > 0.0 {
+                u = (u - p_edge) / (1.0 - p_edge); // (u − 0) / 1 = u exactly, so skip it otherwise
+            }
+            let p_graze = ((cfg.grazing_cos_start - cos[i]) / graze_span).clamp(0.0, 1.0);
+            if u < p_graze {
+                report.dropped_grazing += 1;
+                continue;
+            }
+            if p_graze > 0.0 {
+                u = (u - p_graze) / (1.0 - p_graze);
+            }
+            if u < cfg.dropout {
+                report.dropped_iid += 1;
+                continue;
+            }
+            let (n0, n1) = *normals.get_or_insert_with(|| {
+                let r = (-2.0 * ((1.0 - unit(mix(k ^ 2))) as f32).ln()).sqrt();
+                let (sn, cs) = (std::f32::consts::TAU * unit(mix(k ^ 3)) as f32).sin_cos();
+                (r * cs, r * sn)
+            });
+            let n = if s == 0 { n0 } else { n1 };
+            let mm = round_mm((zi + n * cfg.rms_m(zi, fx)) / DEPTH_UNIT_M);
+            if mm < min_mm {
+                report.too_close += 1;
+            } else if mm > max_mm || mm > u16::MAX as f32 {
+                report.too_far += 1;
+            } else {
+                out[i] = mm as u16;
+                report.valid_pixels += 1;
             }
         }
-        let s = i & 1;
-        if s == 0 {
-            let k = mix(key ^ (i >> 1) as u64);
-            (b0, b1, b2, b3) = (mix(k), mix(k ^ 1), mix(k ^ 2), mix(k ^ 3));
-            normals = None;
-        }
-        out[i] = 0;
-        let zi = z[i];
-        if !zi.is_finite() {
-            report.no_surface += 1;
-            continue;
-        }
-        // One uniform decides every dropout kind in turn (edge, grazing, i.i.d.).
-        let mut u = unit(if s == 0 { b0 } else { b1 }) as f32;
-        let p_edge = if cfg.edge_drop > 0.0 && is_edge(i, x, y) { cfg.edge_drop } else { 0.0 };
-        if u < p_edge {
-            report.dropped_edge += 1;
-            continue;
-        }
-        u = (u - p_edge) / (1.0 - p_edge);
-        let p_graze = ((cfg.grazing_cos_start - frame.cos[i]) / graze_span).clamp(0.0, 1.0);
-        if u < p_graze {
-            report.dropped_grazing += 1;
-            continue;
-        }
-        u = (u - p_graze) / (1.0 - p_graze);
-        if u < cfg.dropout {
-            report.dropped_iid += 1;
-            continue;
-        }
-        let (n0, n1) = *normals.get_or_insert_with(|| {
-            let r = (-2.0 * ((1.0 - unit(b2)) as f32).ln()).sqrt();
-            let (sn, cs) = (std::f32::consts::TAU * unit(b3) as f32).sin_cos();
-            (r * cs, r * sn)
-        });
-        let n = if s == 0 { n0 } else { n1 };
-        let mm = ((zi + n * cfg.rms_m(zi, fx)) / DEPTH_UNIT_M).round();
-        if mm < min_mm {
-            report.too_close += 1;
-        } else if mm > max_mm || mm > u16::MAX as f32 {
-            report.too_far += 1;
-        } else {
-            out[i] = mm as u16;
-            report.valid_pixels += 1;
-        }
     }
+}
+
+/// `x.round()` (half away from zero) without libm's `roundf`, which the baseline x86-64 target
+/// cannot inline; bit-identical for every input.
+#[inline]
+fn round_mm(x: f32) -> f32 {
+    // |x| < 2^23: truncation and the fraction x − trunc(x) are exact. Beyond, x is an integer
+    // (or inf/NaN) already.
+    if x.is_nan() || x.abs() >= 8_388_608.0 {
+        return x;
+    }
+    let t = x as i32 as f32;
+    let f = x - t;
+    // Branch-free: the fraction is random, a branch on it would mispredict half the time.
+    t + (f >= 0.5) as u8 as f32 - (f <= -0.5) as u8 as f32
 }

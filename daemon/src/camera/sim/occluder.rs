@@ -90,12 +90,15 @@ impl Primitive {
         if let Self::Plane { point, normal, .. } = *self {
             // Along the unnormalised ray (x/z, y/z, 1) the hit parameter is z itself.
             let (n, num) = (normal.normalize(), normal.normalize().dot(&point.coords));
-            for (i, r) in rays.iter().enumerate() {
-                let r = Vector::new(r[0] as Real, r[1] as Real, 1.0);
-                let den = n.dot(&r);
+            let n = [n.x, n.y, n.z];
+            for (i, r) in rays.iter().enumerate().take(frame.z.len()) {
+                let r = [r[0] as Real, r[1] as Real, 1.0];
+                let den = n[0] * r[0] + n[1] * r[1] + n[2] * r[2];
                 let z = num / den;
-                if z > 0.0 && z.is_finite() {
-                    frame.write(i, z as f32, label, (den.abs() / r.norm()) as f32);
+                // The incidence (a square root) only for pixels the plane wins.
+                if z > 0.0 && z.is_finite() && (z as f32) < frame.z[i] {
+                    let norm = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                    frame.write(i, z as f32, label, (den.abs() / norm) as f32);
                 }
             }
             return;

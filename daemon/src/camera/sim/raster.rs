@@ -83,6 +83,7 @@ impl Tessellator {
         let nu = (((u1 - u0) / step).ceil() as usize).clamp(1, cap);
         let nv = (((v1 - v0) / step).ceil() as usize).max(1);
         let (du, dv) = ((u1 - u0) / nu as Real, (v1 - v0) / nv as Real);
+        let (wmax, hmax) = (frame.width as Real - 1.0, frame.height as Real - 1.0);
         let mut tris = 0;
         for j in 0..=nv {
             let v = v0 + dv * j as Real;
@@ -91,8 +92,13 @@ impl Tessellator {
             }
             if j > 0 {
                 for i in 0..nu {
-                    let label = patch.label(u0 + du * (i as Real + 0.5), v - 0.5 * dv);
                     let (a, b, c, d) = (self.prev[i], self.prev[i + 1], self.cur[i], self.cur[i + 1]);
+                    // Most cells are smaller than a pixel: reject the ones whose bounding box holds
+                    // no pixel centre before any per-triangle setup (both triangles would draw nothing).
+                    if !cell_may_cover(&[a.s, b.s, c.s, d.s], wmax, hmax) {
+                        continue;
+                    }
+                    let label = patch.label(u0 + du * (i as Real + 0.5), v - 0.5 * dv);
                     tris += triangle(frame, a, b, d, label) + triangle(frame, a, d, c, label);
                 }
             }
@@ -110,31 +116,56 @@ fn vertex(intr: &Intrinsics, p: Point) -> Vertex {
     Vertex { p: [p.x, p.y, p.z], s }
 }
 
+/// Whether the screen-space bounding box of `s` (clipped to the image) holds a pixel centre.
+#[inline]
+fn cell_may_cover(s: &[[Real; 3]; 4], wmax: Real, hmax: Real) -> bool {
+    let (mut x0, mut x1, mut y0, mut y1) = (s[0][0], s[0][0], s[0][1], s[0][1]);
+    for p in &s[1..] {
+        (x0, x1, y0, y1) = (x0.min(p[0]), x1.max(p[0]), y0.min(p[1]), y1.max(p[1]));
+    }
+    span(x0, x1, wmax).is_some() && span(y0, y1, hmax).is_some()
+}
+
+/// The pixel centres `ceil(lo)..=floor(hi)` clipped to `0..=max`, None if empty (or NaN). Integer
+/// conversions instead of libm's `ceil`/`floor`, which the baseline x86-64 target cannot inline.
+#[inline]
+fn span(lo: Real, hi: Real, max: Real) -> Option<(usize, usize)> {
+    let (lo, hi) = (lo.max(0.0), hi.min(max));
+    if lo.is_nan() || hi.is_nan() || lo > hi {
+        return None;
+    }
+    // 0 ≤ lo ≤ hi ≤ max < 2^31: truncation is floor, exactly.
+    let (l, h) = (lo as usize, hi as usize);
+    let l = if (l as Real) < lo { l + 1 } else { l };
+    (l <= h).then_some((l, h))
+}
+
 /// Fills the pixel centres inside one triangle (edges inclusive, so shared edges leave no gaps).
 fn triangle(frame: &mut Frame, a: Vertex, b: Vertex, c: Vertex, label: i8) -> u32 {
     if a.p[2] < NEAR_M || b.p[2] < NEAR_M || c.p[2] < NEAR_M {
         return 0;
     }
     let (sa, sb, sc) = (a.s, b.s, c.s);
+    let (wmax, hmax) = (frame.width as Real - 1.0, frame.height as Real - 1.0);
+    let Some((x0, x1)) = span(sa[0].min(sb[0]).min(sc[0]), sa[0].max(sb[0]).max(sc[0]), wmax) else {
+        return 0;
+    };
+    let Some((y0, y1)) = span(sa[1].min(sb[1]).min(sc[1]), sa[1].max(sb[1]).max(sc[1]), hmax) else {
+        return 0;
+    };
     let area = edge(sa, sb, sc);
     if area.abs() < 1e-12 || !area.is_finite() {
         return 0;
     }
-    let x0 = sa[0].min(sb[0]).min(sc[0]).ceil().max(0.0);
-    let x1 = sa[0].max(sb[0]).max(sc[0]).floor().min(frame.width as Real - 1.0);
-    let y0 = sa[1].min(sb[1]).min(sc[1]).ceil().max(0.0);
-    let y1 = sa[1].max(sb[1]).max(sc[1]).floor().min(frame.height as Real - 1.0);
-    if x0 > x1 || y0 > y1 {
-        return 0;
-    }
-    let cos = incidence(a.p, b.p, c.p);
     let inv = 1.0 / area;
-    for y in y0 as usize..=y1 as usize {
-        for x in x0 as usize..=x1 as usize {
+    let mut cos = None;
+    for y in y0..=y1 {
+        for x in x0..=x1 {
             let p = [x as Real, y as Real, 0.0];
             let (w0, w1, w2) = (edge(sb, sc, p) * inv, edge(sc, sa, p) * inv, edge(sa, sb, p) * inv);
             if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 {
                 let iz = w0 * sa[2] + w1 * sb[2] + w2 * sc[2];
+                let cos = *cos.get_or_insert_with(|| incidence(a.p, b.p, c.p));
                 frame.write(y * frame.width + x, (1.0 / iz) as f32, label, cos);
             }
         }

@@ -28,7 +28,8 @@ pub trait Patch {
 pub struct RenderConfig {
     /// Depth intrinsics (pinhole; the D435 depth stream is rectified, coefficients zero).
     pub intrinsics: Intrinsics,
-    /// Patch grid step (m): 2 mm projects to ~0.85 px at 1 m with fx 425.
+    /// Patch grid step (m): 3 mm projects to ~1.3 px at 1 m with fx 425 (triangles of about a
+    /// pixel; the chord error over a 0.3 m radius is under 4 µm).
     pub tess_step_m: Real,
     /// Most grid vertices per patch row; wider patches get a coarser step instead of an allocation.
     pub max_grid_cols: usize,
@@ -52,7 +53,7 @@ impl RenderConfig {
     /// Default tessellation and imperfections for the given camera.
     pub fn with_intrinsics(intrinsics: Intrinsics) -> Self {
         let (noise, labels) = (NoiseConfig::default(), LabelNoiseConfig::default());
-        Self { intrinsics, tess_step_m: 0.002, max_grid_cols: 2048, noise, labels }
+        Self { intrinsics, tess_step_m: 0.003, max_grid_cols: 2048, noise, labels }
     }
 }
 
@@ -97,6 +98,7 @@ pub struct DepthRenderer {
     rays: Vec<[f32; 2]>,
     tess: Tessellator,
     scratch: Vec<u8>,
+    counts: Vec<u32>,
 }
 
 impl DepthRenderer {
@@ -106,8 +108,9 @@ impl DepthRenderer {
         let intr = &cfg.intrinsics;
         let (w, h) = (intr.width as usize, intr.height as usize);
         let rays = (0..w * h).map(|i| pixel_to_ray(intr, [(i % w) as f32, (i / w) as f32])).collect();
-        let scratch = vec![0; w * h];
-        Self { cfg: *cfg, frame: Frame::new(w, h), rays, tess: Tessellator::new(cfg.max_grid_cols), scratch }
+        let (scratch, counts) = (vec![0; w * h], vec![0; w]);
+        let tess = Tessellator::new(cfg.max_grid_cols);
+        Self { cfg: *cfg, frame: Frame::new(w, h), rays, tess, scratch, counts }
     }
 
     /// The configuration the renderer was built with.
@@ -147,7 +150,7 @@ impl DepthRenderer {
         }
         noise::apply(&self.cfg.noise, intr.fx, &self.frame, seed, out_depth, &mut report);
         out_labels.copy_from_slice(&self.frame.label);
-        labels::apply(&self.cfg.labels, w, seed, out_labels, &mut self.scratch);
+        labels::apply(&self.cfg.labels, w, seed, out_labels, &mut self.scratch, &mut self.counts);
         labels::count(out_labels, &mut report.label_pixels_per_part);
         report
     }
