@@ -105,15 +105,16 @@ pub fn apply(
     let out = &mut out[..w * h];
     let edge_jump = cfg.edge_jump_m;
     // Each pair of pixels (2m, 2m + 1) has its own generator k, giving four 64-bit draws
-    // mix(k ^ 0..=3): one uniform per pixel, then two normals per pair from one Box–Muller.
-    let (mut k, mut normals) = (0u64, None);
+    // mix(k ^ 0..=3): one uniform per pixel (dropouts), one normal per pixel (depth noise).
+    let mut k = 0u64;
+    let table = normal_table();
     for y in 0..h {
         let row = y * w;
         for x in 0..w {
             let i = row + x;
             let s = i & 1;
             if s == 0 {
-                (k, normals) = (mix(key ^ (i >> 1) as u64), None);
+                k = mix(key ^ (i >> 1) as u64);
             }
             out[i] = 0;
             let zi = z[i];
@@ -152,12 +153,8 @@ pub fn apply(
                 report.dropped_iid += 1;
                 continue;
             }
-            let (n0, n1) = *normals.get_or_insert_with(|| {
-                let r = (-2.0 * ((1.0 - unit(mix(k ^ 2))) as f32).ln()).sqrt();
-                let (sn, cs) = (std::f32::consts::TAU * unit(mix(k ^ 3)) as f32).sin_cos();
-                (r * cs, r * sn)
-            });
-            let n = if s == 0 { n0 } else { n1 };
+            // A standard normal by inverse-CDF table look-up: one hash, no ln/sin/cos.
+            let n = standard_normal(table, mix(k ^ (2 + s as u64)));
             let mm = round_mm((zi + n * cfg.rms_m(zi, fx)) / DEPTH_UNIT_M);
             if mm < min_mm {
                 report.too_close += 1;
@@ -168,6 +165,76 @@ pub fn apply(
                 report.valid_pixels += 1;
             }
         }
+    }
+}
+
+/// Entries of the inverse normal CDF table (plus one for interpolation).
+const TABLE: usize = 4096;
+
+/// Φ⁻¹ at TABLE + 1 evenly spaced probabilities (the ends at ½/TABLE from 0 and 1), computed
+/// once by Acklam's rational approximation (relative error < 1.2e-9).
+fn normal_table() -> &'static [f32; TABLE + 1] {
+    static T: std::sync::OnceLock<Box<[f32; TABLE + 1]>> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        let mut t = Box::new([0f32; TABLE + 1]);
+        for (i, v) in t.iter_mut().enumerate() {
+            let p = (i as f64 + 0.5) / (TABLE as f64 + 1.0);
+            *v = inverse_normal_cdf(p) as f32;
+        }
+        t
+    })
+}
+
+/// A standard normal draw from 64 random bits: the table interpolated linearly (the
+/// distribution is exact to < 1e-3 σ inside ±3.4 σ and clipped beyond: the variance is
+/// 0.997 of the ideal, which the noise tests bound at 10 %).
+#[inline]
+fn standard_normal(t: &[f32; TABLE + 1], bits: u64) -> f32 {
+    let x = (bits >> 40) as f32 * (TABLE as f32 / (1u64 << 24) as f32); // [0, TABLE)
+    let i = (x as usize).min(TABLE - 1);
+    let f = x - i as f32;
+    t[i] + f * (t[i + 1] - t[i])
+}
+
+/// Acklam's rational approximation of the inverse standard normal CDF.
+fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
     }
 }
 
