@@ -82,12 +82,6 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Uniform in [0, 1) from 53 bits.
-#[inline]
-fn unit(bits: u64) -> f64 {
-    (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
 /// Turns `frame` into Z16 depth in `out` (0 = no depth) and counts the outcomes in `report`.
 pub fn apply(
     cfg: &NoiseConfig,
@@ -104,26 +98,22 @@ pub fn apply(
     let (z, cos) = (&frame.z[..w * h], &frame.cos[..w * h]);
     let out = &mut out[..w * h];
     let edge_jump = cfg.edge_jump_m;
-    // Each pair of pixels (2m, 2m + 1) has its own generator k, giving four 64-bit draws
-    // mix(k ^ 0..=3): one uniform per pixel (dropouts), one normal per pixel (depth noise).
-    let mut k = 0u64;
+    // One 64-bit hash per pixel, mix(key ^ i): its low 24 bits give the dropout uniform, its
+    // high 24 bits the normal (independent bits of a good hash).
     let table = normal_table();
     for y in 0..h {
         let row = y * w;
         for x in 0..w {
             let i = row + x;
-            let s = i & 1;
-            if s == 0 {
-                k = mix(key ^ (i >> 1) as u64);
-            }
             out[i] = 0;
             let zi = z[i];
             if !zi.is_finite() {
                 report.no_surface += 1;
                 continue;
             }
+            let bits = mix(key ^ i as u64);
             // One uniform decides every dropout kind in turn (edge, grazing, i.i.d.).
-            let mut u = unit(mix(k ^ s as u64)) as f32;
+            let mut u = (bits & 0xFF_FFFF) as f32 * (1.0 / (1u32 << 24) as f32);
             let p_edge = if cfg.edge_drop > 0.0 {
                 let jump = |j: usize| (z[j] - zi).abs() > edge_jump; // inf - finite = inf
                 let edge = (x > 0 && jump(i - 1))
@@ -154,7 +144,7 @@ pub fn apply(
                 continue;
             }
             // A standard normal by inverse-CDF table look-up: one hash, no ln/sin/cos.
-            let n = standard_normal(table, mix(k ^ (2 + s as u64)));
+            let n = standard_normal(table, bits);
             let mm = round_mm((zi + n * cfg.rms_m(zi, fx)) / DEPTH_UNIT_M);
             if mm < min_mm {
                 report.too_close += 1;
