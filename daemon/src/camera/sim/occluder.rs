@@ -88,17 +88,19 @@ impl Primitive {
         };
         let label = self.label();
         if let Self::Plane { point, normal, .. } = *self {
-            // Along the unnormalised ray (x/z, y/z, 1) the hit parameter is z itself.
-            let (n, num) = (normal.normalize(), normal.normalize().dot(&point.coords));
-            let n = [n.x, n.y, n.z];
+            // Along the unnormalised ray (x/z, y/z, 1) the hit parameter is z itself. Single
+            // precision (2.4e-7 m at 2.5 m, far below the 1 mm depth unit): the plane covers
+            // most of the image, so this loop is a good part of a frame.
+            let nn = normal.normalize();
+            let num = nn.dot(&point.coords) as f32;
+            let n = [nn.x as f32, nn.y as f32, nn.z as f32];
             for (i, r) in rays.iter().enumerate().take(frame.z.len()) {
-                let r = [r[0] as Real, r[1] as Real, 1.0];
-                let den = n[0] * r[0] + n[1] * r[1] + n[2] * r[2];
+                let den = n[0] * r[0] + n[1] * r[1] + n[2];
                 let z = num / den;
                 // The incidence (a square root) only for pixels the plane wins.
-                if z > 0.0 && z.is_finite() && (z as f32) < frame.z[i] {
-                    let norm = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-                    frame.write(i, z as f32, label, (den.abs() / norm) as f32);
+                if z > 0.0 && z.is_finite() && z < frame.z[i] {
+                    let norm = (r[0] * r[0] + r[1] * r[1] + 1.0).sqrt();
+                    frame.write(i, z, label, den.abs() / norm);
                 }
             }
             return;
