@@ -95,6 +95,11 @@ pub fn apply(
     let key = mix(seed ^ 0x5EED_DE97_u64);
     let (min_mm, max_mm) = (cfg.min_z(fx) / DEPTH_UNIT_M, cfg.max_z_m / DEPTH_UNIT_M);
     let graze_span = (cfg.grazing_cos_start - cfg.grazing_cos_end).max(f32::EPSILON);
+    // Per-pixel divisions become multiplications by these (a few ulp of difference, far below
+    // the noise and the 1 mm step).
+    let inv_graze = 1.0 / graze_span;
+    let rms_per_z2 = cfg.rms_m(1.0, fx);
+    let per_unit = 1.0 / DEPTH_UNIT_M;
     let (z, cos) = (&frame.z[..w * h], &frame.cos[..w * h]);
     let out = &mut out[..w * h];
     let edge_jump = cfg.edge_jump_m;
@@ -131,7 +136,7 @@ pub fn apply(
             if p_edge > 0.0 {
                 u = (u - p_edge) / (1.0 - p_edge); // (u − 0) / 1 = u exactly, so skip it otherwise
             }
-            let p_graze = ((cfg.grazing_cos_start - cos[i]) / graze_span).clamp(0.0, 1.0);
+            let p_graze = ((cfg.grazing_cos_start - cos[i]) * inv_graze).clamp(0.0, 1.0);
             if u < p_graze {
                 report.dropped_grazing += 1;
                 continue;
@@ -145,7 +150,7 @@ pub fn apply(
             }
             // A standard normal by inverse-CDF table look-up: one hash, no ln/sin/cos.
             let n = standard_normal(table, bits);
-            let mm = round_mm((zi + n * cfg.rms_m(zi, fx)) / DEPTH_UNIT_M);
+            let mm = round_mm((zi + n * (rms_per_z2 * zi * zi)) * per_unit);
             if mm < min_mm {
                 report.too_close += 1;
             } else if mm > max_mm || mm > u16::MAX as f32 {
