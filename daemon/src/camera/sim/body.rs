@@ -23,6 +23,24 @@ pub struct Wrinkle {
     pub phase: f64,
 }
 
+/// The u-only factors of the back's depth at one grid column.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ColumnTerms {
+    w: f64,
+    wu: f64,
+    blade: [[f64; 2]; 2],
+    wrinkle: [[f64; 2]; 2],
+}
+
+/// The v-only factors of the back's depth at one grid row.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RowTerms {
+    w: f64,
+    wv: f64,
+    blade: [f64; 2],
+    wrinkle: [[f64; 2]; 2],
+}
+
 /// Shape parameters of one back (metres unless said otherwise).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BackShape {
@@ -159,6 +177,12 @@ impl BackShape {
 
     /// Depth w(u, v) and its gradient (∂w/∂u, ∂w/∂v); (u, v) outside the edges is clamped laterally.
     pub fn depth(&self, u: f64, v: f64) -> (f64, f64, f64) {
+        self.combine(&self.column_terms(u), &self.row_terms(v))
+    }
+
+    /// The u-only factors of [`BackShape::depth`]: a tessellated grid computes them once per
+    /// column (the superellipse's `powf`s and the Gaussians are most of a vertex's cost).
+    pub fn column_terms(&self, u: f64) -> ColumnTerms {
         let a = self.half_width;
         let r = (u / a).clamp(-EDGE, EDGE);
         let n = self.section_exponent;
@@ -167,32 +191,56 @@ impl BackShape {
         let s = (1.0 - rn).powf(1.0 / n);
         let mut w = self.side_depth * (1.0 - s);
         let mut wu = if r == 0.0 { 0.0 } else { self.side_depth * s / (1.0 - rn) * rn / r / a };
+        // Spine groove.
+        let gs = self.groove * (-0.5 * (u / self.groove_sigma).powi(2)).exp();
+        w += gs;
+        wu -= gs * u / (self.groove_sigma * self.groove_sigma);
+        // Shoulder blades: the u factor of each separable Gaussian.
+        let blade = [-1.0, 1.0].map(|side| {
+            let du = (u - side * self.blade_u) / self.blade_sigma_u;
+            [(-0.5 * du * du).exp(), du]
+        });
+        let wrinkle = self.wrinkles.map(|k| {
+            let (sn, cs) = (k.k[0] * u).sin_cos();
+            [sn, cs]
+        });
+        ColumnTerms { w, wu, blade, wrinkle }
+    }
+
+    /// The v-only factors of [`BackShape::depth`], once per grid row.
+    pub fn row_terms(&self, v: f64) -> RowTerms {
         // Thoracic convexity about the apex, flattening toward the waist, and a lean.
         let hh = 0.5 * self.height;
         let t = (v - self.apex_v) / hh;
         let q = 1.0 + 0.3 * t * t;
-        w += self.kyphosis * t * t / q + self.lean * (v - hh);
+        let mut w = self.kyphosis * t * t / q + self.lean * (v - hh);
         let mut wv = 2.0 * self.kyphosis * t / (q * q * hh) + self.lean;
         // Lumbar hollow.
         let dl = (v - self.lumbar_v) / self.lumbar_sigma;
         let gl = self.lumbar * (-0.5 * dl * dl).exp();
         w += gl;
         wv -= gl * dl / self.lumbar_sigma;
-        // Spine groove.
-        let gs = self.groove * (-0.5 * (u / self.groove_sigma).powi(2)).exp();
-        w += gs;
-        wu -= gs * u / (self.groove_sigma * self.groove_sigma);
-        // Shoulder blades, bulging toward the camera.
-        for side in [-1.0, 1.0] {
-            let du = (u - side * self.blade_u) / self.blade_sigma_u;
-            let dv = (v - self.blade_v) / self.blade_sigma_v;
-            let g = self.blade * (-0.5 * (du * du + dv * dv)).exp();
+        let dv = (v - self.blade_v) / self.blade_sigma_v;
+        let wrinkle = self.wrinkles.map(|k| {
+            let (sn, cs) = (k.k[1] * v + k.phase).sin_cos();
+            [sn, cs]
+        });
+        RowTerms { w, wv, blade: [(-0.5 * dv * dv).exp(), dv], wrinkle }
+    }
+
+    /// Depth and gradient from a column's and a row's factors (separable Gaussians and the
+    /// angle-addition form of the folds).
+    #[inline]
+    pub fn combine(&self, c: &ColumnTerms, r: &RowTerms) -> (f64, f64, f64) {
+        let (mut w, mut wu, mut wv) = (c.w + r.w, c.wu, r.wv);
+        for [eu, du] in c.blade {
+            let g = self.blade * eu * r.blade[0];
             w -= g;
             wu += g * du / self.blade_sigma_u;
-            wv += g * dv / self.blade_sigma_v;
+            wv += g * r.blade[1] / self.blade_sigma_v;
         }
-        for k in &self.wrinkles {
-            let (sn, cs) = (k.k[0] * u + k.k[1] * v + k.phase).sin_cos();
+        for ((k, [sa, ca]), [sb, cb]) in self.wrinkles.iter().zip(c.wrinkle).zip(r.wrinkle) {
+            let (sn, cs) = (sa * cb + ca * sb, ca * cb - sa * sb); // sin, cos of k0·u + k1·v + φ
             w += k.amplitude * sn;
             wu += k.amplitude * k.k[0] * cs;
             wv += k.amplitude * k.k[1] * cs;

@@ -236,3 +236,24 @@ fn the_body_renders_through_the_patch_interface() {
     // About fx·fy·width·height/z² = 425² · 0.4 · 0.55 / 1² ≈ 40 k pixels.
     assert!((25_000..50_000).contains(&back), "{back}");
 }
+
+#[test]
+fn the_row_path_equals_point_to_the_last_bit() {
+    use super::body::ColumnTerms;
+    let mut cfg = BodyConfig { seed: 7, ..BodyConfig::default() };
+    cfg.motion =
+        super::motion::WaistMotion::table1(super::motion::Axes::Both, super::motion::SpeedLevel::Higher);
+    let body = Body::new(&cfg);
+    let pose = body.surface_at(12.5);
+    let ([u0, u1], [v0, v1]) = body.shape.uv_bounds();
+    let us: Vec<f64> = (0..=40).map(|i| u0 + (u1 - u0) * i as f64 / 40.0).collect();
+    let mut cols = vec![ColumnTerms::default(); us.len()];
+    let mut out = vec![rt_core::Point::origin(); us.len()];
+    for j in 0..=30 {
+        let v = v0 + (v1 - v0) * j as f64 / 30.0;
+        pose.point_row(&us, v, j == 0, &mut cols, &mut out);
+        for (o, &u) in out.iter().zip(&us) {
+            assert_eq!(*o, pose.point(u, v), "at ({u}, {v})");
+        }
+    }
+}

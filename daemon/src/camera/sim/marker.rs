@@ -5,6 +5,7 @@ use rt_core::extract::TORSO_BACK;
 
 use rt_core::{Point, Real};
 
+use super::body::ColumnTerms;
 use super::pose::{Body, BodyPose};
 use super::render::Patch;
 
@@ -42,6 +43,9 @@ impl Patch for BodyPose<'_> {
     }
     fn label(&self, u: Real, v: Real) -> i8 {
         back_label(self.shape, u, v)
+    }
+    fn point_row(&self, us: &[Real], v: Real, first: bool, cols: &mut [ColumnTerms], out: &mut [Point]) {
+        BodyPose::point_row(self, us, v, first, cols, out)
     }
 }
 

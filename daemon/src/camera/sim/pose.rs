@@ -12,7 +12,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rt_core::{Point, Vector};
 
-use super::body::BackShape;
+use super::body::{BackShape, ColumnTerms};
 use super::motion::{Breathing, SuddenMove, WaistMotion};
 
 /// How the twist grows from the waist (h = 0) to the top of the back (h = 1).
@@ -227,15 +227,11 @@ impl BodyPose<'_> {
     /// Point and tangents at (u, v), camera frame. The tangents omit the breathing offset's own
     /// derivative (a parallel surface keeps its normals; the error is below 1e-3 rad).
     pub fn eval(&self, u: f64, v: f64) -> SurfacePoint {
-        let s = self.shape;
-        let (w, wu, wv) = s.depth(u, v);
-        let n = Vector::new(wu, wv, -1.0).normalize();
-        let axis = Vector::new(0.0, 0.0, self.joint.axis_depth_m);
-        let r = Vector::new(u, v - 0.5 * s.height, w) + self.breath_m * n - axis;
+        let (w, wu, wv) = self.shape.depth(u, v);
         let (psi, dpsi) = self.twist(v);
         let (sn, cs) = psi.sin_cos();
+        let (r, t) = self.twisted(u, v, w, wu, wv, sn, cs);
         let rot_y = |x: Vector| Vector::new(cs * x.x + sn * x.z, x.y, cs * x.z - sn * x.x);
-        let t = rot_y(r) + axis;
         let tu = rot_y(Vector::new(1.0, 0.0, wu));
         // d/dv of R(ψ(v))·r = R·(∂r/∂v + ψ'·(e_y × r)).
         let tv = rot_y(Vector::new(0.0, 1.0, wv) + dpsi * Vector::new(r.z, 0.0, -r.x));
@@ -243,6 +239,35 @@ impl BodyPose<'_> {
             p: self.to_camera * Point::from(t),
             du: self.to_camera.rotation * tu,
             dv: self.to_camera.rotation * tv,
+        }
+    }
+
+    /// The breathing offset and the twist applied to the rest point with depth `w` (gradient
+    /// `wu`, `wv`): (r = offset point relative to the twist axis, t = twisted point), body frame.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn twisted(&self, u: f64, v: f64, w: f64, wu: f64, wv: f64, sn: f64, cs: f64) -> (Vector, Vector) {
+        let n = Vector::new(wu, wv, -1.0).normalize();
+        let axis = Vector::new(0.0, 0.0, self.joint.axis_depth_m);
+        let r = Vector::new(u, v - 0.5 * self.shape.height, w) + self.breath_m * n - axis;
+        let t = Vector::new(cs * r.x + sn * r.z, r.y, cs * r.z - sn * r.x) + axis;
+        (r, t)
+    }
+
+    /// One grid row of surface points, `out[i] = point(us[i], v)` to the last bit: the
+    /// u-only factors are computed into `cols` on the frame's first row and reused after, the
+    /// v-only ones once per row (the renderer's tessellation path).
+    pub fn point_row(&self, us: &[f64], v: f64, first: bool, cols: &mut [ColumnTerms], out: &mut [Point]) {
+        if first {
+            for (c, &u) in cols.iter_mut().zip(us) {
+                *c = self.shape.column_terms(u);
+            }
+        }
+        let row = self.shape.row_terms(v);
+        let (sn, cs) = self.twist(v).0.sin_cos();
+        for ((o, &u), c) in out.iter_mut().zip(us).zip(cols.iter()) {
+            let (w, wu, wv) = self.shape.combine(c, &row);
+            *o = self.to_camera * Point::from(self.twisted(u, v, w, wu, wv, sn, cs).1);
         }
     }
 

@@ -4,6 +4,7 @@
 //! Pixel centres sit at integer coordinates, as librealsense counts them, so a rendered depth
 //! deprojected with `rt_core::camera::deproject_pixel_to_point` lands on the surface.
 
+use super::body::ColumnTerms;
 use super::render::Patch;
 use rt_core::camera::Intrinsics;
 use rt_core::{Point, Real};
@@ -64,13 +65,22 @@ struct Vertex {
 pub struct Tessellator {
     prev: Vec<Vertex>,
     cur: Vec<Vertex>,
+    us: Vec<Real>,
+    pts: Vec<Point>,
+    cols: Vec<ColumnTerms>,
 }
 
 impl Tessellator {
     /// Room for `max_cols` vertices per grid row; wider patches are tessellated more coarsely.
     pub fn new(max_cols: usize) -> Self {
         let max_cols = max_cols.max(2);
-        Self { prev: vec![Vertex::default(); max_cols], cur: vec![Vertex::default(); max_cols] }
+        Self {
+            prev: vec![Vertex::default(); max_cols],
+            cur: vec![Vertex::default(); max_cols],
+            us: vec![0.0; max_cols],
+            pts: vec![Point::origin(); max_cols],
+            cols: vec![ColumnTerms::default(); max_cols],
+        }
     }
 
     /// Rasterises `patch` into `frame` with grid step about `step` (m); returns the triangle count.
@@ -85,10 +95,14 @@ impl Tessellator {
         let (du, dv) = ((u1 - u0) / nu as Real, (v1 - v0) / nv as Real);
         let (wmax, hmax) = (frame.width as Real - 1.0, frame.height as Real - 1.0);
         let mut tris = 0;
+        for (i, u) in self.us[..=nu].iter_mut().enumerate() {
+            *u = u0 + du * i as Real;
+        }
         for j in 0..=nv {
             let v = v0 + dv * j as Real;
+            patch.point_row(&self.us[..=nu], v, j == 0, &mut self.cols[..=nu], &mut self.pts[..=nu]);
             for i in 0..=nu {
-                self.cur[i] = vertex(intr, patch.point(u0 + du * i as Real, v));
+                self.cur[i] = vertex(intr, self.pts[i]);
             }
             if j > 0 {
                 for i in 0..nu {

@@ -6,6 +6,7 @@
 //! ([`super::labels`]) to labels. Every buffer is allocated in [`DepthRenderer::new`];
 //! [`DepthRenderer::render`] allocates nothing.
 
+use super::body::ColumnTerms;
 use super::labels::{self, LABEL_SLOTS, LabelNoiseConfig};
 use super::noise::{self, NoiseConfig};
 use super::occluder::Primitive;
@@ -21,6 +22,15 @@ pub trait Patch {
     fn point(&self, u: Real, v: Real) -> Point;
     /// BodyPix part id at (u, v) (13 torso_back for the back).
     fn label(&self, u: Real, v: Real) -> i8;
+    /// One grid row, `out[i] = point(us[i], v)`. `cols` persists across the rows of one
+    /// tessellation (`first` on its first row) so a separable surface can cache per-column
+    /// work; the default ignores it.
+    fn point_row(&self, us: &[Real], v: Real, first: bool, cols: &mut [ColumnTerms], out: &mut [Point]) {
+        let _ = (first, cols);
+        for (o, &u) in out.iter_mut().zip(us) {
+            *o = self.point(u, v);
+        }
+    }
 }
 
 /// Camera, tessellation and imperfection settings of the simulated depth stream.
