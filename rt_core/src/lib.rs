@@ -19,6 +19,7 @@ pub mod extract;
 pub mod graph;
 pub mod grid_index;
 pub mod hand_pose;
+pub mod hsr_kinematics;
 pub mod icp;
 pub mod interlock;
 pub mod kdtree;
