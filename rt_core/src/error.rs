@@ -73,6 +73,14 @@ pub enum Error {
         /// Largest deviation of RᵀR from the identity.
         deviation: f64,
     },
+    /// The whole-body IK could not reach the target within tolerance (never clamped silently).
+    #[error("IK target not reachable: {position_error_m} m and {axis_error_rad} rad from it")]
+    IkInfeasible {
+        /// Remaining position error (m).
+        position_error_m: f64,
+        /// Remaining approach-axis error (rad).
+        axis_error_rad: f64,
+    },
     /// A run-time input (not a config key) is outside the range the stage accepts.
     #[error("input {what} = {value}: {allowed}")]
     OutOfRange {
@@ -97,6 +105,7 @@ impl Error {
             Error::Disconnected { .. } => 200,
             Error::VoxelExtent { .. } => 201,
             Error::NotRigid { .. } => 202,
+            Error::IkInfeasible { .. } => 203,
             Error::OutOfRange { .. } => 105,
         }
     }

@@ -35,6 +35,7 @@ pub mod track_sample;
 pub mod tracker;
 pub mod trajectory;
 pub mod voxel;
+pub mod whole_body_ik;
 
 pub use error::Error;
 

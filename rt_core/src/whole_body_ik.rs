@@ -1,0 +1,258 @@
+//! Whole-body inverse kinematics of the HSR-B for the ball contact pose: the 8 joints the
+//! controllers move (odom_x, odom_y, odom_t, arm_lift, arm_flex, arm_roll, wrist_flex,
+//! wrist_roll) so that the ball centre is at a target point and the palm's approach axis
+//! (hand_palm_link z) along a target direction — 5 constraints, 8 unknowns.
+//!
+//! Damped least squares (Wampler 1986 / Nakamura 1986) with joint weights W:
+//! Δq = W⁻¹Jᵀ (J W⁻¹ Jᵀ + λ² I)⁻¹ e, where e stacks the position error and the axis error
+//! a × a*; heavier weights on the base make the arm do the small motions. Joint limits are
+//! enforced by projection after each step; the Jacobian is by central differences of
+//! [`hand_palm_pose`] (16 forward kinematics per iteration). Bounded: at most `max_iterations`.
+//! A target that cannot be reached within tolerance is an error carrying the residual, never a
+//! silently clamped solution. Everything lives on the stack: no allocation.
+
+use crate::error::{Error, check_range};
+use crate::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, hand_palm_pose};
+use crate::{Point, Real, Vector};
+use nalgebra::{Isometry3, SMatrix, SVector};
+
+/// IK parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkConfig {
+    /// Ball centre in hand_palm_link (m): where the ball sits in the hand.
+    pub ball_in_hand: [Real; 3],
+    /// Per-joint weights (base x, y, θ, arm lift, flex, roll, wrist flex, roll): larger = moves
+    /// less. Defaults prefer the arm over the base (the HSR's own pseudo end-effector
+    /// controller weighs the base 30–200 against the arm's 1–5).
+    pub weights: [Real; 8],
+    /// Damping λ.
+    pub damping: Real,
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Position tolerance (m).
+    pub position_tolerance_m: Real,
+    /// Approach-axis tolerance (rad).
+    pub axis_tolerance_rad: Real,
+}
+
+impl Default for IkConfig {
+    fn default() -> Self {
+        Self {
+            ball_in_hand: [0.0, 0.0, 0.06],
+            weights: [30.0, 30.0, 30.0, 5.0, 1.0, 1.0, 1.0, 1.0],
+            damping: 0.02,
+            max_iterations: 60,
+            position_tolerance_m: 5e-4,
+            axis_tolerance_rad: 0.5f64.to_radians(),
+        }
+    }
+}
+
+impl IkConfig {
+    /// Checks every value, naming the key.
+    pub fn validate(&self) -> Result<(), Error> {
+        for w in self.weights {
+            check_range("ik.weights", w, 1e-3, 1e6, "1e-3..=1e6")?;
+        }
+        check_range("ik.damping", self.damping, 1e-6, 10.0, "1e-6..=10")?;
+        check_range("ik.max_iterations", self.max_iterations as f64, 1.0, 1000.0, "1..=1000")?;
+        check_range("ik.position_tolerance_m", self.position_tolerance_m, 1e-6, 0.05, "1e-6..=0.05 m")?;
+        check_range("ik.axis_tolerance_rad", self.axis_tolerance_rad, 1e-6, 0.5, "1e-6..=0.5 rad")?;
+        for c in self.ball_in_hand {
+            check_range("ik.ball_in_hand", c, -0.5, 0.5, "-0.5..=0.5 m")?;
+        }
+        Ok(())
+    }
+}
+
+/// A solution and how good it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkReport {
+    /// The joints.
+    pub joints: HsrJoints,
+    /// Remaining position error (m).
+    pub position_error_m: Real,
+    /// Remaining approach-axis error (rad).
+    pub axis_error_rad: Real,
+    /// Iterations used.
+    pub iterations: usize,
+}
+
+fn to_vec(j: &HsrJoints) -> SVector<Real, 8> {
+    SVector::from([
+        j.odom_x,
+        j.odom_y,
+        j.odom_t,
+        j.arm_lift,
+        j.arm_flex,
+        j.arm_roll,
+        j.wrist_flex,
+        j.wrist_roll,
+    ])
+}
+
+fn from_vec(q: &SVector<Real, 8>, head: &HsrJoints) -> HsrJoints {
+    HsrJoints {
+        odom_x: q[0],
+        odom_y: q[1],
+        odom_t: q[2],
+        arm_lift: q[3],
+        arm_flex: q[4],
+        arm_roll: q[5],
+        wrist_flex: q[6],
+        wrist_roll: q[7],
+        ..*head
+    }
+}
+
+/// Ball centre and approach axis (palm z) for joints `j`.
+pub fn ball_pose(j: &HsrJoints, ball_in_hand: &[Real; 3]) -> (Point, Vector) {
+    let hand: Isometry3<Real> = hand_palm_pose(j);
+    (hand * Point::new(ball_in_hand[0], ball_in_hand[1], ball_in_hand[2]), hand.rotation * Vector::z())
+}
+
+/// The residual e = [p* − p; a × a*] (6).
+fn residual(j: &HsrJoints, cfg: &IkConfig, target: &Point, axis: &Vector) -> SVector<Real, 6> {
+    let (p, a) = ball_pose(j, &cfg.ball_in_hand);
+    let dp = target - p;
+    let da = a.cross(axis);
+    SVector::from([dp.x, dp.y, dp.z, da.x, da.y, da.z])
+}
+
+fn clamp_to_limits(q: &mut SVector<Real, 8>) {
+    for (k, (_, lo, hi, _)) in WHOLE_BODY_LIMITS.iter().enumerate() {
+        q[k] = q[k].clamp(*lo, *hi);
+    }
+}
+
+/// Solves for the ball at `target` with the palm's approach axis along `axis`, starting from
+/// `seed` (usually the current joints; its head pan/tilt are kept).
+pub fn solve(cfg: &IkConfig, seed: &HsrJoints, target: &Point, axis: &Vector) -> Result<IkReport, Error> {
+    cfg.validate()?;
+    if !(crate::cloud::is_finite(target) && axis.iter().all(|v| v.is_finite()) && axis.norm() > 1e-9) {
+        return Err(Error::NonFinite { what: "IK target" });
+    }
+    let axis = axis.normalize();
+    let mut q = to_vec(seed);
+    clamp_to_limits(&mut q);
+    let w_inv = SMatrix::<Real, 8, 8>::from_diagonal(&SVector::from(cfg.weights.map(|w| 1.0 / w)));
+    let h = 1e-6;
+    let mut iterations = 0;
+    let errors = |q: &SVector<Real, 8>| {
+        let e = residual(&from_vec(q, seed), cfg, target, &axis);
+        let pos = SVector::<Real, 3>::new(e[0], e[1], e[2]).norm();
+        let (_, a) = ball_pose(&from_vec(q, seed), &cfg.ball_in_hand);
+        (e, pos, a.angle(&axis))
+    };
+    let (mut e, mut pos, mut ang) = errors(&q);
+    while iterations < cfg.max_iterations && (pos > cfg.position_tolerance_m || ang > cfg.axis_tolerance_rad)
+    {
+        iterations += 1;
+        // Jacobian of the residual's negative (= of the task), by central differences.
+        let mut jac = SMatrix::<Real, 6, 8>::zeros();
+        for k in 0..8 {
+            let (mut qp, mut qm) = (q, q);
+            qp[k] += h;
+            qm[k] -= h;
+            let d = (residual(&from_vec(&qm, seed), cfg, target, &axis)
+                - residual(&from_vec(&qp, seed), cfg, target, &axis))
+                / (2.0 * h);
+            jac.set_column(k, &d);
+        }
+        let a =
+            jac * w_inv * jac.transpose() + SMatrix::<Real, 6, 6>::identity() * (cfg.damping * cfg.damping);
+        let Some(chol) = a.cholesky() else { break };
+        let dq = w_inv * jac.transpose() * chol.solve(&e);
+        q += dq;
+        clamp_to_limits(&mut q);
+        (e, pos, ang) = errors(&q);
+    }
+    let joints = from_vec(&q, seed);
+    if pos > cfg.position_tolerance_m || ang > cfg.axis_tolerance_rad {
+        return Err(Error::IkInfeasible { position_error_m: pos, axis_error_rad: ang });
+    }
+    Ok(IkReport { joints, position_error_m: pos, axis_error_rad: ang, iterations })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reachable(seed: u64) -> HsrJoints {
+        let mut s = seed;
+        let mut r = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as Real) / ((1u64 << 53) as Real)
+        };
+        HsrJoints {
+            odom_x: 0.3 * r() - 0.15,
+            odom_y: 0.3 * r() - 0.15,
+            odom_t: 0.6 * r() - 0.3,
+            arm_lift: 0.1 + 0.5 * r(),
+            arm_flex: -0.3 - 1.5 * r(),
+            arm_roll: -0.5 + r(),
+            wrist_flex: -1.2 + 1.6 * r(),
+            wrist_roll: -0.5 + r(),
+            ..Default::default()
+        }
+    }
+
+    /// IK runs every control cycle from the current joints toward a nearby target: seeded
+    /// within ±0.25 rad / ±5 cm of a reachable pose, it must reach it (a local solver is not
+    /// asked to find far-away configurations).
+    #[test]
+    fn reaches_nearby_poses_the_robot_can_take() {
+        let cfg = IkConfig::default();
+        for k in 0..40 {
+            let truth = reachable(k + 1);
+            let (p, a) = ball_pose(&truth, &cfg.ball_in_hand);
+            let d = reachable(1000 + k);
+            let start = HsrJoints {
+                odom_x: truth.odom_x + (d.odom_x / 3.0),
+                odom_y: truth.odom_y + (d.odom_y / 3.0),
+                odom_t: truth.odom_t + 0.8 * d.odom_t,
+                arm_lift: (truth.arm_lift + 0.1 * (d.arm_lift - 0.35)).clamp(0.0, 0.69),
+                arm_flex: (truth.arm_flex + 0.25 * (d.arm_flex + 1.05) / 0.75).clamp(-2.62, 0.0),
+                arm_roll: truth.arm_roll + 0.25 * d.arm_roll * 2.0,
+                wrist_flex: truth.wrist_flex + 0.25 * (d.wrist_flex + 0.4) / 0.8,
+                wrist_roll: truth.wrist_roll + 0.25 * d.wrist_roll * 2.0,
+                ..Default::default()
+            };
+            let rep = solve(&cfg, &start, &p, &a).unwrap_or_else(|e| panic!("case {k}: {e}"));
+            assert!(rep.position_error_m <= 5e-4 && rep.axis_error_rad <= 0.5f64.to_radians());
+            let (p2, a2) = ball_pose(&rep.joints, &cfg.ball_in_hand);
+            assert!((p2 - p).norm() <= 5e-4 && a2.angle(&a) <= 0.5f64.to_radians());
+            assert!(crate::hsr_kinematics::first_limit_violation(&rep.joints).is_none());
+        }
+    }
+
+    #[test]
+    fn small_moves_are_made_by_the_arm_not_the_base() {
+        let cfg = IkConfig::default();
+        let q0 = HsrJoints { arm_lift: 0.3, arm_flex: -1.0, wrist_flex: -0.5, ..Default::default() };
+        let (p, a) = ball_pose(&q0, &cfg.ball_in_hand);
+        let rep = solve(&cfg, &q0, &(p + Vector::new(0.0, 0.0, 0.03)), &a).unwrap();
+        let base = (rep.joints.odom_x.powi(2) + rep.joints.odom_y.powi(2)).sqrt();
+        let lift = (rep.joints.arm_lift - q0.arm_lift).abs();
+        assert!(base < 0.3 * lift, "base moved {base} m, lift {lift} m");
+    }
+
+    #[test]
+    fn unreachable_targets_are_reported_not_clamped() {
+        let cfg = IkConfig::default();
+        let q0 = HsrJoints::default();
+        match solve(&cfg, &q0, &Point::new(0.3, 0.0, 3.0), &Vector::x()) {
+            Err(Error::IkInfeasible { position_error_m, .. }) => assert!(position_error_m > 1.0),
+            other => panic!("expected IkInfeasible, got {other:?}"),
+        }
+        assert!(matches!(
+            solve(&cfg, &q0, &Point::new(Real::NAN, 0.0, 1.0), &Vector::x()),
+            Err(Error::NonFinite { .. })
+        ));
+        let bad = IkConfig { damping: 0.0, ..cfg };
+        assert!(matches!(
+            solve(&bad, &q0, &Point::origin(), &Vector::x()),
+            Err(Error::InvalidConfig { key: "ik.damping", .. })
+        ));
+    }
+}
