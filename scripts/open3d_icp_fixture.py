@@ -48,8 +48,6 @@ updates, counted from Open3D's debug log), T_gt and the rotation (deg) and
 translation (mm) errors of T vs T_gt; the same for p_to_q.
 """
 import argparse
-import hashlib
-import importlib.metadata as md
 import json
 import math
 import os
@@ -59,6 +57,9 @@ import tempfile
 import numpy as np
 import open3d as o3d
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from open3d_fixtures import read_ply, sha256_file, version  # noqa: E402  (shared helpers)
+
 VOXEL = 0.005
 TAU = 0.025
 MAX_ITER = 30
@@ -67,41 +68,6 @@ IDENTITY_FRAMES = [1, 10, 20, 30]
 IDENTITY_SEQS = ["slow", "fast", "fast_t10"]
 CHAIN_SEQS = ["slow", "fast"]
 reg = o3d.pipelines.registration
-
-
-def read_ply(path):
-    """Binary little-endian (or ASCII) PLY with float32 x y z only."""
-    with open(path, "rb") as f:
-        nv, fmt, props = 0, None, []
-        while True:
-            line = f.readline().decode("ascii").strip()
-            if line.startswith("format"):
-                fmt = line.split()[1]
-            elif line.startswith("element vertex"):
-                nv = int(line.split()[2])
-            elif line.startswith("property"):
-                props.append(line.split()[1:])
-            elif line == "end_header":
-                break
-        if props != [["float", "x"], ["float", "y"], ["float", "z"]]:
-            raise SystemExit("%s: unexpected PLY properties %s" % (path, props))
-        if fmt == "ascii":
-            return np.loadtxt(f, dtype=np.float32, max_rows=nv).reshape(-1, 3)
-        if fmt != "binary_little_endian":
-            raise SystemExit("%s: unsupported PLY format %s" % (path, fmt))
-        return np.frombuffer(f.read(nv * 12), dtype="<f4").reshape(nv, 3)
-
-
-def sha256_file(path):
-    with open(path, "rb") as f:
-        return hashlib.sha256(f.read()).hexdigest()
-
-
-def version(pkg):
-    try:
-        return md.version(pkg)
-    except md.PackageNotFoundError:
-        return None
 
 
 def down(path):
