@@ -2,7 +2,7 @@
 //! behind, optional occluders (the robot's arm and ball, later fed from the HSR kinematics),
 //! imaged by the simulated D435 at a fixed frame rate in simulated time.
 
-use super::{Body, BodyConfig, DepthRenderer, Primitive, RenderConfig};
+use super::{Body, BodyConfig, BodyPose, DepthRenderer, Primitive, RenderConfig};
 use crate::camera::{CameraBackend, CameraError, FrameInfo, FrameSlot};
 use nalgebra::{Isometry3, Vector3};
 use rt_core::camera::Intrinsics;
@@ -93,27 +93,31 @@ impl SimCamera {
         let (pitch_rad, yaw_rad) = self.body.waist_angles(t);
         GroundTruth { seq, t_s: t, pitch_rad, yaw_rad, marker: self.body.marker_pose(t) }
     }
+}
 
-    /// The person's arms (capsules beside the back, moving with it) and head (a sphere above
-    /// the neck), from the body's surface at time t.
-    fn body_parts(&mut self, t: Real) {
-        self.prims.clear();
-        let pose = self.body.surface_at(t);
-        let ([u0, u1], [v0, v1]) = self.body.shape.uv_bounds();
-        let h = v1 - v0;
-        // Camera x is the person's left (they face away): left arms carry the left ids.
-        for (u, side, label) in [(u0, -1.0, 3i8), (u1, 1.0, 5i8)] {
-            let a = pose.point(u, v0 + 0.08 * h) + Vector3::new(side * 0.05, 0.0, -0.01);
-            let b = pose.point(u, v0 + 0.55 * h) + Vector3::new(side * 0.06, 0.0, -0.02);
-            let _ = self.prims.push(Primitive::Capsule { a, b, radius: 0.045, label });
-        }
-        let neck = pose.point(0.5 * (u0 + u1), v0);
-        let head = Point::new(neck.x, neck.y - 0.13, neck.z + 0.03);
-        let _ = self.prims.push(Primitive::Sphere { centre: head, radius: 0.10, label: 0 });
-        let _ = self.prims.push(Primitive::wall(self.cfg.wall_m));
-        for o in &self.cfg.occluders {
-            let _ = self.prims.push(*o);
-        }
+/// The person's arms (capsules beside the back, moving with it) and head (a sphere above the
+/// neck) from the body's surface `pose`, then the wall and the configured occluders.
+fn body_parts(
+    body: &Body,
+    pose: &BodyPose,
+    cfg: &SimConfig,
+    prims: &mut heapless::Vec<Primitive, MAX_PRIMITIVES>,
+) {
+    prims.clear();
+    let ([u0, u1], [v0, v1]) = body.shape.uv_bounds();
+    let h = v1 - v0;
+    // Camera x is the person's left (they face away): left arms carry the left ids.
+    for (u, side, label) in [(u0, -1.0, 3i8), (u1, 1.0, 5i8)] {
+        let a = pose.point(u, v0 + 0.08 * h) + Vector3::new(side * 0.05, 0.0, -0.01);
+        let b = pose.point(u, v0 + 0.55 * h) + Vector3::new(side * 0.06, 0.0, -0.02);
+        let _ = prims.push(Primitive::Capsule { a, b, radius: 0.045, label });
+    }
+    let neck = pose.point(0.5 * (u0 + u1), v0);
+    let head = Point::new(neck.x, neck.y - 0.13, neck.z + 0.03);
+    let _ = prims.push(Primitive::Sphere { centre: head, radius: 0.10, label: 0 });
+    let _ = prims.push(Primitive::wall(cfg.wall_m));
+    for o in &cfg.occluders {
+        let _ = prims.push(*o);
     }
 }
 
@@ -131,8 +135,9 @@ impl CameraBackend for SimCamera {
         slot.check_size(i.width, i.height)?;
         let seq = self.seq;
         let t = self.time_of(seq);
-        self.body_parts(t);
+        // One surface per frame, shared by the body parts and the renderer.
         let pose = self.body.surface_at(t);
+        body_parts(&self.body, &pose, &self.cfg, &mut self.prims);
         let seed = self.cfg.noise_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seq;
         self.renderer.render(&[&pose], &self.prims, seed, &mut slot.depth, &mut slot.labels);
         self.seq += 1;
