@@ -77,6 +77,16 @@ pub struct FileConfig {
     pub stroke: StrokeMotionSection,
     /// `[sim]`: the simulated world (`strokerd sim`).
     pub sim: crate::sim_config::SimSection,
+    /// `[control]`: the control loop and the stroke's phases.
+    pub control: crate::control::ControlSection,
+    /// `[robot]`: the HSR's home pose, camera mount, workspace.
+    pub robot: crate::control::RobotSection,
+    /// `[motion]`: per-joint velocity, acceleration and jerk limits.
+    pub motion: crate::motion::MotionSection,
+    /// `[rt]`: memory locking, priorities, CPUs.
+    pub rt: crate::rt::RtSection,
+    /// `[telemetry]`: the Unix socket.
+    pub telemetry: crate::telemetry::TelemetrySection,
 }
 
 /// `[tracker]`.
@@ -109,6 +119,9 @@ pub struct TrackerSection {
     pub index_cell_m: Real,
     /// Per-query candidate cap of the model index.
     pub index_max_candidates: usize,
+    /// Robot self-filter: the arm's and ball's silhouettes, grown by this margin (pixels), are
+    /// removed from each depth frame before extraction; 0 = off (the paper's method).
+    pub self_filter_margin_px: Real,
 }
 
 impl Default for TrackerSection {
@@ -122,12 +135,14 @@ impl Default for TrackerSection {
             max_correspondence_m: t.icp.index.max_distance_m,
             max_iterations: t.icp.max_iterations,
             relative_fitness: t.icp.relative_fitness,
-            relative_rmse: t.icp.relative_rmse,
-            delta_rotation_rad: t.icp.delta_rotation_rad,
-            delta_translation_m: t.icp.delta_translation_m,
+            // Looser than rt_core's Open3D-equal defaults: see config/strokerd.toml.
+            relative_rmse: 1e-5,
+            delta_rotation_rad: 1e-4,
+            delta_translation_m: 5e-5,
             min_correspondences: t.icp.min_correspondences,
             index_cell_m: t.icp.index.cell_m,
             index_max_candidates: t.icp.index.max_candidates,
+            self_filter_margin_px: 4.0,
         }
     }
 }
@@ -154,6 +169,8 @@ pub struct InterlockConfigSection {
     pub deadline_window: u32,
     /// Healthy cycles required before a re-arm.
     pub rearm_healthy_cycles: u64,
+    /// Consecutive capped ICP frames that stop the robot.
+    pub max_unconverged_frames: u32,
 }
 
 impl Default for InterlockConfigSection {
@@ -169,6 +186,7 @@ impl Default for InterlockConfigSection {
             deadline_overrun_budget: d.deadline_overrun_budget,
             deadline_window: d.deadline_window,
             rearm_healthy_cycles: d.rearm_healthy_cycles,
+            max_unconverged_frames: d.max_unconverged_frames,
         }
     }
 }
@@ -380,6 +398,16 @@ pub struct Config {
     pub stroke: StrokeConfig,
     /// The simulated world, as written (validated; `SimSection::to_config` builds it).
     pub sim: crate::sim_config::SimSection,
+    /// The control loop, the robot's geometry and the stroke's phases.
+    pub control: crate::control::ControlConfig,
+    /// Joint limits of the command stream.
+    pub motion: crate::motion::JointLimits,
+    /// Real-time setup.
+    pub rt: crate::rt::RtConfig,
+    /// Robot self-filter margin (pixels); None = off.
+    pub self_filter_margin_px: Option<Real>,
+    /// The telemetry socket.
+    pub telemetry: crate::telemetry::TelemetryConfig,
 }
 
 impl Config {
@@ -536,12 +564,37 @@ impl FileConfig {
             deadline_overrun_budget: i.deadline_overrun_budget,
             deadline_window: i.deadline_window,
             rearm_healthy_cycles: i.rearm_healthy_cycles,
+            max_unconverged_frames: i.max_unconverged_frames,
         };
         interlock.validate()?;
         let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s };
         stroke.validate()?;
         self.sim.to_config()?;
-        Ok(Config { extract, model, tracker, interlock, stroke, sim: self.sim.clone() })
+        let control = crate::control::config::validate(&self.control, &self.robot)?;
+        let motion = self.motion.to_limits()?;
+        let rt = self.rt.validate()?;
+        let margin = self.tracker.self_filter_margin_px;
+        rt_core::error::check_range(
+            "tracker.self_filter_margin_px",
+            margin,
+            0.0,
+            100.0,
+            "0..=100 px (0 = off)",
+        )?;
+        let self_filter_margin_px = (margin > 0.0).then_some(margin);
+        Ok(Config {
+            extract,
+            model,
+            tracker,
+            interlock,
+            stroke,
+            sim: self.sim.clone(),
+            control,
+            motion,
+            rt,
+            self_filter_margin_px,
+            telemetry: self.telemetry.validate()?,
+        })
     }
 }
 

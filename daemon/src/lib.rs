@@ -2,12 +2,17 @@
 
 pub mod camera;
 pub mod config;
+pub mod control;
 pub mod input;
 pub mod model_job;
 pub mod motion;
+pub mod pipeline;
 pub mod recording;
+pub mod robot;
 pub mod rt;
+pub mod run;
 pub mod sim_config;
 pub mod sim_job;
+pub mod sim_world;
 pub mod synth;
 pub mod telemetry;

@@ -53,6 +53,13 @@ pub struct SimSection {
     pub label_grow_px: i32,
     /// See `label_grow_px`.
     pub label_blobs: u32,
+    /// An object dropped into view (fault injection, `strokerd run`):
+    /// `[at_s, for_s, x, y, z, radius_m, label]`, centre in the camera frame at start; label is
+    /// what the segmenter gives its pixels (13 = torso_back: taken for the back, −1 = not a
+    /// person).
+    pub drop_object: Option<[f64; 7]>,
+    /// The simulated HSR's controller link fails from this simulated time on (s).
+    pub robot_link_lost_at_s: Option<f64>,
 }
 
 impl Default for SimSection {
@@ -78,11 +85,40 @@ impl Default for SimSection {
             dropout: n.dropout,
             label_grow_px: 0,
             label_blobs: 0,
+            drop_object: None,
+            robot_link_lost_at_s: None,
         }
     }
 }
 
 impl SimSection {
+    /// The dropped object, validated.
+    pub fn drop_object(&self) -> Result<Option<crate::camera::sim_live::DropObject>, rt_core::Error> {
+        let Some([at_s, for_s, x, y, z, radius_m, label]) = self.drop_object else { return Ok(None) };
+        check_range("sim.drop_object.at_s", at_s, 0.0, 3600.0, "0..=3600 s")?;
+        check_range("sim.drop_object.for_s", for_s, 0.0, 3600.0, "0..=3600 s")?;
+        for (key, v) in [("sim.drop_object.x", x), ("sim.drop_object.y", y)] {
+            check_range(key, v, -2.0, 2.0, "-2..=2 m")?;
+        }
+        check_range("sim.drop_object.z", z, 0.1, 5.0, "0.1..=5 m in front of the camera")?;
+        check_range("sim.drop_object.radius_m", radius_m, 0.01, 0.5, "0.01..=0.5 m")?;
+        check_range("sim.drop_object.label", label, -1.0, 23.0, "-1..=23 (BodyPix part id)")?;
+        if label.fract() != 0.0 {
+            return Err(rt_core::Error::InvalidConfig {
+                key: "sim.drop_object.label",
+                value: label,
+                allowed: "an integer BodyPix part id",
+            });
+        }
+        Ok(Some(crate::camera::sim_live::DropObject {
+            at_s,
+            for_s,
+            centre: rt_core::Point::new(x, y, z),
+            radius_m,
+            label: label as i8,
+        }))
+    }
+
     /// Validates every value (naming the key) and builds the simulator's config.
     pub fn to_config(&self) -> Result<SimConfig, rt_core::Error> {
         let bad = |key, value: f64, allowed| rt_core::Error::InvalidConfig { key, value, allowed };
@@ -112,6 +148,10 @@ impl SimSection {
         check_range("sim.dropout", self.dropout as f64, 0.0, 0.5, "0..=0.5")?;
         check_range("sim.label_grow_px", self.label_grow_px as f64, -20.0, 20.0, "-20..=20 px")?;
         check_range("sim.label_blobs", self.label_blobs as f64, 0.0, 100.0, "0..=100")?;
+        self.drop_object()?;
+        if let Some(t) = self.robot_link_lost_at_s {
+            check_range("sim.robot_link_lost_at_s", t, 0.0, 3600.0, "0..=3600 s")?;
+        }
         let mut cfg = SimConfig {
             render,
             fps: self.fps,

@@ -97,6 +97,22 @@ pub fn hand_palm_pose(j: &HsrJoints) -> Isometry3<Real> {
         * origin([0.012, 0.0, 0.1405], [0.0, 0.0, PI])
 }
 
+/// Points along the arm in `odom`, for drawing it (the simulator's occluders, self-filtering):
+/// the arm-flex joint (shoulder), the wrist (arm_roll_link's end, where wrist_flex turns) and the
+/// palm. The links between consecutive points are what hides the back from the head camera.
+pub fn arm_points(j: &HsrJoints) -> [Point; 3] {
+    let shoulder = base_pose(j)
+        * origin([0.0, 0.0, 0.340], [0.0; 3])
+        * prismatic(Vector::z(), j.arm_lift)
+        * origin([0.141, 0.078, 0.0], [0.0; 3]);
+    let wrist = shoulder
+        * revolute(neg_y(), j.arm_flex)
+        * origin([0.005, 0.0, 0.345], [0.0; 3])
+        * revolute(Vector::z(), j.arm_roll);
+    let at = |t: &Isometry3<Real>| Point::from(t.translation.vector);
+    [at(&shoulder), at(&wrist), at(&hand_palm_pose(j))]
+}
+
 /// `head_tilt_link` in `odom` (the torso rises by half the arm lift).
 pub fn head_tilt_pose(j: &HsrJoints) -> Isometry3<Real> {
     base_pose(j)
@@ -168,6 +184,16 @@ mod tests {
         assert!((z - Vector::new(0.9975, 0.0, 0.0707)).norm() < 1e-4, "{z:?}");
         let cam = head_camera_pose(&j, &origin(XTION_MOUNT.0, XTION_MOUNT.1));
         assert!(close(&Point::from(cam.translation.vector), [0.0443, 0.0367, 1.1291], 1e-4), "{cam:?}");
+    }
+
+    #[test]
+    fn arm_points_lie_on_the_chain() {
+        let j = HsrJoints { arm_lift: 0.2, arm_flex: -1.0, wrist_flex: -0.5, ..Default::default() };
+        let [s, w, p] = arm_points(&j);
+        assert!(close(&s, [0.141, 0.078, 0.54], 1e-12));
+        assert!(((w - s).norm() - (0.005f64.hypot(0.345))).abs() < 1e-12);
+        assert!((p - Point::from(hand_palm_pose(&j).translation.vector)).norm() < 1e-12);
+        assert!(((p - w).norm() - 0.012f64.hypot(0.1405)).abs() < 1e-12);
     }
 
     #[test]

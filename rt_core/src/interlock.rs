@@ -52,6 +52,7 @@ pub struct Interlock {
     misses: MissWindow,
     shutdown_latched: bool,
     reference: Point,
+    unconverged_run: u32,
 }
 
 /// Default reference point for the translational speed: 1 m in front of the camera, where the
@@ -77,6 +78,7 @@ impl Interlock {
             misses: MissWindow::new(cfg.deadline_window),
             shutdown_latched: false,
             reference: Point::new(x, y, z),
+            unconverged_run: 0,
         })
     }
 
@@ -203,6 +205,7 @@ impl Interlock {
         let Some(s) = s else { return };
         if self.newest.is_none_or(|n| s.seq > n.seq) {
             self.previous = self.newest.replace(s);
+            self.unconverged_run = if s.converged { 0 } else { self.unconverged_run.saturating_add(1) };
         }
     }
 
@@ -227,7 +230,10 @@ impl Interlock {
                 set(R::ClockBackwards, below(age, 0.0));
                 set(R::FrameStale, above(age, c.stale_max_s));
                 set(R::IcpNonFinite, sample_non_finite(s));
-                set(R::IcpNotConverged, flag(!s.converged));
+                let (run, max) = (self.unconverged_run, c.max_unconverged_frames);
+                if run >= max {
+                    set(R::IcpNotConverged, Some(Fault { value: f64::from(run), limit: f64::from(max) }));
+                }
                 set(R::FitnessLow, below(s.fitness, c.fitness_min));
                 set(R::RmseHigh, above(s.rmse_m, c.rmse_max_m));
                 if let Some(p) = &self.previous {
@@ -242,6 +248,7 @@ impl Interlock {
         }
         set(R::IkInfeasible, flag(inp.ik_infeasible));
         set(R::JointLimit, flag(inp.joint_limit));
+        set(R::MotionInfeasible, flag(inp.motion_infeasible));
         set(R::WorkspaceLimit, flag(inp.workspace_limit));
         set(R::ContactForceHigh, above(inp.contact_force_n.abs(), c.contact_force_max_n));
         set(R::CameraLost, flag(inp.camera_lost));

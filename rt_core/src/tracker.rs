@@ -123,6 +123,16 @@ impl Tracker {
         self.last = t;
     }
 
+    /// The depth intrinsics it extracts with (None when built for clouds only).
+    pub fn intrinsics(&self) -> Option<Intrinsics> {
+        self.extractor.as_ref().map(|e| *e.intrinsics())
+    }
+
+    /// The warm start the next frame will use (the last frame's T).
+    pub fn warm_start(&self) -> Isometry3<Real> {
+        self.last
+    }
+
     /// Tracks one depth frame.
     pub fn step(&mut self, frame: &DepthFrame, clock: &dyn Clock) -> Result<TrackReport, Error> {
         let c0 = clock.now_ns();

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use strokerd::camera::sim::{Axes, SpeedLevel};
 use strokerd::config::Config;
 use strokerd::model_job::{ModelInput, run_model};
+use strokerd::run::{RunOptions, run};
 use strokerd::sim_job::{SimMotion, run_sim};
 
 #[derive(Parser)]
@@ -63,6 +64,22 @@ enum Command {
         #[arg(long, default_value = "higher")]
         speed: String,
     },
+    /// Run the daemon: build the model from the first frame, then track and stroke. With
+    /// config/sim.toml it performs one stroke on the simulated back and exits.
+    Run {
+        /// Configuration file (TOML).
+        #[arg(long)]
+        config: PathBuf,
+        /// Keep running after a stroke (as the service does) until SIGTERM/SIGINT.
+        #[arg(long)]
+        continuous: bool,
+        /// Stop (through the jerk-limited stop) and exit after this many seconds.
+        #[arg(long)]
+        max_seconds: Option<f64>,
+        /// Write every control cycle (the command stream) as CSV to this file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
     /// Validate a configuration file without running anything.
     CheckConfig {
         /// The TOML file.
@@ -80,9 +97,41 @@ fn load(config: Option<&PathBuf>) -> Result<Config, ExitCode> {
     }
 }
 
+fn run_daemon(
+    config: &PathBuf,
+    continuous: bool,
+    max_seconds: Option<f64>,
+    record: Option<PathBuf>,
+) -> ExitCode {
+    let cfg = match load(Some(config)) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    if let Some(m) = max_seconds
+        && !(m.is_finite() && m > 0.0)
+    {
+        eprintln!("strokerd: error 502: --max-seconds {m}: expected a positive number of seconds");
+        return ExitCode::from(2);
+    }
+    eprintln!("strokerd: effective config from {}:\n{cfg:#?}", config.display());
+    match run(&cfg, &RunOptions { continuous, max_seconds, record_csv: record, alloc_probe: None }) {
+        Ok(s) => {
+            println!("{}", s.json);
+            if s.completed || continuous { ExitCode::SUCCESS } else { ExitCode::from(3) }
+        }
+        Err(e) => {
+            eprintln!("strokerd: error {}: {e}", e.code());
+            ExitCode::from(1)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Run { config, continuous, max_seconds, record } => {
+            run_daemon(&config, continuous, max_seconds, record)
+        }
         Command::Sim { config, out, seconds, fps, seed, motion, speed } => {
             let cfg = match load(config.as_ref()) {
                 Ok(c) => c,

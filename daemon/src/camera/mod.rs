@@ -6,6 +6,7 @@
 
 pub mod frame;
 pub mod sim;
+pub mod sim_live;
 
 pub use frame::{FrameInfo, FrameSlot};
 

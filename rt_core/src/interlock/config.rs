@@ -32,6 +32,11 @@ pub struct InterlockConfig {
     /// Consecutive all-healthy cycles required before an arm or re-arm is accepted. Default 50 =
     /// 0.5 s at 100 Hz (15 camera frames: one good frame is not enough to trust the tracking).
     pub rearm_healthy_cycles: u64,
+    /// Consecutive new samples on which ICP stopped at its iteration cap before the robot stops.
+    /// Default 3 (0.1 s at 30 fps): one capped frame with a good fitness and RMSE is ICP still
+    /// sliding along the smooth back, not a lost track — those other checks judge the result;
+    /// a cap that persists is a registration that no longer settles. 1 = stop on the first.
+    pub max_unconverged_frames: u32,
 }
 
 /// Largest `deadline_window`: the size of the fixed bit ring.
@@ -49,6 +54,7 @@ impl Default for InterlockConfig {
             deadline_overrun_budget: 5,
             deadline_window: 100,
             rearm_healthy_cycles: 50,
+            max_unconverged_frames: 3,
         }
     }
 }
@@ -83,6 +89,13 @@ impl InterlockConfig {
             1.0,
             1e6,
             "1..=1000000",
+        )?;
+        check_range(
+            "interlock.max_unconverged_frames",
+            f64::from(self.max_unconverged_frames),
+            1.0,
+            100.0,
+            "1..=100",
         )
     }
 }

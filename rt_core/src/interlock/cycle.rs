@@ -15,6 +15,8 @@ pub struct CycleInputs {
     pub ik_infeasible: bool,
     /// A joint is at its limit.
     pub joint_limit: bool,
+    /// The trajectory generator rejected the previous cycle's command.
+    pub motion_infeasible: bool,
     /// The target is outside the workspace.
     pub workspace_limit: bool,
     /// Measured contact force (N); its magnitude is checked.
@@ -39,6 +41,7 @@ impl CycleInputs {
             sample,
             ik_infeasible: false,
             joint_limit: false,
+            motion_infeasible: false,
             workspace_limit: false,
             contact_force_n: 0.0,
             deadline_missed: false,

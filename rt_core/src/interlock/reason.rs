@@ -41,11 +41,14 @@ pub enum TripReason {
     /// non-increasing capture times. Separate from PoseJump because it is a clock or tracker bug,
     /// not a movement of the body, and the logs should say so.
     ClockBackwards = 16,
+    /// The jerk-limited trajectory generator rejected the next command (a target it cannot
+    /// reach within the limits, or a numerical failure): the robot cannot be commanded safely.
+    MotionInfeasible = 17,
 }
 
 impl TripReason {
     /// Number of reasons.
-    pub const COUNT: usize = 16;
+    pub const COUNT: usize = 17;
 
     /// Every reason, in code order.
     pub const ALL: [TripReason; Self::COUNT] = [
@@ -65,6 +68,7 @@ impl TripReason {
         Self::OperatorStop,
         Self::Shutdown,
         Self::ClockBackwards,
+        Self::MotionInfeasible,
     ];
 
     /// Which failing reason is reported (and latched) when several fail in the same cycle: causes
@@ -84,6 +88,7 @@ impl TripReason {
         Self::JointLimit,
         Self::WorkspaceLimit,
         Self::IkInfeasible,
+        Self::MotionInfeasible,
         Self::FrameStale,
         Self::IcpNonFinite,
         Self::IcpNotConverged,
@@ -92,7 +97,7 @@ impl TripReason {
         Self::RmseHigh,
     ];
 
-    /// Stable numeric code (1..=16).
+    /// Stable numeric code (1..=17).
     pub fn code(self) -> u16 {
         self as u16
     }
@@ -126,6 +131,7 @@ impl TripReason {
             Self::OperatorStop => "operator_stop",
             Self::Shutdown => "shutdown",
             Self::ClockBackwards => "clock_backwards",
+            Self::MotionInfeasible => "motion_infeasible",
         }
     }
 

@@ -86,8 +86,7 @@ fn arming_needs_the_healthy_streak() {
 #[test]
 fn every_flag_reason_trips_with_value_one() {
     type Fault = fn(&mut CycleInputs);
-    let cases: [(TripReason, Fault); 9] = [
-        (TripReason::IcpNotConverged, |i| sample_mut(i).converged = false),
+    let cases: [(TripReason, Fault); 8] = [
         (TripReason::IcpNonFinite, |i| sample_mut(i).finite = false),
         (TripReason::IkInfeasible, |i| i.ik_infeasible = true),
         (TripReason::JointLimit, |i| i.joint_limit = true),
@@ -101,6 +100,27 @@ fn every_flag_reason_trips_with_value_one() {
         let t = trips(reason, fault);
         assert_eq!((t.value, t.limit), (1.0, 0.0), "{reason:?}");
     }
+}
+
+#[test]
+fn icp_at_its_cap_trips_only_when_it_persists() {
+    let mut h = Harness::armed();
+    let capped = |i: &mut CycleInputs| sample_mut(i).converged = false;
+    assert!(h.step(capped).may_move);
+    assert!(h.step(capped).may_move);
+    assert!(h.step(|_| {}).may_move, "a converged frame ends the run");
+    assert!(h.step(capped).may_move && h.step(capped).may_move);
+    let v = h.step(capped);
+    let t = v.trip.expect("third capped frame in a row trips");
+    assert_eq!((t.reason, t.value, t.limit), (TripReason::IcpNotConverged, 3.0, 3.0));
+    // The same sample seen again in later cycles does not lengthen the run.
+    let strict = InterlockConfig { max_unconverged_frames: 1, ..InterlockConfig::default() };
+    let mut h = Harness::new(strict);
+    h.healthy(50);
+    h.il.rearm(h.now).unwrap();
+    let t = h.step(capped).trip.expect("1 = stop on the first capped frame");
+    assert_eq!((t.value, t.limit), (1.0, 1.0));
+    assert!(Interlock::new(&InterlockConfig { max_unconverged_frames: 0, ..strict }).is_err());
 }
 
 #[test]
@@ -388,7 +408,7 @@ fn config_keys_are_named() {
 #[test]
 fn reason_codes_are_stable() {
     let codes: Vec<u16> = TripReason::ALL.iter().map(|r| r.code()).collect();
-    assert_eq!(codes, (1..=16).collect::<Vec<u16>>());
+    assert_eq!(codes, (1..=17).collect::<Vec<u16>>());
     assert_eq!(TripReason::FitnessLow.code(), 1);
     assert_eq!(TripReason::Shutdown.code(), 15);
     assert_eq!(TripReason::ClockBackwards.code(), 16);
@@ -397,7 +417,8 @@ fn reason_codes_are_stable() {
         assert_eq!(TripReason::PRIORITY.iter().filter(|p| **p == r).count(), 1, "priority is a permutation");
     }
     assert_eq!(TripReason::from_code(0), None);
-    assert_eq!(TripReason::from_code(17), None);
+    assert_eq!(TripReason::MotionInfeasible.code(), 17);
+    assert_eq!(TripReason::from_code(18), None);
     let mask = TripReason::FitnessLow.bit() | TripReason::CameraLost.bit();
     assert_eq!(TripReason::first_in(mask), Some(TripReason::CameraLost));
     assert_eq!(TripReason::iter_mask(mask).count(), 2);

@@ -26,3 +26,4 @@ pub use noise::NoiseConfig;
 pub use occluder::Primitive;
 pub use pose::{Body, BodyConfig, BodyPose, SurfacePoint, TwistProfile, WaistJoint};
 pub use render::{DepthRenderer, Patch, RenderConfig, RenderReport};
+pub use scene::MAX_ROBOT_PRIMITIVES;

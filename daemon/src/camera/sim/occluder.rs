@@ -40,6 +40,17 @@ pub enum Primitive {
 }
 
 impl Primitive {
+    /// The same primitive in another frame (`t` maps the frame it is given in to the new one).
+    pub fn transformed(&self, t: &nalgebra::Isometry3<Real>) -> Self {
+        match *self {
+            Self::Capsule { a, b, radius, label } => Self::Capsule { a: t * a, b: t * b, radius, label },
+            Self::Sphere { centre, radius, label } => Self::Sphere { centre: t * centre, radius, label },
+            Self::Plane { point, normal, label } => {
+                Self::Plane { point: t * point, normal: t.rotation * normal, label }
+            }
+        }
+    }
+
     /// A fronto-parallel wall `depth_m` ahead of the camera.
     pub fn wall(depth_m: Real) -> Self {
         Self::Plane { point: Point::new(0.0, 0.0, depth_m), normal: Vector::z(), label: -1 }

@@ -204,6 +204,13 @@ pub struct BodyPose<'a> {
 }
 
 impl BodyPose<'_> {
+    /// The same surface seen from a camera that has moved: `cam_from_cam0` maps the frame the
+    /// body was placed in (the camera where the robot started) into the current camera frame.
+    pub fn viewed_from(mut self, cam_from_cam0: &Isometry3<f64>) -> Self {
+        self.to_camera = cam_from_cam0 * self.to_camera;
+        self
+    }
+
     /// Bow (rad) of this instant.
     pub fn pitch(&self) -> f64 {
         self.pitch

@@ -9,7 +9,7 @@ use rt_core::camera::Intrinsics;
 use rt_core::{Point, Real};
 
 /// Most primitives one frame can carry (arms, head, wall, occluders).
-pub const MAX_PRIMITIVES: usize = 16;
+pub const MAX_PRIMITIVES: usize = 20;
 
 /// Everything the simulated world needs.
 #[derive(Debug, Clone)]
@@ -62,8 +62,13 @@ pub struct SimCamera {
     body: Body,
     renderer: DepthRenderer,
     prims: heapless::Vec<Primitive, MAX_PRIMITIVES>,
+    view: Isometry3<Real>,
+    robot: heapless::Vec<Primitive, MAX_ROBOT_PRIMITIVES>,
     seq: u64,
 }
+
+/// Most primitives the robot (arm links, hand, ball, a dropped object) adds to one frame.
+pub const MAX_ROBOT_PRIMITIVES: usize = 6;
 
 impl SimCamera {
     /// Builds the body and the renderer (all image buffers are allocated here).
@@ -73,8 +78,35 @@ impl SimCamera {
             body: Body::new(&cfg.body),
             renderer: DepthRenderer::new(&cfg.render),
             prims: heapless::Vec::new(),
+            view: Isometry3::identity(),
+            robot: heapless::Vec::new(),
             seq: 0,
         }
+    }
+
+    /// Where the camera is for the next frames: `cam_from_cam0` maps the frame the scene was
+    /// configured in (the camera's pose when the robot started) into the current camera frame,
+    /// so the torso lifting or the base driving moves the image as it would on the robot.
+    pub fn set_view(&mut self, cam_from_cam0: &Isometry3<Real>) {
+        self.view = *cam_from_cam0;
+    }
+
+    /// Replaces the robot's own primitives (current camera frame): extras beyond
+    /// [`MAX_ROBOT_PRIMITIVES`] are dropped and counted in the return value.
+    pub fn set_robot_primitives(&mut self, prims: &[Primitive]) -> usize {
+        self.robot.clear();
+        prims.iter().filter(|p| self.robot.push(**p).is_err()).count()
+    }
+
+    /// Skips ahead so that the next frame is `seq` (a camera that was not read for a while
+    /// has dropped the frames in between; never goes back).
+    pub fn skip_to(&mut self, seq: u64) {
+        self.seq = self.seq.max(seq);
+    }
+
+    /// The frame number the next [`CameraBackend::next_frame`] will produce.
+    pub fn next_seq(&self) -> u64 {
+        self.seq
     }
 
     /// The body (for ground truth and contact queries).
@@ -96,11 +128,14 @@ impl SimCamera {
 }
 
 /// The person's arms (capsules beside the back, moving with it) and head (a sphere above the
-/// neck) from the body's surface `pose`, then the wall and the configured occluders.
+/// neck) from the body's surface `pose`, then the wall and the configured occluders (both given
+/// in the scene's frame, moved into the current camera frame by `view`), then the robot's own.
 fn body_parts(
     body: &Body,
     pose: &BodyPose,
     cfg: &SimConfig,
+    view: &Isometry3<Real>,
+    robot: &[Primitive],
     prims: &mut heapless::Vec<Primitive, MAX_PRIMITIVES>,
 ) {
     prims.clear();
@@ -115,8 +150,11 @@ fn body_parts(
     let neck = pose.point(0.5 * (u0 + u1), v0);
     let head = Point::new(neck.x, neck.y - 0.13, neck.z + 0.03);
     let _ = prims.push(Primitive::Sphere { centre: head, radius: 0.10, label: 0 });
-    let _ = prims.push(Primitive::wall(cfg.wall_m));
+    let _ = prims.push(Primitive::wall(cfg.wall_m).transformed(view));
     for o in &cfg.occluders {
+        let _ = prims.push(o.transformed(view));
+    }
+    for o in robot {
         let _ = prims.push(*o);
     }
 }
@@ -136,8 +174,8 @@ impl CameraBackend for SimCamera {
         let seq = self.seq;
         let t = self.time_of(seq);
         // One surface per frame, shared by the body parts and the renderer.
-        let pose = self.body.surface_at(t);
-        body_parts(&self.body, &pose, &self.cfg, &mut self.prims);
+        let pose = self.body.surface_at(t).viewed_from(&self.view);
+        body_parts(&self.body, &pose, &self.cfg, &self.view, &self.robot, &mut self.prims);
         let seed = self.cfg.noise_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seq;
         self.renderer.render(&[&pose], &self.prims, seed, &mut slot.depth, &mut slot.labels);
         self.seq += 1;

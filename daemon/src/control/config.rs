@@ -1,0 +1,192 @@
+//! `[control]` (the loop and the stroke's phases) and `[robot]` (the HSR's pose, the camera
+//! mount, the workspace): the settings the control thread is built from.
+
+use nalgebra::Isometry3;
+use rt_core::Real;
+use rt_core::error::check_range;
+use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, XTION_MOUNT, origin};
+use rt_core::whole_body_ik::IkConfig;
+use serde::Deserialize;
+
+/// `[control]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSection {
+    /// Control rate (Hz); 100 = the HSR controllers' own rate.
+    pub rate_hz: Real,
+    /// Arm automatically once the interlock allows it (the simulator; never on the robot).
+    pub auto_arm: bool,
+    /// Start the stroke automatically once armed (the simulator; never on the robot).
+    pub auto_start: bool,
+    /// Ball back-off from the back before touching and after lifting off (m).
+    pub approach_offset_m: Real,
+    /// Speed of the ball on its way to the pose above S (m/s).
+    pub approach_speed_m_s: Real,
+    /// Speed of the ball descending onto and lifting off the back (m/s).
+    pub descend_speed_m_s: Real,
+    /// The ball counts as "there" when its commanded centre is this close to the target (m).
+    pub arrive_tolerance_m: Real,
+    /// Frame slots shared by the capture and tracker threads.
+    pub frame_pool: usize,
+    /// No frame from the camera for this long = camera lost (s).
+    pub camera_timeout_s: Real,
+}
+
+impl Default for ControlSection {
+    fn default() -> Self {
+        Self {
+            rate_hz: 100.0,
+            auto_arm: false,
+            auto_start: false,
+            approach_offset_m: 0.08,
+            approach_speed_m_s: 0.08,
+            descend_speed_m_s: 0.02,
+            arrive_tolerance_m: 0.005,
+            frame_pool: 4,
+            camera_timeout_s: 0.5,
+        }
+    }
+}
+
+/// Default IK weights: the base moves least, turning most of all (a turn of the base swings the
+/// head camera's view of the back and the whole arm with it); the lift next (it also moves
+/// the camera, by half); the arm's rotary joints do the stroking. Ratios as in the HSR's own
+/// pseudo end-effector controller, which weighs the base and the lift far above the arm.
+pub const DEFAULT_IK_WEIGHTS: [Real; 8] = [100.0, 100.0, 300.0, 10.0, 1.0, 1.0, 1.0, 1.0];
+
+/// `[robot]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotSection {
+    /// "sim" (the simulated HSR); "ros1" comes with the ROS backend.
+    pub backend: String,
+    /// Whole-body joints at start and after a stroke: odom_x, odom_y, odom_t, arm_lift, arm_flex,
+    /// arm_roll, wrist_flex, wrist_roll (m, rad).
+    pub home: [Real; 8],
+    /// Head pan and tilt held during the stroke (rad).
+    pub head_pan_rad: Real,
+    /// See `head_pan_rad`.
+    pub head_tilt_rad: Real,
+    /// The D435's optical frame on `head_tilt_link`: xyz (m) and rpy (rad).
+    pub camera_mount_xyz: [Real; 3],
+    /// See `camera_mount_xyz`.
+    pub camera_mount_rpy: [Real; 3],
+    /// Ball centre in `hand_palm_link` (m).
+    pub ball_in_hand: [Real; 3],
+    /// Whole-body IK weights per joint (odom_x, odom_y, odom_t, arm_lift, arm_flex, arm_roll,
+    /// wrist_flex, wrist_roll): larger = moves less.
+    pub ik_weights: [Real; 8],
+    /// Box in `odom` the ball centre must stay in (m): min x, y, z …
+    pub workspace_min: [Real; 3],
+    /// … and max x, y, z.
+    pub workspace_max: [Real; 3],
+    /// No joint state for this long = robot link lost (s).
+    pub joint_state_timeout_s: Real,
+}
+
+impl Default for RobotSection {
+    fn default() -> Self {
+        Self {
+            backend: "sim".into(),
+            home: [0.0, 0.0, 0.0, 0.25, -0.6, 0.0, -0.97, 0.0],
+            head_pan_rad: 0.0,
+            head_tilt_rad: -0.35,
+            camera_mount_xyz: XTION_MOUNT.0,
+            camera_mount_rpy: XTION_MOUNT.1,
+            ball_in_hand: IkConfig::default().ball_in_hand,
+            ik_weights: DEFAULT_IK_WEIGHTS,
+            workspace_min: [0.2, -0.6, 0.3],
+            workspace_max: [1.5, 0.6, 1.5],
+            joint_state_timeout_s: 0.1,
+        }
+    }
+}
+
+/// The validated `[control]` + `[robot]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlConfig {
+    /// `[control]` as written (checked).
+    pub control: ControlSection,
+    /// Home joints (head included).
+    pub home: HsrJoints,
+    /// Camera on `head_tilt_link`.
+    pub mount: Isometry3<Real>,
+    /// IK, with the ball's place in the hand from `[robot]`.
+    pub ik: IkConfig,
+    /// Workspace box.
+    pub workspace: ([Real; 3], [Real; 3]),
+    /// See `RobotSection::joint_state_timeout_s`.
+    pub joint_state_timeout_s: Real,
+}
+
+impl ControlConfig {
+    /// Control period (ns).
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.control.rate_hz).round() as u64
+    }
+}
+
+/// The allowed range of each `robot.home` entry (URDF limits), for the error message.
+const HOME_ALLOWED: [&str; 8] = [
+    "odom_x: finite (m)",
+    "odom_y: finite (m)",
+    "odom_t: finite (rad)",
+    "arm_lift: 0..=0.69 m",
+    "arm_flex: -2.62..=0 rad",
+    "arm_roll: -2.09..=3.84 rad",
+    "wrist_flex: -1.92..=1.22 rad",
+    "wrist_roll: -1.92..=3.67 rad",
+];
+
+/// Validates both sections, naming the key of the first bad value.
+pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, rt_core::Error> {
+    let bad = |key, value, allowed| rt_core::Error::InvalidConfig { key, value, allowed };
+    check_range("control.rate_hz", c.rate_hz, 10.0, 1000.0, "10..=1000 Hz")?;
+    check_range("control.approach_offset_m", c.approach_offset_m, 0.02, 0.3, "0.02..=0.3 m")?;
+    check_range("control.approach_speed_m_s", c.approach_speed_m_s, 0.01, 0.25, "0.01..=0.25 m/s")?;
+    check_range("control.descend_speed_m_s", c.descend_speed_m_s, 0.005, 0.1, "0.005..=0.1 m/s")?;
+    check_range("control.arrive_tolerance_m", c.arrive_tolerance_m, 1e-4, 0.05, "1e-4..=0.05 m")?;
+    check_range("control.frame_pool", c.frame_pool as f64, 2.0, 64.0, "2..=64")?;
+    check_range("control.camera_timeout_s", c.camera_timeout_s, 0.05, 5.0, "0.05..=5 s")?;
+    if r.backend != "sim" {
+        return Err(bad("robot.backend", f64::NAN, "\"sim\" (the ROS 1 backend is not built yet)"));
+    }
+    for (k, ((_, lo, hi, _), v)) in WHOLE_BODY_LIMITS.iter().zip(r.home).enumerate() {
+        if !(v.is_finite() && v >= *lo && v <= *hi) {
+            return Err(bad("robot.home", v, HOME_ALLOWED[k]));
+        }
+    }
+    check_range("robot.head_pan_rad", r.head_pan_rad, -3.84, 1.75, "-3.84..=1.75 rad")?;
+    check_range("robot.head_tilt_rad", r.head_tilt_rad, -1.57, 0.52, "-1.57..=0.52 rad")?;
+    for v in r.camera_mount_xyz {
+        check_range("robot.camera_mount_xyz", v, -0.5, 0.5, "-0.5..=0.5 m")?;
+    }
+    for v in r.camera_mount_rpy {
+        check_range("robot.camera_mount_rpy", v, -7.0, 7.0, "-7..=7 rad")?;
+    }
+    for i in 0..3 {
+        check_range("robot.workspace_min", r.workspace_min[i], -5.0, 5.0, "-5..=5 m")?;
+        check_range(
+            "robot.workspace_max",
+            r.workspace_max[i],
+            r.workspace_min[i] + 0.01,
+            5.0,
+            "above workspace_min ..= 5 m",
+        )?;
+    }
+    check_range("robot.joint_state_timeout_s", r.joint_state_timeout_s, 0.01, 2.0, "0.01..=2 s")?;
+    let ik = IkConfig { ball_in_hand: r.ball_in_hand, weights: r.ik_weights, ..IkConfig::default() };
+    ik.validate()?;
+    let home = crate::robot::from_array(
+        &r.home,
+        &HsrJoints { head_pan: r.head_pan_rad, head_tilt: r.head_tilt_rad, ..Default::default() },
+    );
+    Ok(ControlConfig {
+        control: c.clone(),
+        home,
+        mount: origin(r.camera_mount_xyz, r.camera_mount_rpy),
+        ik,
+        workspace: (r.workspace_min, r.workspace_max),
+        joint_state_timeout_s: r.joint_state_timeout_s,
+    })
+}

@@ -1,0 +1,623 @@
+//! One control cycle, as a pure step: measured state, newest track sample and operator command
+//! in; the interlock's verdict, one jerk-limited command sample and a telemetry record out.
+//!
+//! Order within a cycle (DESIGN.md, safety semantics): the target and its IK are computed, the
+//! interlock is evaluated on everything this cycle knows, and only then is the command made —
+//! a trip in this cycle already turns this cycle's command into the jerk-limited stop.
+//! Everything is sized in [`Controller::new`]; [`Controller::step`] allocates nothing.
+
+use super::config::ControlConfig;
+use super::history::JointHistory;
+use super::targets::{BallTarget, above, blend, in_box, on};
+use super::world_sample::to_world;
+use crate::motion::{JerkLimiter, JointLimits, MotionState, StepStatus};
+use crate::robot::{DOF, JointCommand, JointState, RobotError, from_array, to_array};
+use crate::telemetry::record::{
+    ArmState, CommandReply, CommandRequest, CycleRecord, FrameRecord, OperatorCommand, Phase, TripRecord,
+};
+use nalgebra::Isometry3;
+use rt_core::hand_pose::ContactPose;
+use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, first_limit_violation, head_camera_pose};
+use rt_core::interlock::{CycleInputs, Interlock, InterlockConfig, InterlockState, Verdict};
+use rt_core::path::PathSample;
+use rt_core::progress::{StrokeConfig, StrokeProgress, sample_at};
+use rt_core::track_sample::TrackSample;
+use rt_core::trajectory::TrackedPath;
+use rt_core::whole_body_ik::{ball_pose, solve};
+use rt_core::{Point, Real};
+
+/// Why the controller could not be built. Codes in the 1100 block.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// A stage rejected its config or the model.
+    #[error("control setup: {0}")]
+    Setup(#[from] rt_core::Error),
+    /// The trajectory generator could not be built.
+    #[error("control setup: {0}")]
+    Motion(#[from] crate::motion::MotionError),
+}
+
+impl ControlError {
+    /// Stable numeric code.
+    pub fn code(&self) -> u16 {
+        match self {
+            ControlError::Setup(_) => 1100,
+            ControlError::Motion(_) => 1101,
+        }
+    }
+}
+
+/// Everything one cycle reads.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlInputs {
+    /// Now (CLOCK_MONOTONIC ns), the cycle's wake-up.
+    pub now_ns: u64,
+    /// The robot's measured state, or why there is none.
+    pub state: Result<JointState, RobotError>,
+    /// The newest track sample, if one arrived since the last cycle.
+    pub sample: Option<TrackSample>,
+    /// Its timings, for telemetry.
+    pub frame: Option<FrameRecord>,
+    /// The previous cycle missed its deadline.
+    pub deadline_missed: bool,
+    /// The capture side reports the camera lost.
+    pub camera_lost: bool,
+    /// A shutdown signal arrived.
+    pub shutdown: bool,
+    /// An operator command, if one arrived.
+    pub command: Option<CommandRequest>,
+}
+
+/// What one cycle produced.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlOutput {
+    /// The command sample to send.
+    pub command: JointCommand,
+    /// The answer to this cycle's operator command.
+    pub reply: Option<CommandReply>,
+    /// The interlock's verdict.
+    pub verdict: Verdict,
+    /// The motion has come to rest after a shutdown: the daemon may exit.
+    pub shutdown_complete: bool,
+}
+
+/// How far inside its URDF range every commanded joint target stays (m or rad).
+pub const LIMIT_MARGIN: Real = 0.005;
+
+/// Weight of the newest finite difference in the smoothed feed-forward velocity (per cycle):
+/// 0.1 at 100 Hz is a 0.1 s time constant, a few camera frames.
+pub const FEED_FORWARD_SMOOTHING: Real = 0.1;
+
+/// Reply codes of operator commands (0 = accepted).
+pub mod reply_code {
+    /// Re-arm refused by the interlock (see the message).
+    pub const REARM_REFUSED: u16 = 1;
+    /// Start refused: not armed.
+    pub const NOT_ARMED: u16 = 2;
+    /// Start refused: a stroke is in progress or stopping.
+    pub const BUSY: u16 = 3;
+    /// Start refused: no tracked path yet.
+    pub const NO_PATH: u16 = 4;
+}
+
+/// The model's stroke in the world frame, fixed at start.
+#[derive(Debug, Clone)]
+pub struct WorldModel {
+    /// Base stroke path (odom, at model time).
+    pub path: Vec<PathSample>,
+    /// Contact poses along it.
+    pub poses: Vec<ContactPose>,
+    /// The camera's pose when the model frame was captured.
+    pub world_from_cam0: Isometry3<Real>,
+    /// Model centroid (odom): the interlock measures the back's speed there.
+    pub centroid: Point,
+}
+
+impl WorldModel {
+    /// Moves a camera-frame model (path, poses, centroid) into the world frame.
+    pub fn from_camera(
+        path: &[PathSample],
+        poses: &[ContactPose],
+        centroid_cam: &Point,
+        world_from_cam0: &Isometry3<Real>,
+    ) -> Result<Self, rt_core::Error> {
+        let r = rt_core::trajectory::rigid_rotation(world_from_cam0)?;
+        Ok(Self {
+            path: path.iter().map(|s| rt_core::trajectory::move_sample(s, world_from_cam0, &r)).collect(),
+            poses: poses.iter().map(|p| rt_core::trajectory::move_pose(p, world_from_cam0, &r)).collect(),
+            world_from_cam0: *world_from_cam0,
+            centroid: world_from_cam0 * centroid_cam,
+        })
+    }
+}
+
+/// The control loop's state.
+pub struct Controller {
+    cfg: ControlConfig,
+    dt: Real,
+    interlock: Interlock,
+    model: WorldModel,
+    tracked: TrackedPath,
+    progress: StrokeProgress,
+    limiter: JerkLimiter,
+    limits: JointLimits,
+    phase: Phase,
+    interrupted: Phase,
+    sigma: Real,
+    from: BallTarget,
+    seg_len: Real,
+    phase_cycles: u64,
+    ik: HsrJoints,
+    q_target_prev: [Real; DOF],
+    v_ff: [Real; DOF],
+    history: JointHistory,
+    last_state: Option<JointState>,
+    joints: HsrJoints,
+    cycle: u64,
+    deadline_misses: u64,
+    motion_failed: bool,
+    auto_armed: bool,
+    auto_started: bool,
+    last_trip: TripRecord,
+    deadline_budget: u32,
+}
+
+impl Controller {
+    /// Sizes everything; the robot is assumed at `start` (the trajectory generator starts there,
+    /// at rest).
+    pub fn new(
+        cfg: &ControlConfig,
+        interlock: &InterlockConfig,
+        stroke: &StrokeConfig,
+        limits: &JointLimits,
+        model: WorldModel,
+        start: &HsrJoints,
+    ) -> Result<Self, ControlError> {
+        let dt = 1.0 / cfg.control.rate_hz;
+        let mut il = Interlock::new(interlock)?;
+        il.set_reference_point(model.centroid);
+        let mut tracked = TrackedPath::new(model.path.len());
+        tracked.update(&model.path, &model.poses, &Isometry3::identity())?;
+        let mut limiter = JerkLimiter::new(limits, dt)?;
+        limiter.reset(&MotionState { position: to_array(start), ..MotionState::default() })?;
+        let here = ball_target_of(start, &cfg.ik.ball_in_hand);
+        Ok(Self {
+            cfg: cfg.clone(),
+            dt,
+            interlock: il,
+            model,
+            tracked,
+            progress: StrokeProgress::new(stroke)?,
+            limiter,
+            limits: *limits,
+            phase: Phase::Starting,
+            interrupted: Phase::Idle,
+            sigma: 0.0,
+            from: here,
+            seg_len: 0.0,
+            phase_cycles: 0,
+            ik: *start,
+            q_target_prev: to_array(start),
+            v_ff: [0.0; DOF],
+            history: JointHistory::default(),
+            last_state: None,
+            joints: *start,
+            cycle: 0,
+            deadline_misses: 0,
+            motion_failed: false,
+            auto_armed: false,
+            auto_started: false,
+            last_trip: TripRecord::default(),
+            deadline_budget: interlock.deadline_overrun_budget,
+        })
+    }
+
+    /// The stroke phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// The interlock (read-only: state, trips).
+    pub fn interlock(&self) -> &Interlock {
+        &self.interlock
+    }
+
+    /// Deadline misses in the interlock's window are within its budget (the watchdog's test).
+    pub fn deadline_budget_ok(&self) -> bool {
+        self.interlock.deadline_misses() <= self.deadline_budget
+    }
+
+    /// The last measured joints.
+    pub fn measured_joints(&self) -> HsrJoints {
+        self.joints
+    }
+
+    /// The last IK solution (the joint target before the jerk limiter).
+    pub fn ik_joints(&self) -> HsrJoints {
+        self.ik
+    }
+
+    /// The head camera's pose in `odom` for the last measured joints.
+    pub fn camera_pose(&self) -> Isometry3<Real> {
+        head_camera_pose(&self.joints, &self.cfg.mount)
+    }
+
+    /// Ball centre in `hand_palm_link` (m).
+    pub fn ball_in_hand(&self) -> [Real; 3] {
+        self.cfg.ik.ball_in_hand
+    }
+
+    /// The tracked path (world frame).
+    pub fn tracked_path(&self) -> &TrackedPath {
+        &self.tracked
+    }
+
+    /// One control cycle (see the module doc). Never allocates.
+    pub fn step(&mut self, inp: &ControlInputs, rec: &mut CycleRecord) -> ControlOutput {
+        let (force, link_lost) = self.take_state(inp);
+        let new_sample = inp.sample.and_then(|s| self.sample_to_world(&s));
+        if let Some(s) = new_sample.filter(|s| s.finite) {
+            // A rejected T (not rigid, non-finite) leaves the previous path; the interlock
+            // judges the sample on its own.
+            let _ = self.tracked.update(&self.model.path, &self.model.poses, &s.transform);
+        }
+        let operator_stop = matches!(inp.command.map(|c| c.command), Some(OperatorCommand::Stop));
+        if self.phase == Phase::Starting && new_sample.is_some() {
+            self.phase = Phase::Idle;
+        }
+
+        // Target and IK for this cycle.
+        let mut ik_infeasible = false;
+        let mut workspace_limit = false;
+        let mut ik_error = 0.0;
+        let target = if self.is_moving_phase() { self.phase_target() } else { None };
+        let mut q_target = None;
+        if let Some(t) = &target {
+            workspace_limit = !in_box(&t.centre, &self.cfg.workspace);
+            // Seeded from where the command stream is, not from the last IK solution: the
+            // weighted minimum-norm step is then the smallest change of the robot's actual
+            // configuration, and the redundant joints cannot drift away from it over cycles.
+            let here = from_array(&self.limiter.state().position, &self.joints);
+            match solve(&self.cfg.ik, &here, &t.centre, &t.axis) {
+                Ok(rep) => {
+                    ik_error = rep.position_error_m;
+                    q_target = Some(rep.joints);
+                }
+                Err(_) => ik_infeasible = true,
+            }
+        }
+        if self.phase == Phase::Retreat {
+            q_target = Some(self.cfg.home);
+        }
+
+        let verdict = self.interlock.evaluate(&CycleInputs {
+            now_ns: inp.now_ns,
+            sample: new_sample,
+            ik_infeasible,
+            joint_limit: first_limit_violation(&self.joints).is_some(),
+            motion_infeasible: std::mem::take(&mut self.motion_failed),
+            workspace_limit,
+            contact_force_n: force,
+            deadline_missed: inp.deadline_missed,
+            camera_lost: inp.camera_lost,
+            robot_link_lost: link_lost,
+            operator_stop,
+            shutdown: inp.shutdown,
+        });
+        if let Some(t) = verdict.trip.filter(|_| verdict.tripped_now) {
+            self.last_trip = TripRecord {
+                reason_code: t.reason.code(),
+                value: t.value,
+                limit: t.limit,
+                cycle: t.cycle,
+                seq: t.seq,
+            };
+        }
+
+        let moving = self.is_moving_phase() || self.phase == Phase::Retreat;
+        let state = match (moving && verdict.may_move, q_target) {
+            (true, Some(q)) => self.command_towards(&q),
+            _ => {
+                if moving {
+                    self.interrupted = self.phase;
+                    self.phase = Phase::Stopping;
+                    self.progress.pause();
+                }
+                self.stop()
+            }
+        };
+        if self.phase == Phase::Stopping && at_rest(&state) {
+            self.phase = Phase::Hold;
+        }
+        let cmd_joints = from_array(&state.position, &self.joints);
+        let tracking_error = target.map_or(0.0, |t| {
+            (ball_target_of(&cmd_joints, &self.cfg.ik.ball_in_hand).centre - t.centre).norm()
+        });
+        if moving && verdict.may_move {
+            self.advance_phase(&cmd_joints, target.as_ref(), q_target);
+        }
+        let reply = inp.command.map(|c| self.handle_command(c, inp.now_ns));
+        self.automatic(inp.now_ns);
+
+        self.deadline_misses += u64::from(inp.deadline_missed);
+        *rec = CycleRecord {
+            cycle: self.cycle,
+            deadline_misses_total: self.deadline_misses,
+            phase: self.phase,
+            arm: arm_state(&self.interlock.state()),
+            failing: verdict.failing,
+            trip: if verdict.trip.is_some() { self.last_trip } else { TripRecord::default() },
+            tripped_now: verdict.tripped_now,
+            frame: inp.frame,
+            s_m: self.progress.s_m(),
+            length_m: self.tracked.length_m(),
+            q_cmd: state.position,
+            v_cmd: state.velocity,
+            a_cmd: state.acceleration,
+            contact_force_n: force,
+            ik_error_m: ik_error,
+            tracking_error_m: tracking_error,
+            ..*rec
+        };
+        self.cycle += 1;
+        let shutdown_complete = inp.shutdown && !moving && at_rest(&state);
+        ControlOutput {
+            command: JointCommand {
+                position: state.position,
+                velocity: state.velocity,
+                acceleration: state.acceleration,
+            },
+            reply,
+            verdict,
+            shutdown_complete,
+        }
+    }
+
+    /// Reads the measured state; returns (contact force, robot link lost).
+    fn take_state(&mut self, inp: &ControlInputs) -> (Real, bool) {
+        match inp.state {
+            Ok(s) => {
+                self.history.push(s.t_ns, s.joints);
+                self.joints = s.joints;
+                self.last_state = Some(s);
+                let age_s = inp.now_ns.saturating_sub(s.t_ns) as Real * 1e-9;
+                (s.contact_force_n, age_s > self.cfg.joint_state_timeout_s)
+            }
+            Err(_) => (self.last_state.map_or(0.0, |s| s.contact_force_n), true),
+        }
+    }
+
+    fn sample_to_world(&self, s: &TrackSample) -> Option<TrackSample> {
+        let j = self.history.at(s.t_capture_ns)?;
+        let cam = head_camera_pose(&j, &self.cfg.mount);
+        Some(to_world(s, &cam, &self.model.world_from_cam0))
+    }
+
+    fn is_moving_phase(&self) -> bool {
+        matches!(self.phase, Phase::Approach | Phase::Descend | Phase::Follow | Phase::LiftOff)
+    }
+
+    /// The contact pose at the current arc length on the tracked path.
+    fn pose_at_s(&self) -> Option<ContactPose> {
+        sample_at(&self.tracked, self.progress.s_m()).ok().map(|(p, _)| p)
+    }
+
+    /// This cycle's Cartesian target of the current phase.
+    fn phase_target(&self) -> Option<BallTarget> {
+        let pose = self.pose_at_s()?;
+        let off = self.cfg.control.approach_offset_m;
+        Some(match self.phase {
+            Phase::Approach => blend(&self.from, &above(&pose, off), self.sigma),
+            Phase::Descend => blend(&above(&pose, off), &on(&pose), self.sigma),
+            Phase::Follow => on(&pose),
+            Phase::LiftOff => blend(&on(&pose), &above(&pose, off), self.sigma),
+            _ => return None,
+        })
+    }
+
+    /// A jerk-limited step towards joint target `q`. The target keeps [`LIMIT_MARGIN`] inside
+    /// each joint's range. Its velocity feed-forward is the IK target's own motion, smoothed
+    /// (IK solutions of a noisy tracked path are noisy), is dropped when the target is behind by
+    /// more than a braking distance (a feed-forward that asks to pass the target at speed makes a time-optimal
+    /// generator back off first to gain run-up, the hand moving away from the back), and is
+    /// capped at what can still brake before a joint limit (√(2·a·d)).
+    fn command_towards(&mut self, q: &HsrJoints) -> MotionState {
+        let mut qa = to_array(q);
+        let cur = self.limiter.state();
+        let mut v = [0.0; DOF];
+        for k in 0..DOF {
+            let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
+            qa[k] = qa[k].clamp(lo + LIMIT_MARGIN, hi - LIMIT_MARGIN);
+            let raw = if self.phase_cycles > 0 { (qa[k] - self.q_target_prev[k]) / self.dt } else { 0.0 };
+            self.v_ff[k] += FEED_FORWARD_SMOOTHING * (raw - self.v_ff[k]);
+            if self.phase == Phase::Retreat || self.phase_cycles == 0 {
+                self.v_ff[k] = 0.0;
+            }
+            let e = qa[k] - cur.position[k];
+            let a = self.limits.acceleration[k];
+            let room = if self.v_ff[k] > 0.0 { hi - qa[k] } else { qa[k] - lo };
+            let cap = (0.9 * self.limits.velocity[k]).min((2.0 * a * room.max(0.0)).sqrt());
+            let vk = self.v_ff[k].clamp(-cap, cap);
+            // Behind the target by more than it takes to brake from vk: passing it at vk would
+            // need a run-up; aim to stop on it instead.
+            let needs_run_up = vk * e < 0.0 && e.abs() > vk * vk / (2.0 * a);
+            v[k] = if needs_run_up { 0.0 } else { vk };
+        }
+        self.q_target_prev = qa;
+        let target = MotionState { position: qa, velocity: v, acceleration: [0.0; DOF] };
+        let step = if self.phase == Phase::Retreat {
+            self.limiter.step_position(&target)
+        } else {
+            self.limiter.step_tracking(&target)
+        };
+        match step {
+            Ok(r) => {
+                if self.phase == Phase::Retreat && r.status == StepStatus::Finished {
+                    self.phase = Phase::Done;
+                    self.interlock.disarm();
+                }
+                r.state
+            }
+            Err(_) => {
+                self.motion_failed = true;
+                self.stop()
+            }
+        }
+    }
+
+    /// The jerk-limited stop (or the hold once at rest).
+    fn stop(&mut self) -> MotionState {
+        match self.limiter.step_stop() {
+            Ok(r) => r.state,
+            // The stop itself failing leaves one thing to command: the last state, with the
+            // velocity and acceleration zeroed (flagged for the next cycle's interlock).
+            Err(_) => {
+                self.motion_failed = true;
+                let s = self.limiter.state();
+                MotionState { position: s.position, ..MotionState::default() }
+            }
+        }
+    }
+
+    /// Moves σ, s and the phase on after a cycle that moved.
+    fn advance_phase(&mut self, cmd: &HsrJoints, target: Option<&BallTarget>, q_target: Option<HsrJoints>) {
+        if let Some(q) = q_target {
+            self.ik = q;
+        }
+        self.phase_cycles += 1;
+        let c = &self.cfg.control;
+        let arrived = target.is_none_or(|t| {
+            (ball_target_of(cmd, &self.cfg.ik.ball_in_hand).centre - t.centre).norm() <= c.arrive_tolerance_m
+        });
+        let step = |speed: Real, len: Real| speed * self.dt / len.max(1e-3);
+        match self.phase {
+            Phase::Approach => {
+                self.sigma = (self.sigma + step(c.approach_speed_m_s, self.seg_len)).min(1.0);
+                if self.sigma >= 1.0 && arrived {
+                    self.enter(Phase::Descend, c.approach_offset_m);
+                }
+            }
+            Phase::Descend => {
+                self.sigma = (self.sigma + step(c.descend_speed_m_s, c.approach_offset_m)).min(1.0);
+                if self.sigma >= 1.0 && arrived {
+                    self.progress.resume();
+                    self.enter(Phase::Follow, 0.0);
+                }
+            }
+            Phase::Follow => {
+                let done = self.progress.advance(self.dt).is_ok_and(|a| a.finished);
+                if done {
+                    self.enter(Phase::LiftOff, c.approach_offset_m);
+                }
+            }
+            Phase::LiftOff => {
+                self.sigma = (self.sigma + step(c.descend_speed_m_s, c.approach_offset_m)).min(1.0);
+                if self.sigma >= 1.0 && arrived {
+                    self.enter(Phase::Retreat, 0.0);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn enter(&mut self, phase: Phase, seg_len: Real) {
+        self.phase = phase;
+        self.sigma = 0.0;
+        self.seg_len = seg_len;
+        self.phase_cycles = 0;
+    }
+
+    /// Begins (or resumes, from Hold) a stroke: approach to the pose above the current s.
+    fn begin(&mut self) {
+        let resume = self.phase == Phase::Hold;
+        let cmd = from_array(&self.limiter.state().position, &self.joints);
+        self.from = ball_target_of(&cmd, &self.cfg.ik.ball_in_hand);
+        self.ik = cmd;
+        if !resume {
+            let _ = self.progress.reset(self.tracked.length_m());
+        }
+        self.progress.pause();
+        if resume && self.interrupted == Phase::Retreat {
+            self.enter(Phase::Retreat, 0.0);
+            return;
+        }
+        let above_s = self.pose_at_s().map(|p| above(&p, self.cfg.control.approach_offset_m));
+        let len = above_s.map_or(0.0, |t| (t.centre - self.from.centre).norm());
+        self.enter(Phase::Approach, len);
+    }
+
+    fn handle_command(&mut self, c: CommandRequest, now_ns: u64) -> CommandReply {
+        let reply = |ok: bool, code: u16, message: &'static str| CommandReply { id: c.id, ok, code, message };
+        match c.command {
+            OperatorCommand::Stop => reply(true, 0, "stopping"),
+            OperatorCommand::Arm => match self.interlock.rearm(now_ns) {
+                Ok(()) => reply(true, 0, "armed"),
+                Err(e) => reply(false, reply_code::REARM_REFUSED, rearm_message(&e)),
+            },
+            OperatorCommand::Start => {
+                if self.interlock.state() != InterlockState::Armed {
+                    reply(false, reply_code::NOT_ARMED, "not armed: arm first")
+                } else if !matches!(self.phase, Phase::Idle | Phase::Done | Phase::Hold) {
+                    reply(false, reply_code::BUSY, "a stroke is in progress or stopping")
+                } else if self.tracked.is_empty() {
+                    reply(false, reply_code::NO_PATH, "no tracked path yet")
+                } else {
+                    self.begin();
+                    reply(true, 0, "stroke started")
+                }
+            }
+        }
+    }
+
+    /// `control.auto_arm` / `auto_start`: once each, from the initial state only — never after
+    /// a trip (a latched stop always needs a person).
+    fn automatic(&mut self, now_ns: u64) {
+        let c = &self.cfg.control;
+        if c.auto_arm
+            && !self.auto_armed
+            && self.interlock.state() == InterlockState::Disarmed
+            && self.phase == Phase::Idle
+            && self.interlock.rearm(now_ns).is_ok()
+        {
+            self.auto_armed = true;
+        }
+        if c.auto_start
+            && !self.auto_started
+            && self.auto_armed
+            && self.phase == Phase::Idle
+            && self.interlock.state() == InterlockState::Armed
+        {
+            self.auto_started = true;
+            self.begin();
+        }
+    }
+}
+
+/// Ball centre and approach axis for joints `j`.
+fn ball_target_of(j: &HsrJoints, ball_in_hand: &[Real; 3]) -> BallTarget {
+    let (centre, axis) = ball_pose(j, ball_in_hand);
+    BallTarget { centre, axis }
+}
+
+/// Velocity and acceleration all (numerically) zero.
+fn at_rest(s: &MotionState) -> bool {
+    s.velocity.iter().chain(&s.acceleration).all(|v| v.abs() < 1e-6)
+}
+
+fn arm_state(s: &InterlockState) -> ArmState {
+    match s {
+        InterlockState::Disarmed => ArmState::Disarmed,
+        InterlockState::Armed => ArmState::Armed,
+        InterlockState::Tripped(_) => ArmState::Tripped,
+    }
+}
+
+fn rearm_message(e: &rt_core::interlock::RearmRefused) -> &'static str {
+    use rt_core::interlock::RearmRefused as R;
+    match e {
+        R::ShutdownLatched => "refused: shutting down",
+        R::StillFailing(_) => "refused: conditions still failing (see status)",
+        R::NotHealthyLongEnough { .. } => "refused: not healthy for long enough yet",
+        R::NoRecentEvaluation { .. } => "refused: no recent interlock evaluation",
+    }
+}

@@ -1,0 +1,309 @@
+//! `strokerd run`: the daemon. Builds the model from the first frame, then runs the capture,
+//! tracker, control and telemetry threads until the stroke is done (or, as a service, until
+//! stopped), and always ends through the jerk-limited stop.
+//!
+//! Start-up allocates (model, tracker, pools, queues); after `READY=1` the capture, tracker and
+//! control threads do not.
+
+pub mod control_loop;
+pub mod model_init;
+pub mod record_csv;
+pub mod sim_setup;
+pub mod summary;
+
+use crate::camera::FrameSlot;
+use crate::config::Config;
+use crate::control::{Controller, WorldModel};
+use crate::pipeline::self_filter::SelfFilterConfig;
+use crate::pipeline::track::{MonotonicClock, TrackerCounters, TrackerLinks, run_tracker};
+use crate::pipeline::{FramePool, capture::run_capture};
+use crate::rt::watchdog::{ControlHealth, Watchdog};
+use crate::rt::{Notifier, Role, apply_process, apply_thread, now_ns, watchdog_interval};
+use crate::sim_world::PathTruth;
+use crate::telemetry::TelemetryServer;
+use crate::telemetry::record::{CommandReply, CommandRequest, CycleRecord, RtStatus};
+use control_loop::{ControlLinks, LoopExit, LoopParams, run_control};
+use crossbeam::queue::ArrayQueue;
+use record_csv::RecordCsv;
+use rt_core::extract::DepthFrame;
+use rt_core::tracker::{Tracker, TrackerConfig};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+pub use summary::RunSummary;
+
+/// Capacity of the control → telemetry record queue: 10 s at 100 Hz before the oldest drop.
+pub const RECORD_QUEUE: usize = 1024;
+
+/// Allocations made so far by the calling thread (a test's counting allocator provides it).
+pub type AllocProbe = fn() -> usize;
+
+/// How `run` behaves.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Keep running after a stroke (the service). Default: exit after one stroke.
+    pub continuous: bool,
+    /// Stop (jerk-limited) and exit after this many seconds.
+    pub max_seconds: Option<f64>,
+    /// Write every control cycle's record as a CSV line here (the command stream, for tests
+    /// and offline analysis; written by the main thread, not the control thread).
+    pub record_csv: Option<std::path::PathBuf>,
+    /// Counts the control and tracker threads' allocations after warm-up (reported in the
+    /// summary), when a counting allocator is installed.
+    pub alloc_probe: Option<AllocProbe>,
+}
+
+/// Why `run` could not start. Codes in the 1200 block.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The simulated backends rejected the config.
+    #[error("simulator: {0}")]
+    Sim(rt_core::Error),
+    /// The model could not be built from the first frame.
+    #[error(transparent)]
+    Model(#[from] model_init::ModelInitError),
+    /// The tracker rejected its config or the model.
+    #[error("tracker: {0}")]
+    Tracker(rt_core::Error),
+    /// The controller could not be built.
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// Real-time setup failed and `rt.require` is set, or a signal handler could not be installed.
+    #[error("real-time setup: {0}")]
+    Rt(#[from] crate::rt::RtError),
+    /// A thread could not be started.
+    #[error("cannot start the {0} thread: {1}")]
+    Thread(&'static str, std::io::Error),
+    /// The telemetry socket could not be served.
+    #[error("telemetry: {0}")]
+    Telemetry(#[from] crate::telemetry::TelemetryError),
+    /// The record file could not be written.
+    #[error("record file {0}: {1}")]
+    Record(std::path::PathBuf, std::io::Error),
+    /// A thread panicked (a bug): the robot was left to its controllers' own timeout.
+    #[error("the {0} thread panicked")]
+    Panicked(&'static str),
+}
+
+impl RunError {
+    /// Stable numeric code.
+    pub fn code(&self) -> u16 {
+        match self {
+            RunError::Sim(_) => 1200,
+            RunError::Model(_) => 1201,
+            RunError::Tracker(_) => 1202,
+            RunError::Control(_) => 1203,
+            RunError::Rt(_) => 1204,
+            RunError::Thread(..) => 1205,
+            RunError::Panicked(_) => 1206,
+            RunError::Telemetry(e) => e.code(),
+            RunError::Record(..) => 1207,
+        }
+    }
+}
+
+/// Runs the daemon against the simulator (the only backends so far).
+pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    let shutdown = crate::rt::signals::install()?;
+    let notifier = Arc::new(Notifier::from_env());
+    let process_rt = apply_process(&cfg.rt)?;
+    let mut rt_status = RtStatus { memory_locked: process_rt.memory_locked, ..RtStatus::default() };
+    if let Some(e) = &process_rt.memory_error {
+        eprintln!("strokerd: warning: memory not locked ({e}); running without mlockall");
+    }
+
+    let sim = sim_setup::build(cfg).map_err(RunError::Sim)?;
+    let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
+    let intr = crate::camera::CameraBackend::intrinsics(&camera);
+    let mut slot = FrameSlot::new(intr.width, intr.height);
+    let init = model_init::build_initial_model(cfg, &mut camera, &mut slot)?;
+    let m = &init.model;
+    let depth_scale = crate::camera::CameraBackend::depth_scale(&camera);
+    let tcfg = TrackerConfig {
+        extract: rt_core::extract::ExtractConfig { depth_scale, ..cfg.tracker.extract },
+        ..cfg.tracker
+    };
+    let mut tracker =
+        Tracker::new(&tcfg, Some(&intr), m.points.points(), &m.normals).map_err(RunError::Tracker)?;
+    // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
+    let labels = Some(slot.labels.as_slice());
+    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
+    tracker.reset(nalgebra::Isometry3::identity());
+
+    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0)
+        .map_err(RunError::Tracker)?;
+    let c = &cfg.control;
+    let offset = cfg.model.contact.ball_radius_m - cfg.model.contact.press_depth_m;
+    let path_points: Vec<_> = model.path.iter().map(|s| s.position).collect();
+    let step = rt_core::trajectory::uniform_step(&model.path).map_err(RunError::Tracker)?;
+    let truth = PathTruth::new(&world, &path_points, step, world.sim_time_s(init.t_capture_ns), offset);
+    let stroke_length = model.path.last().map_or(0.0, |s| s.arc_length);
+    let mut controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &c.home)?;
+
+    let pool = Arc::new(FramePool::new(c.control.frame_pool, intr.width, intr.height));
+    pool.last_frame_ns.store(init.t_capture_ns, Ordering::Release);
+    let samples = Arc::new(ArrayQueue::new(4));
+    let camera_poses = Arc::new(ArrayQueue::new(64));
+    let records = Arc::new(ArrayQueue::<CycleRecord>::new(RECORD_QUEUE));
+    let commands = Arc::new(ArrayQueue::<CommandRequest>::new(16));
+    let replies = Arc::new(ArrayQueue::<CommandReply>::new(16));
+    let health = Arc::new(ControlHealth::new());
+    let stop = Arc::new(AtomicBool::new(false));
+    let counters = Arc::new(TrackerCounters::default());
+    let rt_cfg = cfg.rt;
+
+    let mut server =
+        TelemetryServer::new(&cfg.telemetry, rt_status, records.clone(), commands.clone(), replies.clone())?;
+    let mut csv = match &opts.record_csv {
+        Some(p) => Some(RecordCsv::create(p).map_err(|e| RunError::Record(p.clone(), e))?),
+        None => None,
+    };
+    let probe = opts.alloc_probe;
+    let spawn = |name: &'static str| std::thread::Builder::new().name(name.into());
+    let capture = {
+        let (pool, stop) = (pool.clone(), stop.clone());
+        spawn("capture")
+            .spawn(move || {
+                // The simulated camera's capture thread renders the scene: that is the
+                // simulator's cost, not the daemon's, and at SCHED_FIFO it would starve the
+                // tracker (and hit the kernel's RT throttling). A real camera's capture thread,
+                // which mostly waits for the device, gets its priority.
+                let rt: Result<crate::rt::ThreadRt, crate::rt::RtError> = Ok(Default::default());
+                (run_capture(&mut camera, &pool, &stop), rt)
+            })
+            .map_err(|e| RunError::Thread("capture", e))?
+    };
+    let tracking = {
+        let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
+        let poses = camera_poses.clone();
+        let filter = cfg.self_filter_margin_px.map(|margin_px| SelfFilterConfig {
+            margin_px,
+            ball_in_hand: c.ik.ball_in_hand,
+            ball_radius_m: cfg.model.contact.ball_radius_m,
+        });
+        spawn("tracker")
+            .spawn(move || {
+                let rt = apply_thread(Role::Tracker, &rt_cfg);
+                let links = TrackerLinks {
+                    pool: &pool,
+                    out: &samples,
+                    camera_poses: &poses,
+                    stop: &stop,
+                    counters: &counters,
+                };
+                run_tracker(&mut tracker, &links, filter.as_ref(), probe);
+                rt
+            })
+            .map_err(|e| RunError::Thread("tracker", e))?
+    };
+    let limits = cfg.motion;
+    let exit = LoopExit { continuous: opts.continuous, max_seconds: opts.max_seconds };
+    let (period, cam_timeout) = (c.period_ns(), c.control.camera_timeout_s);
+    let control = {
+        let (pool, samples, records, commands, replies, health) = (
+            pool.clone(),
+            samples.clone(),
+            records.clone(),
+            commands.clone(),
+            replies.clone(),
+            health.clone(),
+        );
+        let poses = camera_poses.clone();
+        spawn("control")
+            .spawn(move || {
+                let rt = apply_thread(Role::Control, &rt_cfg);
+                let links = ControlLinks {
+                    samples: &samples,
+                    pool: &pool,
+                    records: &records,
+                    commands: &commands,
+                    replies: &replies,
+                    shutdown,
+                    health: &health,
+                    camera_poses: &poses,
+                };
+                let params = LoopParams {
+                    period_ns: period,
+                    camera_timeout_s: cam_timeout,
+                    limits,
+                    exit,
+                    alloc_probe: probe,
+                };
+                let stats = run_control(&mut controller, &mut robot, &links, &params, Some(&truth));
+                (stats, rt)
+            })
+            .map_err(|e| RunError::Thread("control", e))?
+    };
+
+    // The telemetry thread is the only consumer of the record queue; it hands each record on
+    // to the main thread (summary, CSV) through a second bounded queue.
+    let tap = Arc::new(ArrayQueue::<CycleRecord>::new(RECORD_QUEUE));
+    server.set_tap(tap.clone());
+    let telemetry_stop = Arc::new(AtomicBool::new(false));
+    let telemetry = {
+        let stop = telemetry_stop.clone();
+        spawn("telemetry")
+            .spawn(move || {
+                let r = server.run(&stop);
+                (server, r)
+            })
+            .map_err(|e| RunError::Thread("telemetry", e))?
+    };
+    let _ = notifier.ready();
+    let mut watchdog = Watchdog::new(notifier.clone(), health.clone(), watchdog_interval());
+    let mut collector = summary::Collector::default();
+    let drain = |collector: &mut summary::Collector, csv: &mut Option<RecordCsv>| {
+        while let Some(r) = tap.pop() {
+            collector.add(&r);
+            if let Some(c) = csv.as_mut() {
+                c.write(&r);
+            }
+        }
+    };
+    while !control.is_finished() {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let _ = watchdog.tick(now_ns());
+        drain(&mut collector, &mut csv);
+    }
+    let _ = notifier.stopping();
+    let (stats, control_rt) = match control.join() {
+        Ok(v) => v,
+        Err(_) => {
+            stop.store(true, Ordering::Release);
+            return Err(RunError::Panicked("control"));
+        }
+    };
+    stop.store(true, Ordering::Release);
+    telemetry_stop.store(true, Ordering::Release);
+    let telemetry_summary = match telemetry.join() {
+        Ok((server, result)) => {
+            if let Err(e) = result {
+                eprintln!("strokerd: error {}: telemetry: {e}", e.code());
+            }
+            server.summary()
+        }
+        Err(_) => String::from("telemetry thread panicked"),
+    };
+    drain(&mut collector, &mut csv);
+    if let Some(c) = csv.as_mut() {
+        c.flush().map_err(|e| RunError::Record(opts.record_csv.clone().unwrap_or_default(), e))?;
+    }
+    eprintln!("{telemetry_summary}");
+    let capture_end = capture.join().ok();
+    let tracker_rt = tracking.join().ok();
+    let fifo = |r: Option<&Result<crate::rt::ThreadRt, crate::rt::RtError>>| {
+        r.is_some_and(|r| r.as_ref().is_ok_and(|t| t.fifo))
+    };
+    rt_status.control_fifo = fifo(Some(&control_rt));
+    rt_status.tracker_fifo = fifo(tracker_rt.as_ref());
+    rt_status.capture_fifo = fifo(capture_end.as_ref().map(|(_, rt)| rt));
+    Ok(summary::RunSummary::new(
+        &stats,
+        &collector,
+        rt_status,
+        stroke_length,
+        counters.tracked.load(Ordering::Relaxed),
+        counters.errors.load(Ordering::Relaxed),
+        shutdown.load(Ordering::Acquire),
+        opts.alloc_probe.map(|_| counters.allocations_after_warm_up.load(Ordering::Relaxed)),
+    ))
+}

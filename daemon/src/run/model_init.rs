@@ -1,0 +1,66 @@
+//! Start-up: the one-time model built from the camera's first frame (the daemon's warm-up; it
+//! allocates, the loops after it do not).
+
+use crate::camera::{CameraBackend, FrameSlot};
+use crate::config::Config;
+use rt_core::cloud::PointCloud;
+use rt_core::extract::{DepthFrame, ExtractConfig, Extractor};
+use rt_core::model::{Model, ModelBuilder};
+use rt_core::{Point, Real};
+
+/// The model and the frame it was built from.
+pub struct InitialModel {
+    /// P, normals, mesh, stroke path and contact poses (camera frame of that frame).
+    pub model: Model,
+    /// Its frame's sequence number and capture time (ns).
+    pub seq: u64,
+    /// See `seq`.
+    pub t_capture_ns: u64,
+    /// Centroid of P (camera frame).
+    pub centroid: Point,
+}
+
+/// Why the model could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelInitError {
+    /// The camera gave no first frame.
+    #[error("model: no first frame from the camera: {0}")]
+    Camera(#[from] crate::camera::CameraError),
+    /// A model stage failed (which one is named).
+    #[error("model: {stage}: {source}")]
+    Stage {
+        /// The stage.
+        stage: &'static str,
+        /// Why.
+        source: rt_core::Error,
+    },
+}
+
+/// Captures one frame from `cam` into `slot` and builds the model from it.
+pub fn build_initial_model(
+    cfg: &Config,
+    cam: &mut dyn CameraBackend,
+    slot: &mut FrameSlot,
+) -> Result<InitialModel, ModelInitError> {
+    let stage = |stage| move |source| ModelInitError::Stage { stage, source };
+    let info = cam.next_frame(slot)?;
+    let ecfg = ExtractConfig { depth_scale: cam.depth_scale(), ..cfg.extract };
+    let mut ex = Extractor::new(&cam.intrinsics(), &ecfg).map_err(stage("extract"))?;
+    let mut raw = PointCloud::with_capacity(cfg.model.max_input_points.max(slot.len()));
+    let labels = if info.has_labels { Some(slot.labels.as_slice()) } else { None };
+    ex.step(&DepthFrame { depth: &slot.depth, labels }, &mut raw).map_err(stage("extract"))?;
+    if raw.is_empty() {
+        return Err(stage("extract")(rt_core::Error::Empty {
+            what: "masked cloud (no pixel passed the mask)",
+        }));
+    }
+    let (mut builder, mut model) = ModelBuilder::new(&cfg.model).map_err(stage("config"))?;
+    builder.voxelize(raw.points(), &mut model).map_err(stage("voxel"))?;
+    builder.estimate_normals(&mut model).map_err(stage("normals"))?;
+    builder.mesh(&mut model).map_err(stage("mesh"))?;
+    builder.stroke(&mut model).map_err(stage("stroke"))?;
+    let pts = model.points.points();
+    let sum = pts.iter().fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords);
+    let centroid = Point::from(sum / pts.len().max(1) as Real);
+    Ok(InitialModel { model, seq: info.seq, t_capture_ns: info.t_capture_ns, centroid })
+}
