@@ -9,3 +9,6 @@ pub mod world_sample;
 
 pub use config::{ControlConfig, ControlSection, RobotSection};
 pub use controller::{ControlError, ControlInputs, ControlOutput, Controller, WorldModel};
+
+#[cfg(test)]
+mod tests;
