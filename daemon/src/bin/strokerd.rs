@@ -117,7 +117,7 @@ fn run_daemon(
     match run(&cfg, &RunOptions { continuous, max_seconds, record_csv: record, alloc_probe: None }) {
         Ok(s) => {
             println!("{}", s.json);
-            if s.completed || continuous { ExitCode::SUCCESS } else { ExitCode::from(3) }
+            if s.completed || s.signalled || continuous { ExitCode::SUCCESS } else { ExitCode::from(3) }
         }
         Err(e) => {
             eprintln!("strokerd: error {}: {e}", e.code());

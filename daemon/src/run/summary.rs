@@ -72,6 +72,8 @@ pub struct RunSummary {
     pub json: Value,
     /// A stroke reached Done.
     pub completed: bool,
+    /// Ended by SIGTERM/SIGINT (after the jerk-limited stop): a normal service stop.
+    pub signalled: bool,
 }
 
 impl RunSummary {
@@ -135,6 +137,6 @@ impl RunSummary {
             "rt": {"memory_locked": rt.memory_locked, "control_fifo": rt.control_fifo,
                    "tracker_fifo": rt.tracker_fifo, "capture_fifo": rt.capture_fifo},
         });
-        Self { json, completed: stats.completed }
+        Self { json, completed: stats.completed, signalled }
     }
 }

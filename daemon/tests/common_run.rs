@@ -1,0 +1,116 @@
+//! Shared by the daemon end-to-end tests: a config for a temp directory, and the recorded
+//! command stream parsed back.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+/// config/sim.toml with the telemetry socket moved into `dir` and each `(table, line)` of
+/// `extra` added to its table (the table is created when sim.toml has none).
+pub fn sim_config(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml")).unwrap();
+    let sock = dir.join("telemetry.sock");
+    let mut text = base.replace("/tmp/strokerd-sim.sock", sock.to_str().unwrap());
+    for (table, line) in extra {
+        let header = format!("[{table}]\n");
+        text = match text.find(&header) {
+            Some(i) => format!("{}{line}\n{}", &text[..i + header.len()], &text[i + header.len()..]),
+            None => format!("{text}\n{header}{line}\n"),
+        };
+    }
+    let p = dir.join("sim.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A fresh temp directory for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("strokerd-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One row of the record CSV.
+#[derive(Debug, Clone)]
+pub struct Row {
+    pub cycle: u64,
+    pub phase: String,
+    pub trip_code: u16,
+    pub tripped_now: bool,
+    pub q: [f64; 8],
+    pub v: [f64; 8],
+    pub a: [f64; 8],
+}
+
+/// Parses the file `strokerd run --record` wrote.
+pub fn read_rows(p: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ci, cp, ct, cn, cq) = (col("cycle"), col("phase"), col("trip_code"), col("tripped_now"), col("q0"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let arr = |o: usize| std::array::from_fn(|k| f[cq + o + k].parse::<f64>().unwrap());
+            Row {
+                cycle: f[ci].parse().unwrap(),
+                phase: f[cp].to_string(),
+                trip_code: f[ct].parse().unwrap(),
+                tripped_now: f[cn] == "1",
+                q: arr(0),
+                v: arr(8),
+                a: arr(16),
+            }
+        })
+        .collect()
+}
+
+/// The shipped motion limits (config/strokerd.toml's [motion] = the defaults).
+pub fn limits() -> strokerd::motion::JointLimits {
+    strokerd::motion::JointLimits::default()
+}
+
+/// Every row within the velocity, acceleration and finite-difference jerk limits.
+pub fn assert_within_limits(rows: &[Row], dt: f64) {
+    let l = limits();
+    for w in rows.windows(2) {
+        let (p, r) = (&w[0], &w[1]);
+        for k in 0..8 {
+            assert!(
+                r.v[k].abs() <= l.velocity[k] * (1.0 + 1e-6) + 1e-9,
+                "cycle {} joint {k} v {}",
+                r.cycle,
+                r.v[k]
+            );
+            assert!(r.a[k].abs() <= l.acceleration[k] * (1.0 + 1e-6) + 1e-9, "cycle {} joint {k} a", r.cycle);
+            if r.cycle == p.cycle + 1 {
+                let j = (r.a[k] - p.a[k]) / dt;
+                assert!(j.abs() <= l.jerk[k] * (1.0 + 1e-6) + 1e-6, "cycle {} joint {k} jerk {j}", r.cycle);
+            }
+        }
+    }
+}
+
+/// The trip row already brakes: each moving joint's acceleration opposes its velocity or turns
+/// towards it; no joint's speed leaves |v| + a²/(2j) afterwards.
+pub fn assert_brakes_from(rows: &[Row], trip: usize, dt: f64) {
+    let l = limits();
+    let (before, first) = (&rows[trip - 1], &rows[trip]);
+    for k in 0..8 {
+        let v = before.v[k];
+        if v.abs() < 1e-4 {
+            continue;
+        }
+        let jerk = (first.a[k] - before.a[k]) / dt;
+        assert!(
+            first.a[k] * v.signum() < 0.0 || jerk * v.signum() < 0.0,
+            "joint {k}: v {v}, a {}, jerk {jerk} in the trip's cycle",
+            first.a[k]
+        );
+        let a = before.a[k].abs();
+        let peak = rows[trip..].iter().map(|r| r.v[k].abs()).fold(0.0, f64::max);
+        assert!(peak <= v.abs() + a * a / (2.0 * l.jerk[k]) + 1e-9, "joint {k}: {v} → {peak}");
+    }
+}

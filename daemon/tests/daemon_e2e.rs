@@ -1,0 +1,136 @@
+//! The whole daemon against the simulator, as a process: faults injected through the config or
+//! a signal, checked on the command stream it records and on what systemd would see.
+
+mod common_run;
+
+use common_run::*;
+use std::os::unix::net::UnixDatagram;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const DT: f64 = 0.01;
+
+fn strokerd() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_strokerd"))
+}
+
+#[test]
+fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latches() {
+    let dir = temp_dir("drop");
+    // An object the segmenter takes for the back (a towel held up), 35 cm in front of it and
+    // wider than it, from 6 s for 4 s.
+    let cfg = sim_config(&dir, &[("sim", "drop_object = [6.0, 4.0, 0.0, 0.0, 0.65, 0.3, 13.0]")]);
+    let csv = dir.join("rec.csv");
+    let out = strokerd()
+        .args([
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--max-seconds",
+            "16",
+            "--record",
+            csv.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{e}: stdout {} stderr {}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    println!("summary: {summary}");
+    assert_eq!(out.status.code(), Some(3), "a stopped stroke exits 3");
+    let rows = read_rows(&csv);
+    let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
+    let t_trip = trip as f64 * DT;
+    println!(
+        "tripped at cycle {} (~{t_trip:.2} s) with reason code {}",
+        rows[trip].cycle, rows[trip].trip_code
+    );
+    // The object's points match nothing in the model: Eq. (2) fitness falls below the gate.
+    assert_eq!(rows[trip].trip_code, 1, "fitness_low");
+    assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
+    assert!(rows[trip].phase == "stopping" || rows[trip].phase == "idle", "{:?}", rows[trip]);
+    assert_brakes_from(&rows, trip, DT);
+    assert_within_limits(&rows, DT);
+    // Latched: once at rest the command never moves again, and the trip stays latched.
+    let rest = rows[trip..].iter().position(|r| r.phase == "hold").map(|i| i + trip).expect("comes to rest");
+    let q = rows[rest].q;
+    for r in &rows[rest..] {
+        assert_eq!(r.trip_code, rows[trip].trip_code, "the first trip stays latched");
+        assert!(
+            r.q.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-9),
+            "moved while latched at cycle {}",
+            r.cycle
+        );
+    }
+    assert!(summary["trips"].as_array().unwrap().len() == 1, "one trip, latched");
+}
+
+#[test]
+fn systemd_sees_ready_watchdog_and_stopping_and_sigterm_stops_through_the_brake() {
+    let dir = temp_dir("notify");
+    let cfg = sim_config(&dir, &[]);
+    let sock_path = dir.join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+    let csv = dir.join("rec.csv");
+    let mut child = strokerd()
+        .args([
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--record",
+            csv.to_str().unwrap(),
+            "--max-seconds",
+            "120",
+        ])
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "1000000")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut got: Vec<String> = Vec::new();
+    let mut buf = [0u8; 512];
+    let start = Instant::now();
+    let mut ready_at = None;
+    let mut signalled = false;
+    while start.elapsed() < Duration::from_secs(90) {
+        if let Ok(n) = sock.recv(&mut buf) {
+            let m = String::from_utf8_lossy(&buf[..n]).to_string();
+            if m.contains("READY=1") {
+                ready_at = Some(Instant::now());
+            }
+            let stopping = m.contains("STOPPING=1");
+            got.push(m);
+            if stopping {
+                break;
+            }
+        }
+        // SIGTERM 8 s after READY: the arm is on its way to the back.
+        if !signalled && ready_at.is_some_and(|t| t.elapsed() > Duration::from_secs(8)) {
+            // SAFETY: kill(2) on our own child's pid with a valid signal number.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            signalled = true;
+        }
+    }
+    let status = child.wait().unwrap();
+    println!("notifications: {got:?}");
+    assert!(got.iter().any(|m| m.contains("READY=1")), "READY=1");
+    assert!(got.iter().any(|m| m.contains("WATCHDOG=1")), "WATCHDOG=1 while the loop is healthy");
+    assert!(got.iter().any(|m| m.contains("STOPPING=1")), "STOPPING=1");
+    assert!(signalled);
+    assert!(status.success(), "a signalled stop exits 0: {status:?}");
+    let rows = read_rows(&csv);
+    let trip = rows.iter().position(|r| r.tripped_now).expect("the shutdown trips the interlock");
+    let last = rows.last().unwrap();
+    assert_eq!(last.trip_code, 15, "the latched trip is the shutdown");
+    assert!(last.v.iter().chain(&last.a).all(|x| x.abs() < 1e-6), "at rest before exit: {last:?}");
+    if rows[trip].trip_code == 15 && rows[trip - 1].v.iter().any(|v| v.abs() > 1e-4) {
+        assert_brakes_from(&rows, trip, DT);
+    }
+    assert_within_limits(&rows, DT);
+}
