@@ -108,7 +108,7 @@ impl Rig {
     fn step(&mut self, fault: Fault, command: Option<OperatorCommand>) -> super::ControlOutput {
         self.now += CYCLE_NS;
         let t_s = (self.now - 1_000_000_000) as Real * 1e-9;
-        let sample = (self.records.len() % 3 == 0 && !matches!(fault, Fault::NoSamples)).then(|| {
+        let sample = (self.records.len().is_multiple_of(3) && !matches!(fault, Fault::NoSamples)).then(|| {
             self.seq += 1;
             // What ICP would report: the back's world motion seen from the moving head camera.
             let cam = head_camera_pose(&self.joints, &self.cfg.mount);
