@@ -90,7 +90,24 @@ run_cyclictest() {
     grep '^#' "$OUT/cyclictest.out" | grep -v 'Histogram Overflow at' || true
 }
 
-COLUMNS=(ours cyclictest)
+# The daemon itself: its control thread during a simulated stroke (config/sim.toml, the
+# simulator rendering on the same cores), wake-up latency from the recorded command stream.
+run_daemon() {
+    local cfg="$OUT/daemon.toml"
+    sed "s#/tmp/strokerd-sim.sock#$OUT/telemetry.sock#" "$REPO/config/sim.toml" >"$cfg"
+    (cd "$REPO" && cargo build -q --release -p strokerd --bin strokerd)
+    "$REPO/target/release/strokerd" run --config "$cfg" --continuous --max-seconds "$SECONDS_RUN" \
+        --record "$OUT/daemon.csv" >"$OUT/daemon.json" 2>"$OUT/daemon.log" || true
+    python3 - "$OUT/daemon.csv" >"$OUT/daemon.hist" <<'PY'
+import csv, collections, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+h = collections.Counter(max(0, int(r["wake_latency_ns"])) // 1000 for r in rows)
+for us in sorted(h):
+    print(us, h[us])
+PY
+}
+
+COLUMNS=(ours daemon cyclictest)
 BASELINE=cyclictest
 for c in "${COLUMNS[@]}"; do
     "run_$c"

@@ -16,3 +16,5 @@ echo "== cargo clippy --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test"
 cargo test --workspace
+echo "== ruckig C++ allocations (valgrind)"
+scripts/ruckig_alloc_check.sh

@@ -108,20 +108,21 @@ impl Rig {
     fn step(&mut self, fault: Fault, command: Option<OperatorCommand>) -> super::ControlOutput {
         self.now += CYCLE_NS;
         let t_s = (self.now - 1_000_000_000) as Real * 1e-9;
-        let sample = (self.records.len().is_multiple_of(3) && !matches!(fault, Fault::NoSamples)).then(|| {
-            self.seq += 1;
-            // What ICP would report: the back's world motion seen from the moving head camera.
-            let cam = head_camera_pose(&self.joints, &self.cfg.mount);
-            let cam0 = head_camera_pose(&self.cfg.home, &self.cfg.mount);
-            let t = cam.inverse() * (self.back)(t_s) * cam0;
-            let fitness = if matches!(fault, Fault::LowFitness) { 0.1 } else { 1.0 };
-            TrackSample {
-                transform: t,
-                fitness,
-                rmse_m: 0.003,
-                ..TrackSample::identity(self.seq, self.now - 20_000_000)
-            }
-        });
+        let sample =
+            (self.records.len().is_multiple_of(3) && !matches!(fault, Fault::NoSamples)).then(|| {
+                self.seq += 1;
+                // What ICP would report: the back's world motion seen from the moving head camera.
+                let cam = head_camera_pose(&self.joints, &self.cfg.mount);
+                let cam0 = head_camera_pose(&self.cfg.home, &self.cfg.mount);
+                let t = cam.inverse() * (self.back)(t_s) * cam0;
+                let fitness = if matches!(fault, Fault::LowFitness) { 0.1 } else { 1.0 };
+                TrackSample {
+                    transform: t,
+                    fitness,
+                    rmse_m: 0.003,
+                    ..TrackSample::identity(self.seq, self.now - 20_000_000)
+                }
+            });
         let command = command.map(|c| {
             self.next_id += 1;
             CommandRequest { id: self.next_id, command: c }

@@ -137,7 +137,11 @@ pub fn run_control(
     let mut prev: Option<JointCommand> = None;
     let dt = period_ns as Real * 1e-9;
     loop {
+        // Lateness against the deadline slept to (as cyclictest measures it): `Wake::latency_ns`
+        // is counted from the grid point served, which hides an overrun of more than a period.
+        let deadline = timer.next_deadline_ns();
         let wake = timer.wait();
+        let lateness_ns = (i128::from(wake.woke_ns) - i128::from(deadline)) as i64;
         let now = wake.woke_ns;
         let mut newest: Option<TrackedFrame> = None;
         while let Some(s) = links.samples.pop() {
@@ -169,8 +173,8 @@ pub fn run_control(
         }
         let done_ns = now_ns();
         missed = timer.deadline_missed(done_ns);
-        rec.scheduled_ns = wake.scheduled_ns;
-        rec.wake_latency_ns = wake.latency_ns;
+        rec.scheduled_ns = deadline;
+        rec.wake_latency_ns = lateness_ns;
         rec.compute_ns = done_ns.saturating_sub(now);
         rec.deadline_missed = missed;
         let _ = links.records.force_push(rec);
