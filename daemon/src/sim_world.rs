@@ -3,9 +3,10 @@
 //! a one-slot lock-free queue (newest wins), so the camera sees the arm where it really is.
 
 use crate::camera::sim::{Body, Primitive};
+use crate::robot::{ARM_RADII_M, arm_in_camera};
 use crossbeam::queue::ArrayQueue;
 use nalgebra::Isometry3;
-use rt_core::hsr_kinematics::{HsrJoints, arm_points, head_camera_pose};
+use rt_core::hsr_kinematics::{HsrJoints, head_camera_pose};
 use rt_core::whole_body_ik::ball_pose;
 use rt_core::{Point, Real};
 use std::sync::Arc;
@@ -38,9 +39,6 @@ pub struct SimWorld {
     pub view: Arc<ArrayQueue<RobotView>>,
 }
 
-/// Radii of the drawn arm: the upper arm (shoulder → wrist) and the wrist + hand (m).
-pub const ARM_RADII_M: [Real; 2] = [0.05, 0.045];
-
 impl SimWorld {
     /// Simulated time (s) at monotonic time `t_ns`.
     pub fn sim_time_s(&self, t_ns: u64) -> Real {
@@ -66,12 +64,10 @@ impl SimWorld {
     /// not a person), written into `out`.
     pub fn robot_primitives(&self, j: &HsrJoints, out: &mut heapless::Vec<Primitive, 4>) {
         out.clear();
-        let cam_from_world = self.world_from_cam(j).inverse();
-        let [s, w, p] = arm_points(j).map(|x| cam_from_world * x);
-        let ball = cam_from_world * self.ball_centre(j);
-        let _ = out.push(Primitive::Capsule { a: s, b: w, radius: ARM_RADII_M[0], label: -1 });
-        let _ = out.push(Primitive::Capsule { a: w, b: p, radius: ARM_RADII_M[1], label: -1 });
-        let _ = out.push(Primitive::Sphere { centre: ball, radius: self.ball_radius_m, label: -1 });
+        let a = arm_in_camera(j, &self.world_from_cam(j), &self.ball_in_hand);
+        let _ = out.push(Primitive::Capsule { a: a.shoulder, b: a.wrist, radius: ARM_RADII_M[0], label: -1 });
+        let _ = out.push(Primitive::Capsule { a: a.wrist, b: a.palm, radius: ARM_RADII_M[1], label: -1 });
+        let _ = out.push(Primitive::Sphere { centre: a.ball, radius: self.ball_radius_m, label: -1 });
     }
 }
 

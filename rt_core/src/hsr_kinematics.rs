@@ -38,6 +38,29 @@ pub struct HsrJoints {
     pub head_tilt: Real,
 }
 
+impl HsrJoints {
+    /// The 8 whole-body joints in command order (odom_x, odom_y, odom_t, arm_lift, arm_flex,
+    /// arm_roll, wrist_flex, wrist_roll): the order of [`WHOLE_BODY_LIMITS`], IK and the stream.
+    pub fn whole_body(&self) -> [Real; 8] {
+        [
+            self.odom_x,
+            self.odom_y,
+            self.odom_t,
+            self.arm_lift,
+            self.arm_flex,
+            self.arm_roll,
+            self.wrist_flex,
+            self.wrist_roll,
+        ]
+    }
+
+    /// These joints with the whole-body ones replaced by `q` (command order); the head is kept.
+    pub fn with_whole_body(&self, q: &[Real; 8]) -> Self {
+        let [odom_x, odom_y, odom_t, arm_lift, arm_flex, arm_roll, wrist_flex, wrist_roll] = *q;
+        Self { odom_x, odom_y, odom_t, arm_lift, arm_flex, arm_roll, wrist_flex, wrist_roll, ..*self }
+    }
+}
+
 /// Name, lower and upper limit and velocity limit of each whole-body joint (URDF / MoveIt).
 pub const WHOLE_BODY_LIMITS: [(&str, Real, Real, Real); 8] = [
     ("odom_x", Real::NEG_INFINITY, Real::INFINITY, 0.2),
@@ -131,7 +154,7 @@ pub fn head_camera_pose(j: &HsrJoints, mount: &Isometry3<Real>) -> Isometry3<Rea
 
 /// The first joint outside its limits, with its value (IK and the interlock use it).
 pub fn first_limit_violation(j: &HsrJoints) -> Option<(&'static str, Real)> {
-    let q = [j.odom_x, j.odom_y, j.odom_t, j.arm_lift, j.arm_flex, j.arm_roll, j.wrist_flex, j.wrist_roll];
+    let q = j.whole_body();
     WHOLE_BODY_LIMITS
         .iter()
         .zip(q)

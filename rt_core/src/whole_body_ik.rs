@@ -79,30 +79,11 @@ pub struct IkReport {
 }
 
 fn to_vec(j: &HsrJoints) -> SVector<Real, 8> {
-    SVector::from([
-        j.odom_x,
-        j.odom_y,
-        j.odom_t,
-        j.arm_lift,
-        j.arm_flex,
-        j.arm_roll,
-        j.wrist_flex,
-        j.wrist_roll,
-    ])
+    SVector::from(j.whole_body())
 }
 
 fn from_vec(q: &SVector<Real, 8>, head: &HsrJoints) -> HsrJoints {
-    HsrJoints {
-        odom_x: q[0],
-        odom_y: q[1],
-        odom_t: q[2],
-        arm_lift: q[3],
-        arm_flex: q[4],
-        arm_roll: q[5],
-        wrist_flex: q[6],
-        wrist_roll: q[7],
-        ..*head
-    }
+    head.with_whole_body(&(*q).into())
 }
 
 /// Ball centre and approach axis (palm z) for joints `j`.

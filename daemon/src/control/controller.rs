@@ -147,7 +147,6 @@ pub struct Controller {
     from: BallTarget,
     seg_len: Real,
     phase_cycles: u64,
-    ik: HsrJoints,
     q_target_prev: [Real; DOF],
     v_ff: [Real; DOF],
     history: JointHistory,
@@ -196,7 +195,6 @@ impl Controller {
             from: here,
             seg_len: 0.0,
             phase_cycles: 0,
-            ik: *start,
             q_target_prev: to_array(start),
             v_ff: [0.0; DOF],
             history: JointHistory::default(),
@@ -230,11 +228,6 @@ impl Controller {
     /// The last measured joints.
     pub fn measured_joints(&self) -> HsrJoints {
         self.joints
-    }
-
-    /// The last IK solution (the joint target before the jerk limiter).
-    pub fn ik_joints(&self) -> HsrJoints {
-        self.ik
     }
 
     /// The head camera's pose in `odom` for the last measured joints.
@@ -329,12 +322,12 @@ impl Controller {
         if self.phase == Phase::Stopping && at_rest(&state) {
             self.phase = Phase::Hold;
         }
-        let cmd_joints = from_array(&state.position, &self.joints);
-        let tracking_error = target.map_or(0.0, |t| {
-            (ball_target_of(&cmd_joints, &self.cfg.ik.ball_in_hand).centre - t.centre).norm()
-        });
+        // One forward kinematics of the command per cycle: the tracking error and the phase's
+        // arrival test both use it.
+        let cmd_ball = ball_target_of(&from_array(&state.position, &self.joints), &self.cfg.ik.ball_in_hand);
+        let tracking_error = target.map_or(0.0, |t| (cmd_ball.centre - t.centre).norm());
         if moving && verdict.may_move {
-            self.advance_phase(&cmd_joints, target.as_ref(), q_target);
+            self.advance_phase(&cmd_ball, target.as_ref());
         }
         let reply = inp.command.map(|c| self.handle_command(c, inp.now_ns));
         self.automatic(inp.now_ns);
@@ -480,15 +473,10 @@ impl Controller {
     }
 
     /// Moves σ, s and the phase on after a cycle that moved.
-    fn advance_phase(&mut self, cmd: &HsrJoints, target: Option<&BallTarget>, q_target: Option<HsrJoints>) {
-        if let Some(q) = q_target {
-            self.ik = q;
-        }
+    fn advance_phase(&mut self, cmd_ball: &BallTarget, target: Option<&BallTarget>) {
         self.phase_cycles += 1;
         let c = &self.cfg.control;
-        let arrived = target.is_none_or(|t| {
-            (ball_target_of(cmd, &self.cfg.ik.ball_in_hand).centre - t.centre).norm() <= c.arrive_tolerance_m
-        });
+        let arrived = target.is_none_or(|t| (cmd_ball.centre - t.centre).norm() <= c.arrive_tolerance_m);
         let step = |speed: Real, len: Real| speed * self.dt / len.max(1e-3);
         match self.phase {
             Phase::Approach => {
@@ -532,7 +520,6 @@ impl Controller {
         let resume = self.phase == Phase::Hold;
         let cmd = from_array(&self.limiter.state().position, &self.joints);
         self.from = ball_target_of(&cmd, &self.cfg.ik.ball_in_hand);
-        self.ik = cmd;
         if !resume {
             let _ = self.progress.reset(self.tracked.length_m());
         }

@@ -6,11 +6,10 @@
 //! keep the back's label), and they pull point-to-point ICP off the back. Stamping the projected
 //! shapes plus a margin clears them. Pinhole projection (distortion is within the margin).
 
-use crate::sim_world::ARM_RADII_M;
+use crate::robot::{ARM_RADII_M, arm_in_camera};
 use nalgebra::Isometry3;
 use rt_core::camera::Intrinsics;
-use rt_core::hsr_kinematics::{HsrJoints, arm_points};
-use rt_core::whole_body_ik::ball_pose;
+use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::{Point, Real};
 
 /// What to remove and how generously.
@@ -34,9 +33,8 @@ pub fn clear_robot(
     world_from_cam: &Isometry3<Real>,
     cfg: &SelfFilterConfig,
 ) -> usize {
-    let cam = world_from_cam.inverse();
-    let [s, w, p] = arm_points(j).map(|x| cam * x);
-    let ball = cam * ball_pose(j, &cfg.ball_in_hand).0;
+    let arm = arm_in_camera(j, world_from_cam, &cfg.ball_in_hand);
+    let (s, w, p, ball) = (arm.shoulder, arm.wrist, arm.palm, arm.ball);
     let m = cfg.margin_px;
     let mut cleared = stamp_sphere(depth, intr, &ball, cfg.ball_radius_m, m);
     for (a, b, r) in [(s, w, ARM_RADII_M[0]), (w, p, ARM_RADII_M[1]), (p, ball, ARM_RADII_M[1])] {

@@ -70,22 +70,42 @@ pub trait RobotBackend: Send {
 
 /// The whole-body joints of `j` in command order.
 pub fn to_array(j: &HsrJoints) -> [Real; DOF] {
-    [j.odom_x, j.odom_y, j.odom_t, j.arm_lift, j.arm_flex, j.arm_roll, j.wrist_flex, j.wrist_roll]
+    j.whole_body()
 }
 
 /// `head`'s joints with the whole-body ones replaced by `q` (the head is not commanded).
 pub fn from_array(q: &[Real; DOF], head: &HsrJoints) -> HsrJoints {
-    HsrJoints {
-        odom_x: q[0],
-        odom_y: q[1],
-        odom_t: q[2],
-        arm_lift: q[3],
-        arm_flex: q[4],
-        arm_roll: q[5],
-        wrist_flex: q[6],
-        wrist_roll: q[7],
-        ..*head
-    }
+    head.with_whole_body(q)
+}
+
+/// Radii of the arm as drawn and filtered: the upper arm (shoulder → wrist) and the wrist +
+/// hand (m). Generous cylinders around the HSR's links.
+pub const ARM_RADII_M: [Real; 2] = [0.05, 0.045];
+
+/// The arm's axis points and the ball centre in a camera frame: what hides the back from the
+/// head camera (the simulator draws it, the self-filter removes it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmInCamera {
+    /// Arm-flex joint.
+    pub shoulder: rt_core::Point,
+    /// Wrist (where wrist_flex turns).
+    pub wrist: rt_core::Point,
+    /// hand_palm_link.
+    pub palm: rt_core::Point,
+    /// Ball centre.
+    pub ball: rt_core::Point,
+}
+
+/// [`ArmInCamera`] for joints `j` seen from `world_from_cam`.
+pub fn arm_in_camera(
+    j: &HsrJoints,
+    world_from_cam: &nalgebra::Isometry3<Real>,
+    ball_in_hand: &[Real; 3],
+) -> ArmInCamera {
+    let cam = world_from_cam.inverse();
+    let [shoulder, wrist, palm] = rt_core::hsr_kinematics::arm_points(j).map(|x| cam * x);
+    let ball = cam * rt_core::whole_body_ik::ball_pose(j, ball_in_hand).0;
+    ArmInCamera { shoulder, wrist, palm, ball }
 }
 
 #[cfg(test)]
