@@ -2,7 +2,8 @@
 //! 30): per-frame time with a warm start from the previous frame, per sequence, with the
 //! rotation error against ground truth; then adversarial frames that drive the worst case of
 //! the documented bound (maximum points, maximum iterations, no correspondences, all points far,
-//! a flat plane, NaNs).
+//! a flat plane, NaNs); then the visibility-aware fitness of P on a depth image of P (on track
+//! and in its worst case).
 //!
 //! `cargo bench -p strokerd --bench icp_tracker -- --data DIR [--json FILE] [--reps N]`;
 //! `scripts/bench_icp.sh` runs Open3D's `registration_icp` (bench_open3d.py) in the same
@@ -83,6 +84,60 @@ fn time_frame(
         times.push(rep.time_icp_ns as f64 * 1e-6);
     }
     r.icp
+}
+
+/// The visibility-aware fitness of P on a depth image rendered from P itself (the bench's
+/// 848x480 camera, each point splatted 3x3 with a z-buffer): on track (T = I) and 5 cm off along
+/// z, where every point tests its whole (2w+1)² window — the stage's worst case.
+fn visibility_rows(p: &[Point], reps: usize) -> Vec<Row> {
+    use rt_core::camera::{Distortion, Intrinsics};
+    use rt_core::extract::{DepthFrame, ExtractConfig, Extractor};
+    use rt_core::visibility::{VisibilityConfig, visibility_fitness};
+    let intr = Intrinsics {
+        width: 848,
+        height: 480,
+        ppx: 423.5,
+        ppy: 239.5,
+        fx: 425.0,
+        fy: 425.0,
+        model: Distortion::BrownConrady,
+        coeffs: [0.0; 5],
+    };
+    let (w, h) = (intr.width as i64, intr.height as i64);
+    let mut depth = vec![0u16; (w * h) as usize];
+    for x in p {
+        let (u, v) = ((x.x / x.z * 425.0 + 423.5).round() as i64, (x.y / x.z * 425.0 + 239.5).round() as i64);
+        let z = (x.z * 1000.0).round() as u16;
+        for (du, dv) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+            let (uu, vv) = (u + du, v + dv);
+            if (0..w).contains(&uu) && (0..h).contains(&vv) {
+                let d = &mut depth[(vv * w + uu) as usize];
+                if *d == 0 || z < *d {
+                    *d = z;
+                }
+            }
+        }
+    }
+    let ex = Extractor::new(&intr, &ExtractConfig { max_depth_m: 3.0, ..Default::default() }).unwrap();
+    let frame = DepthFrame { depth: &depth, labels: None };
+    let cfg = VisibilityConfig::default();
+    let mut rows = Vec::new();
+    for (name, dz) in [("visibility_on_track", 0.0), ("visibility_worst_5cm_off", 0.05)] {
+        let t = Isometry3::from_parts(Translation3::new(0.0, 0.0, dz), UnitQuaternion::identity());
+        let mut row = Row { case: name.into(), times_ms: vec![], rot_err_deg: vec![], detail: String::new() };
+        let mut r = visibility_fitness(&cfg, &ex, &frame, p, &t).unwrap(); // warm-up
+        for _ in 0..reps {
+            let c = Instant::now();
+            r = visibility_fitness(&cfg, &ex, &frame, p, &t).unwrap();
+            row.times_ms.push(c.elapsed().as_secs_f64() * 1e3);
+        }
+        row.detail = format!(
+            "|P| {}, w {}: visible {} matched {} fitness {:.3}",
+            r.model_points, cfg.window_px, r.visible, r.matched, r.fitness
+        );
+        rows.push(row);
+    }
+    rows
 }
 
 fn main() {
@@ -208,6 +263,7 @@ fn main() {
         row.detail = format!("iterations {} inliers {} fitness {:.3}", r.iterations, r.inliers, r.fitness);
         rows.push(row);
     }
+    rows.extend(visibility_rows(&p, reps.max(10)));
     println!(
         "{:<40} {:>10} {:>10} {:>14} {:>14}  detail",
         "case", "median ms", "worst ms", "rot err mean°", "rot err max°"

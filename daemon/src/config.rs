@@ -9,14 +9,16 @@ use rt_core::bpa::BpaConfig;
 use rt_core::extract::{ExtractConfig, LabelSet, Roi};
 use rt_core::hand_pose::ContactConfig;
 use rt_core::icp::{IcpConfig, Kernel, Objective};
-use rt_core::interlock::InterlockConfig;
+use rt_core::interlock::{FitnessGate, InterlockConfig};
 use rt_core::model::ModelConfig;
 use rt_core::nn_index::IndexConfig;
 use rt_core::normals::{NeighbourSearch, NormalConfig};
 use rt_core::path::PathConfig;
 use rt_core::progress::StrokeConfig;
 use rt_core::stroke_ends::StrokeEnds;
+use rt_core::support::SupportConfig;
 use rt_core::tracker::TrackerConfig;
+use rt_core::visibility::VisibilityConfig;
 use rt_core::voxel::VoxelConfig;
 use serde::Deserialize;
 use std::path::Path;
@@ -122,6 +124,17 @@ pub struct TrackerSection {
     /// Robot self-filter: the arm's and ball's silhouettes, grown by this margin (pixels), are
     /// removed from each depth frame before extraction; 0 = off (the paper's method).
     pub self_filter_margin_px: Real,
+    /// Compute the visibility-aware fitness after ICP (the share of P expected visible in the
+    /// frame that is seen within `max_correspondence_m` of where T puts it).
+    pub visibility: bool,
+    /// Half-width w of its (2w+1)² pixel window (0..=5).
+    pub visibility_window_px: u32,
+    /// Floor of its denominator, as a share of the model's points (0..=1).
+    pub visibility_min_share: Real,
+    /// Leave out of ICP the points of Q that the model frame never saw (rt_core `support`).
+    pub model_support: bool,
+    /// Growth of the model frame's mask for that test (pixels, 0..=30).
+    pub model_support_margin_px: u32,
 }
 
 impl Default for TrackerSection {
@@ -129,8 +142,9 @@ impl Default for TrackerSection {
         let t = TrackerConfig::default();
         Self {
             max_points: t.max_points,
-            objective: "point_to_point".into(),
-            kernel: "none".into(),
+            // Ours, not the paper's (see config/strokerd.toml; `strokerd eval` compares them).
+            objective: "point_to_plane".into(),
+            kernel: "geman_mcclure".into(),
             kernel_scale_m: 0.01,
             max_correspondence_m: t.icp.index.max_distance_m,
             max_iterations: t.icp.max_iterations,
@@ -143,6 +157,11 @@ impl Default for TrackerSection {
             index_cell_m: t.icp.index.cell_m,
             index_max_candidates: t.icp.index.max_candidates,
             self_filter_margin_px: 4.0,
+            visibility: t.visibility.enabled,
+            visibility_window_px: t.visibility.window_px,
+            visibility_min_share: t.visibility.min_visible_share,
+            model_support: true,
+            model_support_margin_px: t.support.margin_px,
         }
     }
 }
@@ -171,6 +190,8 @@ pub struct InterlockConfigSection {
     pub rearm_healthy_cycles: u64,
     /// Consecutive capped ICP frames that stop the robot.
     pub max_unconverged_frames: u32,
+    /// Which fitness `fitness_min` gates: "raw" (Eq. 2) or "visible" (visibility-aware).
+    pub fitness_gate: String,
 }
 
 impl Default for InterlockConfigSection {
@@ -187,6 +208,8 @@ impl Default for InterlockConfigSection {
             deadline_window: d.deadline_window,
             rearm_healthy_cycles: d.rearm_healthy_cycles,
             max_unconverged_frames: d.max_unconverged_frames,
+            // Ours: the visibility-aware fitness (rt_core's default is the paper's raw Eq. 2).
+            fitness_gate: "visible".into(),
         }
     }
 }
@@ -551,9 +574,22 @@ impl FileConfig {
             min_correspondences: t.min_correspondences,
             max_points: t.max_points,
         };
-        let tracker = TrackerConfig { extract, voxel: model.voxel, max_points: t.max_points, icp };
+        let visibility = VisibilityConfig {
+            threshold_m: t.max_correspondence_m,
+            window_px: t.visibility_window_px,
+            min_visible_share: t.visibility_min_share,
+            enabled: t.visibility,
+        };
+        let support = SupportConfig { enabled: t.model_support, margin_px: t.model_support_margin_px };
+        let tracker =
+            TrackerConfig { extract, voxel: model.voxel, max_points: t.max_points, icp, visibility, support };
         tracker.validate()?;
         let i = &self.interlock;
+        let fitness_gate = match i.fitness_gate.as_str() {
+            "raw" => FitnessGate::Raw,
+            "visible" => FitnessGate::Visible,
+            _ => return Err(bad("interlock.fitness_gate", "\"raw\" or \"visible\"")),
+        };
         let interlock = InterlockConfig {
             fitness_min: i.fitness_min,
             rmse_max_m: i.rmse_max_m,
@@ -565,6 +601,7 @@ impl FileConfig {
             deadline_window: i.deadline_window,
             rearm_healthy_cycles: i.rearm_healthy_cycles,
             max_unconverged_frames: i.max_unconverged_frames,
+            fitness_gate,
         };
         interlock.validate()?;
         let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s };
@@ -633,6 +670,23 @@ mod tests {
         assert!(e.to_string().contains("tracker.objective"), "{e}");
         let e = Config::from_toml("[interlock]\nfitness_min = 1.5\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("interlock.fitness_min"), "{e}");
+        let e = Config::from_toml("[interlock]\nfitness_gate = \"seen\"\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("interlock.fitness_gate"), "{e}");
+        let e = Config::from_toml("[tracker]\nvisibility_window_px = 9\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("tracker.visibility_window_px"), "{e}");
+        let e = Config::from_toml("[tracker]\nvisibility_min_share = 1.5\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("tracker.visibility_min_share"), "{e}");
+        let e = Config::from_toml("[tracker]\nvisibility = \"yes\"\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("visibility"), "{e}");
+        let c = Config::from_toml(
+            "[tracker]\nvisibility = false\nvisibility_window_px = 2\nvisibility_min_share = 0.5\n\
+             [interlock]\nfitness_gate = \"visible\"\n",
+            "f.toml",
+        )
+        .unwrap();
+        let v = c.tracker.visibility;
+        assert_eq!((v.enabled, v.window_px, v.min_visible_share, v.threshold_m), (false, 2, 0.5, 0.025));
+        assert_eq!(c.interlock.fitness_gate, FitnessGate::Visible);
         let e = Config::from_toml("[stroke]\nspeed_m_s = 0.5\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("stroke.speed_m_s"), "{e}");
         let e = Config::from_toml("[tracker]\nmax_correspondence_m = 0.0\n", "f.toml").unwrap_err();

@@ -3,10 +3,12 @@
 pub mod camera;
 pub mod config;
 pub mod control;
+pub mod eval;
 pub mod input;
 pub mod model_job;
 pub mod motion;
 pub mod pipeline;
+pub mod plot;
 pub mod recording;
 pub mod robot;
 pub mod rt;

@@ -60,6 +60,10 @@ pub struct SimSection {
     pub drop_object: Option<[f64; 7]>,
     /// The simulated HSR's controller link fails from this simulated time on (s).
     pub robot_link_lost_at_s: Option<f64>,
+    /// The segmenter labels the robot's arm and ball as the body part they cover (BodyPix has
+    /// no robot class: an arm pressed against the back is taken for the back); false = it
+    /// labels them background, a perfect segmenter.
+    pub segmenter_labels_robot: bool,
 }
 
 impl Default for SimSection {
@@ -87,6 +91,7 @@ impl Default for SimSection {
             label_blobs: 0,
             drop_object: None,
             robot_link_lost_at_s: None,
+            segmenter_labels_robot: true,
         }
     }
 }

@@ -37,6 +37,9 @@ pub struct SimWorld {
     pub ball_radius_m: Real,
     /// Newest robot pose for the camera.
     pub view: Arc<ArrayQueue<RobotView>>,
+    /// What the segmenter labels the robot's pixels: −1 (not a person) or
+    /// [`crate::camera::sim::raster::INHERIT_LABEL`] (the part of the person they cover).
+    pub robot_label: i8,
 }
 
 impl SimWorld {
@@ -60,14 +63,15 @@ impl SimWorld {
         ball_pose(j, &self.ball_in_hand).0
     }
 
-    /// The arm links and the ball as primitives in the camera frame of joints `j` (label −1:
-    /// not a person), written into `out`.
+    /// The arm links and the ball as primitives in the camera frame of joints `j` (labelled
+    /// `robot_label`), written into `out`.
     pub fn robot_primitives(&self, j: &HsrJoints, out: &mut heapless::Vec<Primitive, 4>) {
         out.clear();
         let a = arm_in_camera(j, &self.world_from_cam(j), &self.ball_in_hand);
-        let _ = out.push(Primitive::Capsule { a: a.shoulder, b: a.wrist, radius: ARM_RADII_M[0], label: -1 });
-        let _ = out.push(Primitive::Capsule { a: a.wrist, b: a.palm, radius: ARM_RADII_M[1], label: -1 });
-        let _ = out.push(Primitive::Sphere { centre: a.ball, radius: self.ball_radius_m, label: -1 });
+        let label = self.robot_label;
+        let _ = out.push(Primitive::Capsule { a: a.shoulder, b: a.wrist, radius: ARM_RADII_M[0], label });
+        let _ = out.push(Primitive::Capsule { a: a.wrist, b: a.palm, radius: ARM_RADII_M[1], label });
+        let _ = out.push(Primitive::Sphere { centre: a.ball, radius: self.ball_radius_m, label });
     }
 }
 

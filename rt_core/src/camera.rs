@@ -169,6 +169,60 @@ pub fn pixel_to_ray(intr: &Intrinsics, pixel: [f32; 2]) -> [f32; 2] {
     [x, y]
 }
 
+/// The pixel (column, row) a normalised ray (x/z, y/z) lands on: the exact inverse of
+/// [`pixel_to_ray`] for every model, so that a point deprojected from a pixel projects back onto
+/// it. For the Brown-Conrady models that is the forward distortion whose fixed point
+/// `pixel_to_ray` iterates to (librealsense's `rs2_project_point_to_pixel` for them); for the
+/// fisheye models the closed-form inverse of `pixel_to_ray`'s radial map (librealsense's own
+/// F-theta projection is not quite the inverse of its deprojection; this one is). Far outside the
+/// field of view a distortion polynomial can fold back into the image: callers that care check
+/// the pixel's own ray (see `visibility`).
+pub fn ray_to_pixel(intr: &Intrinsics, ray: [f32; 2]) -> [f32; 2] {
+    let c = &intr.coeffs;
+    let [mut x, mut y] = ray;
+    match intr.model {
+        Distortion::BrownConrady => {
+            // pixel_to_ray's fixed point x = (x0 − d(x))·icdist(x) ⇔ x0 = x·f(r²) + d(x).
+            let r2 = x * x + y * y;
+            let f = 1.0 + ((c[4] * r2 + c[1]) * r2 + c[0]) * r2;
+            let dx = 2.0 * c[2] * x * y + c[3] * (r2 + 2.0 * x * x);
+            let dy = 2.0 * c[3] * x * y + c[2] * (r2 + 2.0 * y * y);
+            x = x * f + dx;
+            y = y * f + dy;
+        }
+        Distortion::InverseBrownConrady => {
+            // Fixed point x = (x0 − d(xq))·icdist with xq = x·f(r²), r² of x ⇔ x0 = xq + d(xq).
+            let r2 = x * x + y * y;
+            let f = 1.0 + ((c[4] * r2 + c[1]) * r2 + c[0]) * r2;
+            let (xq, yq) = (x * f, y * f);
+            let dx = 2.0 * c[2] * xq * yq + c[3] * (r2 + 2.0 * xq * xq);
+            let dy = 2.0 * c[3] * xq * yq + c[2] * (r2 + 2.0 * yq * yq);
+            x = xq + dx;
+            y = yq + dy;
+        }
+        Distortion::KannalaBrandt4 => {
+            // pixel_to_ray: rd = θ·(1 + k1θ² + k2θ⁴ + k3θ⁶ + k4θ⁸), r = tan θ.
+            let r = (x * x + y * y).sqrt().max(f32::EPSILON);
+            let theta = (r as f64).atan() as f32;
+            let t2 = theta * theta;
+            let rd = theta * (1.0 + t2 * (c[0] + t2 * (c[1] + t2 * (c[2] + t2 * c[3]))));
+            x *= rd / r;
+            y *= rd / r;
+        }
+        Distortion::Ftheta => {
+            // pixel_to_ray: r = tan(c0·rd) / atan(2·tan(c0/2)).
+            let r = (x * x + y * y).sqrt().max(f32::EPSILON);
+            let den = (2.0 * ((c[0] / 2.0f32) as f64).tan()).atan();
+            let rd = ((r as f64 * den).atan() / c[0] as f64) as f32;
+            x *= rd / r;
+            y *= rd / r;
+        }
+        // pixel_to_ray applies no undistortion for these: none to undo.
+        Distortion::None | Distortion::ModifiedBrownConrady => {}
+    }
+    [x * intr.fx + intr.ppx, y * intr.fy + intr.ppy]
+}
+
 /// `rs2_deproject_pixel_to_point`: the 3-D point (metres, camera frame) seen at `pixel`
 /// (column, row; integer values are pixel centres as librealsense counts them) at `depth` metres.
 #[inline]
@@ -227,6 +281,26 @@ mod tests {
         let dy = y * f + 2.0 * c[3] * x * y + c[2] * (r2 + 2.0 * y * y);
         assert!((dx * intr.fx + intr.ppx - 600.0).abs() < 0.05);
         assert!((dy * intr.fy + intr.ppy - 60.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn projection_inverts_deprojection_for_every_model() {
+        let cases = [
+            (Distortion::None, [0.0; 5]),
+            (Distortion::BrownConrady, [0.0; 5]),
+            (Distortion::BrownConrady, [0.08, -0.15, 0.001, -0.0012, 0.03]),
+            (Distortion::InverseBrownConrady, [0.08, -0.15, 0.001, -0.0012, 0.03]),
+            (Distortion::KannalaBrandt4, [-0.01, 0.04, -0.04, 0.007, 0.0]),
+            (Distortion::Ftheta, [0.9, 0.0, 0.0, 0.0, 0.0]),
+        ];
+        for (m, c) in cases {
+            let intr = d435(m, c);
+            for px in [[331.388, 242.187], [0.0, 0.0], [639.0, 479.0], [100.0, 400.0], [600.0, 60.0]] {
+                let back = ray_to_pixel(&intr, pixel_to_ray(&intr, px));
+                let err = (back[0] - px[0]).abs().max((back[1] - px[1]).abs());
+                assert!(err < 0.05, "{m:?} {c:?}: {px:?} -> {back:?}");
+            }
+        }
     }
 
     #[test]

@@ -40,6 +40,11 @@ impl PointCloud {
         self.points.clear();
     }
 
+    /// Keeps the first `n` points (no-op when `n` ≥ len); the storage stays.
+    pub fn truncate(&mut self, n: usize) {
+        self.points.truncate(n);
+    }
+
     /// Number of points held.
     pub fn len(&self) -> usize {
         self.points.len()

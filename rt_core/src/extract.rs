@@ -190,8 +190,8 @@ impl Extractor {
         &self.intr
     }
 
-    /// Appends the masked points of `frame` to `out` (cleared first). Never allocates.
-    pub fn step(&mut self, frame: &DepthFrame, out: &mut PointCloud) -> Result<ExtractReport, Error> {
+    /// Checks that `frame`'s depth (and label) image has this extractor's size.
+    pub fn check_frame(&self, frame: &DepthFrame) -> Result<(), Error> {
         let n = self.rays.len();
         if frame.depth.len() != n {
             return Err(Error::InputSize { what: "depth image", got: frame.depth.len(), expected: n });
@@ -201,33 +201,98 @@ impl Extractor {
         {
             return Err(Error::InputSize { what: "label image", got: l.len(), expected: n });
         }
+        Ok(())
+    }
+
+    /// The depth (m) of pixel (`u`, `v`) when that pixel is inside this extractor's mask for
+    /// `frame` — exactly the test [`Extractor::step`] applies before it deprojects a pixel (inside
+    /// the ROI, label in the set when the frame has labels, depth non-zero and within range) —
+    /// else None (also outside the image, or outside a wrong-sized frame: never a panic).
+    #[inline]
+    pub fn masked_depth(&self, frame: &DepthFrame, u: u32, v: u32) -> Option<f32> {
+        if u >= self.intr.width || v >= self.intr.height {
+            return None;
+        }
+        let i = v as usize * self.intr.width as usize + u as usize;
+        let raw = *frame.depth.get(i)?;
+        let label = match frame.labels {
+            Some(l) => Some(*l.get(i)?),
+            None => None,
+        };
+        match self.classify(&self.roi(), label, raw, u, v) {
+            Pixel::Kept(z) => Some(z),
+            _ => None,
+        }
+    }
+
+    /// The undistorted ray (x/z, y/z) of pixel (`u`, `v`) from the table (None outside the
+    /// image): the point seen there at depth z is z·(x, y, 1), as [`Extractor::step`] computes it.
+    #[inline]
+    pub fn ray(&self, u: u32, v: u32) -> Option<[f32; 2]> {
+        if u >= self.intr.width || v >= self.intr.height {
+            return None;
+        }
+        self.rays.get(v as usize * self.intr.width as usize + u as usize).copied()
+    }
+
+    /// The ROI in use (the whole image when none is configured).
+    fn roi(&self) -> Roi {
+        self.cfg.roi.unwrap_or(Roi { x0: 0, y0: 0, x1: self.intr.width, y1: self.intr.height })
+    }
+
+    /// The mask test of one pixel (`label`: None when the frame has no label image), in the
+    /// order [`ExtractReport`] counts the rejections; the depth in metres when it is kept.
+    #[inline(always)]
+    fn classify(&self, roi: &Roi, label: Option<i8>, raw: u16, u: u32, v: u32) -> Pixel {
+        if u < roi.x0 || u >= roi.x1 || v < roi.y0 || v >= roi.y1 {
+            return Pixel::OutsideRoi;
+        }
+        if let Some(l) = label
+            && !self.cfg.labels.contains(l)
+        {
+            return Pixel::LabelRejected;
+        }
+        if raw == 0 {
+            return Pixel::NoDepth;
+        }
+        // The SDK's depth in metres: raw units times the scale, in single precision.
+        let z = raw as f32 * self.cfg.depth_scale;
+        if z < self.cfg.min_depth_m || z > self.cfg.max_depth_m {
+            return Pixel::OutOfRange;
+        }
+        Pixel::Kept(z)
+    }
+
+    /// Appends the masked points of `frame` to `out` (cleared first). Never allocates.
+    pub fn step(&mut self, frame: &DepthFrame, out: &mut PointCloud) -> Result<ExtractReport, Error> {
+        self.check_frame(frame)?;
+        let n = self.rays.len();
         out.clear();
         let w = self.intr.width as usize;
-        let roi = self.cfg.roi.unwrap_or(Roi { x0: 0, y0: 0, x1: self.intr.width, y1: self.intr.height });
+        let roi = self.roi();
         let mut rep =
             ExtractReport { pixels: n, label_mask_applied: frame.labels.is_some(), ..Default::default() };
         for (i, (&raw, ray)) in frame.depth.iter().zip(&self.rays).enumerate() {
             let (u, v) = ((i % w) as u32, (i / w) as u32);
-            if u < roi.x0 || u >= roi.x1 || v < roi.y0 || v >= roi.y1 {
-                rep.outside_roi += 1;
-                continue;
-            }
-            if let Some(l) = frame.labels
-                && !self.cfg.labels.contains(l[i])
-            {
-                rep.label_rejected += 1;
-                continue;
-            }
-            if raw == 0 {
-                rep.no_depth += 1;
-                continue;
-            }
-            // The SDK's depth in metres: raw units times the scale, in single precision.
-            let z = raw as f32 * self.cfg.depth_scale;
-            if z < self.cfg.min_depth_m || z > self.cfg.max_depth_m {
-                rep.out_of_range += 1;
-                continue;
-            }
+            let z = match self.classify(&roi, frame.labels.map(|l| l[i]), raw, u, v) {
+                Pixel::Kept(z) => z,
+                Pixel::OutsideRoi => {
+                    rep.outside_roi += 1;
+                    continue;
+                }
+                Pixel::LabelRejected => {
+                    rep.label_rejected += 1;
+                    continue;
+                }
+                Pixel::NoDepth => {
+                    rep.no_depth += 1;
+                    continue;
+                }
+                Pixel::OutOfRange => {
+                    rep.out_of_range += 1;
+                    continue;
+                }
+            };
             let p = [z * ray[0], z * ray[1], z];
             if !p.iter().all(|c| c.is_finite()) {
                 rep.non_finite += 1;
@@ -240,6 +305,17 @@ impl Extractor {
         }
         Ok(rep)
     }
+}
+
+/// One pixel's fate under the mask (see [`Extractor::masked_depth`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pixel {
+    OutsideRoi,
+    LabelRejected,
+    NoDepth,
+    OutOfRange,
+    /// In the mask, with its depth (m).
+    Kept(f32),
 }
 
 #[cfg(test)]
@@ -298,6 +374,37 @@ mod tests {
         assert_eq!(rep.kept, 48);
         let p = out.points()[0]; // pixel (0, 0)
         assert!((p.x - (-0.35)).abs() < 1e-6 && (p.y - (-0.25)).abs() < 1e-6 && (p.z - 1.0).abs() < 1e-7);
+    }
+
+    #[test]
+    fn masked_depth_is_the_step_mask() {
+        let cfg = ExtractConfig {
+            roi: Some(Roi { x0: 1, y0: 0, x1: 8, y1: 6 }),
+            min_depth_m: 0.5,
+            max_depth_m: 1.5,
+            ..Default::default()
+        };
+        let mut ex = Extractor::new(&intr(), &cfg).unwrap();
+        let mut depth = vec![1000u16; 48];
+        let mut labels = vec![TORSO_BACK; 48];
+        (depth[9], depth[10], labels[11], labels[12]) = (0, 3000, -1, 12);
+        let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+        let mut out = PointCloud::with_capacity(48);
+        ex.step(&frame, &mut out).unwrap();
+        let mut kept = Vec::new();
+        for v in 0..6 {
+            for u in 0..8 {
+                if let Some(z) = ex.masked_depth(&frame, u, v) {
+                    let r = ex.ray(u, v).unwrap();
+                    kept.push(Point::new((z * r[0]) as f64, (z * r[1]) as f64, z as f64));
+                }
+            }
+        }
+        assert_eq!(kept, out.points());
+        assert_eq!(ex.masked_depth(&frame, 8, 0), None);
+        assert_eq!(ex.ray(0, 6), None);
+        let short = DepthFrame { depth: &depth[..40], labels: None };
+        assert_eq!(ex.masked_depth(&short, 2, 5), None, "outside a short frame: None, no panic");
     }
 
     #[test]

@@ -26,7 +26,7 @@ mod window;
 mod tests;
 
 pub use checks::{Fault, Motion, motion, rotation_angle};
-pub use config::{InterlockConfig, MAX_DEADLINE_WINDOW};
+pub use config::{FitnessGate, InterlockConfig, MAX_DEADLINE_WINDOW};
 pub use cycle::{CycleInputs, InterlockState, Verdict};
 pub use reason::{NO_SEQ, RearmRefused, Trip, TripReason};
 
@@ -234,7 +234,11 @@ impl Interlock {
                 if run >= max {
                     set(R::IcpNotConverged, Some(Fault { value: f64::from(run), limit: f64::from(max) }));
                 }
-                set(R::FitnessLow, below(s.fitness, c.fitness_min));
+                let fitness = match c.fitness_gate {
+                    FitnessGate::Raw => s.fitness,
+                    FitnessGate::Visible => s.fitness_visible,
+                };
+                set(R::FitnessLow, below(fitness, c.fitness_min));
                 set(R::RmseHigh, above(s.rmse_m, c.rmse_max_m));
                 if let Some(p) = &self.previous {
                     let m = motion(p, s, &self.reference);

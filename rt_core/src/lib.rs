@@ -29,11 +29,14 @@ pub mod nn_index;
 pub mod normals;
 pub mod path;
 pub mod progress;
+pub mod segmented;
 pub mod stroke_ends;
+pub mod support;
 pub mod thinning;
 pub mod track_sample;
 pub mod tracker;
 pub mod trajectory;
+pub mod visibility;
 pub mod voxel;
 pub mod whole_body_ik;
 

@@ -18,6 +18,10 @@ pub struct TrackSample {
     pub transform: Isometry3<Real>,
     /// Eq. (2) of the paper: N_K / N_Q, correspondences over points in the *current* cloud.
     pub fitness: Real,
+    /// The visibility-aware fitness ([`crate::visibility`]): matched over expected-visible
+    /// model points (with its floor). The tracker sets it to `fitness` when it has no such score
+    /// (a cloud given directly, or the score switched off), so it is always a number.
+    pub fitness_visible: Real,
     /// RMSE of the inlier correspondences (m).
     pub rmse_m: Real,
     /// ICP stopped on its convergence criteria, not on the iteration cap.
@@ -34,6 +38,7 @@ impl TrackSample {
             t_capture_ns,
             transform: Isometry3::identity(),
             fitness: 1.0,
+            fitness_visible: 1.0,
             rmse_m: 0.0,
             converged: true,
             finite: true,

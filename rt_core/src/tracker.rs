@@ -1,6 +1,9 @@
 //! The per-frame tracker (paper Section II-D): the current cloud Q extracted the same way as P
 //! (mask → deproject → voxel), capped, then ICP from the previous frame's T.
 //!
+//! After ICP, [`Tracker::step`] also scores the result with the visibility-aware fitness
+//! ([`crate::visibility`]) on the same frame: the share of P that should be visible at T and is.
+//!
 //! Every buffer is sized in [`Tracker::new`]; [`Tracker::step`] allocates nothing. Stage times
 //! come from the caller's clock (rt_core reads none).
 
@@ -10,7 +13,9 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
 use crate::icp::{Icp, IcpConfig, IcpReport};
+use crate::support::{ModelSupport, SupportConfig, keep_supported};
 use crate::thinning::thin_to_cap;
+use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
 use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
 use crate::{Point, Real, Vector};
 use nalgebra::Isometry3;
@@ -26,6 +31,11 @@ pub struct TrackerConfig {
     pub max_points: usize,
     /// ICP.
     pub icp: IcpConfig,
+    /// The visibility-aware fitness computed after ICP ([`Tracker::step`] only).
+    pub visibility: VisibilityConfig,
+    /// Drop Q points the model never saw before ICP (once [`Tracker::set_support`] gave the
+    /// model frame).
+    pub support: SupportConfig,
 }
 
 impl Default for TrackerConfig {
@@ -35,7 +45,12 @@ impl Default for TrackerConfig {
             extract: ExtractConfig::default(),
             voxel: VoxelConfig { voxel_size: 0.005 },
             max_points: icp.max_points,
+            visibility: VisibilityConfig {
+                threshold_m: icp.index.max_distance_m,
+                ..VisibilityConfig::default()
+            },
             icp,
+            support: SupportConfig::default(),
         }
     }
 }
@@ -45,7 +60,9 @@ impl TrackerConfig {
     pub fn validate(&self) -> Result<(), Error> {
         self.voxel.validate()?;
         check_range("tracker.max_points", self.max_points as f64, 10.0, 1e6, "10..=1000000")?;
-        self.icp.validate()
+        self.icp.validate()?;
+        self.visibility.validate()?;
+        self.support.validate()
     }
 }
 
@@ -58,6 +75,8 @@ pub struct TrackReport {
     pub voxel: VoxelReport,
     /// Points thinned away by the cap.
     pub thinned: usize,
+    /// Points of Q dropped because the model never saw where they are ([`crate::support`]).
+    pub unsupported: usize,
     /// The alignment and its health.
     pub icp: IcpReport,
     /// Extraction time (ns).
@@ -66,6 +85,11 @@ pub struct TrackReport {
     pub time_voxel_ns: u64,
     /// ICP time (ns).
     pub time_icp_ns: u64,
+    /// The visibility-aware fitness of the ICP result on this frame: None for a cloud given
+    /// directly ([`Tracker::step_cloud`]) or when `visibility.enabled` is off.
+    pub visibility: Option<VisibilityReport>,
+    /// Visibility time (ns; 0 when not computed).
+    pub time_visibility_ns: u64,
 }
 
 /// Extraction + ICP with warm start.
@@ -79,6 +103,7 @@ pub struct Tracker {
     q: PointCloud,
     icp: Icp,
     last: Isometry3<Real>,
+    support: Option<ModelSupport>,
 }
 
 impl Tracker {
@@ -105,6 +130,7 @@ impl Tracker {
             q: PointCloud::with_capacity(cfg.max_points),
             icp: Icp::new(&icp_cfg, points, normals)?,
             last: Isometry3::identity(),
+            support: None,
         })
     }
 
@@ -128,12 +154,26 @@ impl Tracker {
         self.extractor.as_ref().map(|e| *e.intrinsics())
     }
 
+    /// Records the frame P was built from as the model's support (allocates: call at start-up);
+    /// used when `support.enabled`. Errors on a frame that does not fit the intrinsics.
+    pub fn set_support(&mut self, model_frame: &DepthFrame) -> Result<(), Error> {
+        let ex = self
+            .extractor
+            .as_ref()
+            .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
+        self.support = Some(ModelSupport::from_frame(ex, model_frame, self.cfg.support.margin_px)?);
+        Ok(())
+    }
+
     /// The warm start the next frame will use (the last frame's T).
     pub fn warm_start(&self) -> Isometry3<Real> {
         self.last
     }
 
-    /// Tracks one depth frame.
+    /// Tracks one depth frame: extraction, voxel, cap, ICP, then (when `visibility.enabled`)
+    /// the visibility-aware fitness of the ICP result on the same frame. Allocates nothing.
+    /// The visibility stage is bounded by |P|·(2w+1)² pixel tests (w = `visibility.window_px`;
+    /// 9·|P| with the default), on top of the ICP bound of [`crate::icp`].
     pub fn step(&mut self, frame: &DepthFrame, clock: &dyn Clock) -> Result<TrackReport, Error> {
         let c0 = clock.now_ns();
         let ex = self
@@ -145,6 +185,20 @@ impl Tracker {
         let mut rep = self.track_raw(clock)?;
         rep.extract = Some(extract);
         rep.time_extract_ns = c1.saturating_sub(c0);
+        if self.cfg.visibility.enabled
+            && let Some(ex) = self.extractor.as_ref()
+        {
+            let c4 = clock.now_ns();
+            let v = visibility_fitness(
+                &self.cfg.visibility,
+                ex,
+                frame,
+                self.icp.model_points(),
+                &rep.icp.transform,
+            )?;
+            rep.visibility = Some(v);
+            rep.time_visibility_ns = clock.now_ns().saturating_sub(c4);
+        }
         Ok(rep)
     }
 
@@ -176,6 +230,10 @@ impl Tracker {
             Err(e) => return Err(e),
         };
         let thinned = thin_to_cap(self.down.points(), self.cfg.max_points, &mut self.q);
+        let unsupported = match (&self.support, self.cfg.support.enabled) {
+            (Some(s), true) => keep_supported(&mut self.q, s, &self.last),
+            _ => 0,
+        };
         let c2 = clock.now_ns();
         let icp = self.icp.step(self.q.points(), &self.last, clock)?;
         let c3 = clock.now_ns();
@@ -186,10 +244,13 @@ impl Tracker {
             extract: None,
             voxel,
             thinned,
+            unsupported,
             icp,
             time_extract_ns: 0,
             time_voxel_ns: c2.saturating_sub(c1),
             time_icp_ns: c3.saturating_sub(c2),
+            visibility: None,
+            time_visibility_ns: 0,
         })
     }
 }

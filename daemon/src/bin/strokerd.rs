@@ -80,6 +80,47 @@ enum Command {
         #[arg(long)]
         record: Option<PathBuf>,
     },
+    /// Reproduce the paper's experiments in simulation (success rate over Table I's patterns,
+    /// Tables III and IV over Table II's conditions) for the paper's method and ours, with the
+    /// whole daemon stack in lockstep with the simulator; writes tables, CSV/JSON and PNG plots.
+    Eval {
+        /// Base configuration (TOML); each trial changes only the seed, the motion and the mode.
+        #[arg(long)]
+        config: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Runs per Table I pattern and mode (the paper: 5).
+        #[arg(long, default_value_t = 5)]
+        runs: u32,
+        /// Runs per Table II condition and mode.
+        #[arg(long, default_value_t = 1)]
+        condition_runs: u32,
+        /// Seed of the first run.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// paper | strokerd | both.
+        #[arg(long, default_value = "both")]
+        mode: String,
+        /// Success tolerance: the ball's largest distance from the true path while following (m).
+        #[arg(long, default_value_t = 0.03)]
+        tolerance_m: f64,
+        /// Length of the conditions without a stroke, C1-C3 (s).
+        #[arg(long, default_value_t = 30.0)]
+        track_only_s: f64,
+        /// A stroke not done within this many simulated seconds fails.
+        #[arg(long, default_value_t = 60.0)]
+        max_s: f64,
+        /// Modelled capture-to-sample latency (s).
+        #[arg(long, default_value_t = 0.04)]
+        latency_s: f64,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Run only these patterns or conditions (repeatable): C1..C6, pitch/lower, yaw/higher, ...
+        #[arg(long)]
+        only: Vec<String>,
+    },
     /// Validate a configuration file without running anything.
     CheckConfig {
         /// The TOML file.
@@ -126,9 +167,69 @@ fn run_daemon(
     }
 }
 
+/// `strokerd eval`: prints the tables and how long it took; exit 0 when every trial ran.
+fn eval(config: &PathBuf, opts: strokerd::eval::EvalOptions) -> ExitCode {
+    let cfg = match load(Some(config)) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    match strokerd::eval::run_eval(&cfg, &opts) {
+        Ok(r) => {
+            println!("{}", r.tables);
+            println!("eval: {} trials in {:.1} s wall time; wrote:", r.results.len(), r.wall_s);
+            for f in &r.files {
+                println!("  {}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("strokerd: error {}: {e}", e.code());
+            ExitCode::from(if matches!(e, strokerd::eval::EvalError::Option { .. }) { 2 } else { 1 })
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Eval {
+            config,
+            out,
+            runs,
+            condition_runs,
+            seed,
+            mode,
+            tolerance_m,
+            track_only_s,
+            max_s,
+            latency_s,
+            jobs,
+            only,
+        } => {
+            use strokerd::eval::scenario::Mode;
+            let modes = match mode.as_str() {
+                "paper" => vec![Mode::Paper],
+                "strokerd" => vec![Mode::Strokerd],
+                "both" => Mode::ALL.to_vec(),
+                other => {
+                    eprintln!("strokerd: error 1400: --mode {other}: expected paper, strokerd or both");
+                    return ExitCode::from(2);
+                }
+            };
+            let trial = strokerd::eval::lockstep::TrialOptions { latency_s, track_only_s, max_s };
+            let opts = strokerd::eval::EvalOptions {
+                runs,
+                condition_runs,
+                seed,
+                modes,
+                tolerance_m,
+                trial,
+                jobs,
+                out,
+                only,
+            };
+            eval(&config, opts)
+        }
         Command::Run { config, continuous, max_seconds, record } => {
             run_daemon(&config, continuous, max_seconds, record)
         }

@@ -41,7 +41,9 @@ pub struct TrackerCounters {
     pub allocations_after_warm_up: AtomicU64,
 }
 
-/// The sample of one tracked frame.
+/// The sample of one tracked frame. `fitness_visible` is the tracker's visibility-aware score;
+/// when the tracker computed none (visibility off, or a cloud given without a frame) it is the
+/// raw Eq. (2) fitness, so the interlock's `fitness_gate = "visible"` then gates on Eq. (2).
 pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -> TrackedFrame {
     let icp = &rep.icp;
     let t = &icp.transform;
@@ -55,6 +57,7 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             t_capture_ns,
             transform: *t,
             fitness: icp.fitness,
+            fitness_visible: rep.visibility.map_or(icp.fitness, |v| v.fitness),
             rmse_m: icp.inlier_rmse,
             converged: icp.converged,
             finite,

@@ -9,24 +9,20 @@ pub mod control_loop;
 pub mod model_init;
 pub mod record_csv;
 pub mod sim_setup;
+pub mod stack;
 pub mod summary;
 
 use crate::camera::FrameSlot;
 use crate::config::Config;
-use crate::control::{Controller, WorldModel};
-use crate::pipeline::self_filter::SelfFilterConfig;
-use crate::pipeline::track::{MonotonicClock, TrackerCounters, TrackerLinks, run_tracker};
+use crate::pipeline::track::{TrackerCounters, TrackerLinks, run_tracker};
 use crate::pipeline::{FramePool, capture::run_capture};
 use crate::rt::watchdog::{ControlHealth, Watchdog};
 use crate::rt::{Notifier, Role, apply_process, apply_thread, now_ns, watchdog_interval};
-use crate::sim_world::PathTruth;
 use crate::telemetry::TelemetryServer;
 use crate::telemetry::record::{CommandReply, CommandRequest, CycleRecord, RtStatus};
 use control_loop::{ControlLinks, LoopExit, LoopParams, run_control};
 use crossbeam::queue::ArrayQueue;
 use record_csv::RecordCsv;
-use rt_core::extract::DepthFrame;
-use rt_core::tracker::{Tracker, TrackerConfig};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 pub use summary::RunSummary;
@@ -115,29 +111,16 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
     let intr = crate::camera::CameraBackend::intrinsics(&camera);
     let mut slot = FrameSlot::new(intr.width, intr.height);
-    let init = model_init::build_initial_model(cfg, &mut camera, &mut slot)?;
-    let m = &init.model;
-    let depth_scale = crate::camera::CameraBackend::depth_scale(&camera);
-    let tcfg = TrackerConfig {
-        extract: rt_core::extract::ExtractConfig { depth_scale, ..cfg.tracker.extract },
-        ..cfg.tracker
-    };
-    let mut tracker =
-        Tracker::new(&tcfg, Some(&intr), m.points.points(), &m.normals).map_err(RunError::Tracker)?;
-    // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
-    let labels = Some(slot.labels.as_slice());
-    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
-    tracker.reset(nalgebra::Isometry3::identity());
-
-    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0)
-        .map_err(RunError::Tracker)?;
+    let stack = stack::build_stack(cfg, &mut camera, &world, &mut slot)?;
+    let stack::Stack {
+        init,
+        mut tracker,
+        mut controller,
+        truth,
+        stroke_length_m: stroke_length,
+        self_filter,
+    } = stack;
     let c = &cfg.control;
-    let offset = cfg.model.contact.ball_radius_m - cfg.model.contact.press_depth_m;
-    let path_points: Vec<_> = model.path.iter().map(|s| s.position).collect();
-    let step = rt_core::trajectory::uniform_step(&model.path).map_err(RunError::Tracker)?;
-    let truth = PathTruth::new(&world, &path_points, step, world.sim_time_s(init.t_capture_ns), offset);
-    let stroke_length = model.path.last().map_or(0.0, |s| s.arc_length);
-    let mut controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &c.home)?;
 
     let pool = Arc::new(FramePool::new(c.control.frame_pool, intr.width, intr.height));
     pool.last_frame_ns.store(init.t_capture_ns, Ordering::Release);
@@ -175,11 +158,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let tracking = {
         let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
         let poses = camera_poses.clone();
-        let filter = cfg.self_filter_margin_px.map(|margin_px| SelfFilterConfig {
-            margin_px,
-            ball_in_hand: c.ik.ball_in_hand,
-            ball_radius_m: cfg.model.contact.ball_radius_m,
-        });
+        let filter = self_filter;
         spawn("tracker")
             .spawn(move || {
                 let rt = apply_thread(Role::Tracker, &rt_cfg);

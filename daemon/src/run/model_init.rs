@@ -3,8 +3,11 @@
 
 use crate::camera::{CameraBackend, FrameSlot};
 use crate::config::Config;
+use crate::pipeline::self_filter::{SelfFilterConfig, clear_robot};
+use nalgebra::Isometry3;
 use rt_core::cloud::PointCloud;
 use rt_core::extract::{DepthFrame, ExtractConfig, Extractor};
+use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::model::{Model, ModelBuilder};
 use rt_core::{Point, Real};
 
@@ -36,14 +39,23 @@ pub enum ModelInitError {
     },
 }
 
-/// Captures one frame from `cam` into `slot` and builds the model from it.
+/// The robot self-filter to apply to the model frame, with the joints and camera pose then.
+pub type ModelFrameFilter = (SelfFilterConfig, HsrJoints, Isometry3<Real>);
+
+/// Captures one frame from `cam` into `slot` and builds the model from it; with `filter`, the
+/// robot's own silhouette is removed from the frame first (so P holds no arm), and `slot` keeps
+/// the filtered frame (the tracker's warm-up and model support use it).
 pub fn build_initial_model(
     cfg: &Config,
     cam: &mut dyn CameraBackend,
     slot: &mut FrameSlot,
+    filter: Option<&ModelFrameFilter>,
 ) -> Result<InitialModel, ModelInitError> {
     let stage = |stage| move |source| ModelInitError::Stage { stage, source };
     let info = cam.next_frame(slot)?;
+    if let Some((f, joints, world_from_cam)) = filter {
+        clear_robot(&mut slot.depth, &cam.intrinsics(), joints, world_from_cam, f);
+    }
     let ecfg = ExtractConfig { depth_scale: cam.depth_scale(), ..cfg.extract };
     let mut ex = Extractor::new(&cam.intrinsics(), &ecfg).map_err(stage("extract"))?;
     let mut raw = PointCloud::with_capacity(cfg.model.max_input_points.max(slot.len()));

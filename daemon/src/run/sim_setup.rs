@@ -2,6 +2,7 @@
 //! simulated HSR, placed so that the camera at the robot's home pose sees the back as `[sim]`
 //! says (the scene is configured in the camera's frame at start).
 
+use crate::camera::sim::raster::INHERIT_LABEL;
 use crate::camera::sim::scene::SimCamera;
 use crate::camera::sim_live::LiveSimCamera;
 use crate::config::Config;
@@ -22,22 +23,30 @@ pub struct SimBackends {
     pub world: SimWorld,
 }
 
-/// Builds the simulated world from `[sim]`, `[robot]` and the ball's size in `[model.contact]`.
+/// Builds the simulated world from `[sim]`, `[robot]` and the ball's size in `[model.contact]`,
+/// starting now and paced to the monotonic clock (the daemon).
 pub fn build(cfg: &Config) -> Result<SimBackends, rt_core::Error> {
+    build_at(cfg, now_ns(), true)
+}
+
+/// As [`build`], with simulated t = 0 at `t0_ns`; `paced` = false renders each frame as soon as
+/// it is asked for (the lockstep evaluation, which keeps its own simulated clock).
+pub fn build_at(cfg: &Config, t0_ns: u64, paced: bool) -> Result<SimBackends, rt_core::Error> {
     let sim = cfg.sim.to_config()?;
     let drop = cfg.sim.drop_object()?;
     let scene = SimCamera::new(&sim);
     let c = &cfg.control;
     let world = SimWorld {
-        t0_ns: now_ns(),
+        t0_ns,
         body: scene.body().clone(),
         world_from_cam0: head_camera_pose(&c.home, &c.mount),
         mount: c.mount,
         ball_in_hand: c.ik.ball_in_hand,
         ball_radius_m: cfg.model.contact.ball_radius_m,
         view: Arc::new(ArrayQueue::new(1)),
+        robot_label: if cfg.sim.segmenter_labels_robot { INHERIT_LABEL } else { -1 },
     };
     let robot = SimRobot::new(world.clone(), c.home, cfg.sim.robot_link_lost_at_s);
-    let camera = LiveSimCamera::new(scene, world.clone(), sim.fps, true, drop);
+    let camera = LiveSimCamera::new(scene, world.clone(), sim.fps, paced, drop);
     Ok(SimBackends { camera, robot, world })
 }

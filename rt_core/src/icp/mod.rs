@@ -176,6 +176,11 @@ impl Icp {
         &self.index
     }
 
+    /// The model cloud P (model camera frame), as given to [`Icp::new`].
+    pub fn model_points(&self) -> &[Point] {
+        &self.p
+    }
+
     /// Aligns P to `q` starting from `init` (the previous frame's T for tracking).
     pub fn step(
         &mut self,

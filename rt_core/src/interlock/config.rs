@@ -2,10 +2,24 @@
 
 use crate::error::{Error, check_range};
 
+/// Which fitness the `fitness_low` gate compares with `fitness_min`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FitnessGate {
+    /// Eq. (2) of the paper, N_K / N_Q ([`crate::track_sample::TrackSample::fitness`]): the
+    /// default.
+    #[default]
+    Raw,
+    /// The visibility-aware fitness ([`crate::track_sample::TrackSample::fitness_visible`]):
+    /// only the part of P that should be visible in the frame is scored, so a correctly tracked
+    /// back that the arm (self-filtered) or the model's own holes hide does not trip.
+    Visible,
+}
+
 /// Every limit of the interlock; keys are `interlock.<field>`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InterlockConfig {
-    /// Lowest acceptable Eq. (2) fitness N_K / N_Q. Default 0.4: the paper's stop rule. (The
+    /// Lowest acceptable fitness: Eq. (2) N_K / N_Q, or the visibility-aware score when
+    /// `fitness_gate` is [`FitnessGate::Visible`]. Default 0.4: the paper's stop rule. (The
     /// arm occluding the back brings fitness down to ~0.5, so a higher gate would stop every stroke.)
     pub fitness_min: f64,
     /// Highest acceptable inlier RMSE (m). Default 0.012: inliers lie within the 0.025 m
@@ -37,6 +51,8 @@ pub struct InterlockConfig {
     /// sliding along the smooth back, not a lost track — those other checks judge the result;
     /// a cap that persists is a registration that no longer settles. 1 = stop on the first.
     pub max_unconverged_frames: u32,
+    /// Which fitness `fitness_min` applies to. Default [`FitnessGate::Raw`] (the paper's).
+    pub fitness_gate: FitnessGate,
 }
 
 /// Largest `deadline_window`: the size of the fixed bit ring.
@@ -55,6 +71,7 @@ impl Default for InterlockConfig {
             deadline_window: 100,
             rearm_healthy_cycles: 50,
             max_unconverged_frames: 3,
+            fitness_gate: FitnessGate::Raw,
         }
     }
 }

@@ -19,7 +19,11 @@ impl Harness {
     }
 
     fn armed() -> Self {
-        let mut h = Self::new(InterlockConfig::default());
+        Self::armed_with(InterlockConfig::default())
+    }
+
+    fn armed_with(cfg: InterlockConfig) -> Self {
+        let mut h = Self::new(cfg);
         h.healthy(50);
         h.il.rearm(h.now).unwrap();
         assert!(h.step(|_| {}).may_move);
@@ -143,6 +147,37 @@ fn fitness_at_the_gate_passes() {
     assert!(h.step(|i| sample_mut(i).fitness = 0.4).may_move);
     assert!(h.step(|i| sample_mut(i).rmse_m = 0.012).may_move);
     assert!(h.step(|i| i.contact_force_n = 20.0).may_move);
+}
+
+#[test]
+fn the_fitness_gate_reads_the_configured_fitness() {
+    let scores = |raw: f64, visible: f64| {
+        move |i: &mut CycleInputs| {
+            let s = sample_mut(i);
+            (s.fitness, s.fitness_visible) = (raw, visible);
+        }
+    };
+    // Raw (the default, the paper's Eq. 2): the visibility score is ignored.
+    assert_eq!(InterlockConfig::default().fitness_gate, FitnessGate::Raw);
+    let t = trips(TripReason::FitnessLow, scores(0.3, 0.9));
+    assert_eq!((t.value, t.limit), (0.3, 0.4));
+    assert!(Harness::armed().step(scores(0.9, 0.3)).may_move);
+    // Visible: a hidden but tracked back (raw 0.3, visible 0.9) keeps moving; a lost track that
+    // Eq. (2) misses (raw 0.9, visible 0.3) trips fitness_low with the visible score.
+    let visible = InterlockConfig { fitness_gate: FitnessGate::Visible, ..InterlockConfig::default() };
+    let mut h = Harness::armed_with(visible);
+    let v = h.step(scores(0.3, 0.9));
+    assert!(v.may_move && v.failing == 0, "{v:?}");
+    let v = h.step(scores(0.9, 0.3));
+    assert!(!v.may_move && v.tripped_now, "{v:?}");
+    let t = v.trip.unwrap();
+    assert_eq!((t.reason, t.value, t.limit), (TripReason::FitnessLow, 0.3, 0.4));
+    // A NaN visibility score trips whichever gate is configured (it is checked as a number).
+    for cfg in [InterlockConfig::default(), visible] {
+        let v = Harness::armed_with(cfg).step(scores(0.9, f64::NAN));
+        assert!(!v.may_move, "{cfg:?}");
+        assert_ne!(v.failing & TripReason::IcpNonFinite.bit(), 0);
+    }
 }
 
 #[test]

@@ -43,15 +43,22 @@ impl Frame {
     }
 
     /// Depth test and write: keeps the sample only if it is nearer than what the pixel holds.
+    /// A sample labelled [`INHERIT_LABEL`] keeps the label of what it covers.
     #[inline]
     pub fn write(&mut self, i: usize, z: f32, label: i8, cos: f32) {
         if z < self.z[i] {
             self.z[i] = z;
-            self.label[i] = label;
+            if label != INHERIT_LABEL {
+                self.label[i] = label;
+            }
             self.cos[i] = cos;
         }
     }
 }
+
+/// Label of an object the segmenter cannot tell from what is behind it: its pixels take the
+/// label of the surface they cover (background where they cover nothing labelled).
+pub const INHERIT_LABEL: i8 = -2;
 
 /// One tessellated vertex: camera-frame point and its projection (column, row, 1/z).
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,0 +1,242 @@
+//! One evaluation trial with the whole daemon stack in lockstep with the simulator: the same
+//! model start-up, self-filter, tracker, controller (interlock, IK, jerk-limited stream) and
+//! simulated HSR as `strokerd run`, but on a simulated clock instead of threads, so that a
+//! trial runs as fast as the two cores allow and gives the same result on every machine.
+//!
+//! Each 10 ms control cycle first captures the frames due by then (the camera renders the arm
+//! where the robot is), tracks them at once, and hands each sample to the controller a fixed
+//! latency after its capture (the threaded daemon's measured capture → sample latency is 18 ms
+//! median at 30 fps; the default 40 ms is a frame period plus that).
+
+use super::metrics::orientation_error_deg;
+use super::scenario::TrialSpec;
+use crate::camera::{CameraBackend, FrameSlot};
+use crate::config::Config;
+use crate::control::ControlInputs;
+use crate::pipeline::TrackedFrame;
+use crate::pipeline::self_filter::clear_robot;
+use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, predicted_warm_start, sample_of};
+use crate::robot::{RobotBackend, from_array};
+use crate::run::RunError;
+use crate::run::control_loop::TRUTH_WINDOW_M;
+use crate::run::sim_setup::build_at;
+use crate::run::stack::{Stack, build_stack};
+use crate::telemetry::record::{CycleRecord, Phase};
+use nalgebra::Isometry3;
+use rt_core::Real;
+use rt_core::extract::DepthFrame;
+use rt_core::hsr_kinematics::HsrJoints;
+use rt_core::progress::sample_at;
+use rt_core::whole_body_ik::ball_pose;
+use std::time::Instant;
+
+/// Simulated time of t = 0 on the trial's clock (ns): any fixed value; 1 s keeps every
+/// "time since" positive.
+const T0_NS: u64 = 1_000_000_000;
+
+/// How trials run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialOptions {
+    /// Capture → sample latency modelled (s).
+    pub latency_s: Real,
+    /// Length of a condition without a stroke (C1–C3), s.
+    pub track_only_s: Real,
+    /// A stroke not done by then is a failure (s).
+    pub max_s: Real,
+}
+
+impl Default for TrialOptions {
+    fn default() -> Self {
+        Self { latency_s: 0.040, track_only_s: 30.0, max_s: 60.0 }
+    }
+}
+
+/// One tracked frame, as the tables and plots need it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameRow {
+    /// Simulated capture time (s).
+    pub t_s: Real,
+    /// The controller's phase when the frame was captured.
+    pub phase: Phase,
+    /// Eq. (2) fitness N_K / N_Q.
+    pub fitness: Real,
+    /// Visibility-aware fitness (the raw one where the tracker does not compute it).
+    pub fitness_visible: Real,
+    /// |orientation error| about the marker's X, Y, Z axes (deg).
+    pub orientation_err_deg: [Real; 3],
+    /// Tracker time for this frame: self-filter + extraction + voxel + ICP (ns, wall clock).
+    pub track_ns: u64,
+    /// ICP iterations.
+    pub iterations: u32,
+}
+
+/// What a trial found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialResult {
+    /// The trial.
+    pub spec: TrialSpec,
+    /// The stroke reached Done (lift-off at G and the retreat home).
+    pub completed: bool,
+    /// Trip reason code (0 = never tripped).
+    pub trip_code: u16,
+    /// Simulated time of the trip (s).
+    pub trip_t_s: Real,
+    /// Follow phase: the commanded ball's distance from the true path curve, max and mean (m).
+    pub path_max_m: Real,
+    /// See `path_max_m`.
+    pub path_mean_m: Real,
+    /// Follow phase: the tracked path's ball centre at the stroke's arc length against the
+    /// true one there (the tracker's share of the error, without the arm's lag), max (m).
+    pub track_max_m: Real,
+    /// Largest simulated contact force (N).
+    pub max_force_n: Real,
+    /// Simulated seconds run.
+    pub sim_s: Real,
+    /// Wall seconds the trial took.
+    pub wall_s: Real,
+    /// Every tracked frame.
+    pub frames: Vec<FrameRow>,
+}
+
+impl TrialResult {
+    /// The paper's success plus ours: the stroke reached G, the interlock never tripped and
+    /// the ball stayed within `tolerance_m` of the true path while following.
+    pub fn success(&self, tolerance_m: Real) -> bool {
+        self.completed && self.trip_code == 0 && self.path_max_m <= tolerance_m
+    }
+}
+
+/// A sample waiting for its delivery time.
+#[derive(Clone, Copy)]
+struct Pending {
+    due_ns: u64,
+    frame: TrackedFrame,
+}
+
+/// Runs one trial with `cfg` (already specialised by [`super::scenario::trial_config`]).
+pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<TrialResult, RunError> {
+    let wall = Instant::now();
+    let sim = build_at(cfg, T0_NS, false).map_err(RunError::Sim)?;
+    let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
+    let intr = camera.intrinsics();
+    let mut slot = FrameSlot::new(intr.width, intr.height);
+    let Stack { init, mut tracker, mut controller, truth, self_filter, .. } =
+        build_stack(cfg, &mut camera, &world, &mut slot)?;
+    let t_model_s = world.sim_time_s(init.t_capture_ns);
+    let marker0 = world.body.marker_pose(t_model_s);
+    let period_ns = cfg.control.period_ns();
+    let latency_ns = (opts.latency_s * 1e9) as u64;
+    let end_s = if spec.strokes() { opts.max_s } else { opts.track_only_s };
+    let blank = CameraPose { t_ns: 0, world_from_cam: Isometry3::identity(), joints: HsrJoints::default() };
+    let mut poses = PoseHistory::new(blank);
+    poses.push(
+        T0_NS,
+        CameraPose { t_ns: T0_NS, world_from_cam: world.world_from_cam0, joints: robot.joints() },
+    );
+    let mut pending: heapless::Deque<Pending, 16> = heapless::Deque::new();
+    let mut res = TrialResult {
+        spec: *spec,
+        completed: false,
+        trip_code: 0,
+        trip_t_s: 0.0,
+        path_max_m: 0.0,
+        path_mean_m: 0.0,
+        track_max_m: 0.0,
+        max_force_n: 0.0,
+        sim_s: 0.0,
+        wall_s: 0.0,
+        frames: Vec::with_capacity((end_s * cfg.sim.fps) as usize + 8),
+    };
+    let (mut rec, mut phase, mut t_prev_ns) = (CycleRecord::default(), Phase::Starting, None);
+    let (mut path_sum, mut path_n) = (0.0, 0u64);
+    let mut last_frame_ns = init.t_capture_ns;
+    let mut cycle = 0u64;
+    loop {
+        let now = T0_NS + cycle * period_ns;
+        cycle += 1;
+        // Frames captured by now: rendered with the arm where the robot is, tracked at once.
+        while camera.capture_ns(camera.scene().next_seq()) <= now {
+            let info = camera.next_frame(&mut slot).map_err(|e| RunError::Model(e.into()))?;
+            last_frame_ns = info.t_capture_ns;
+            let joints = robot.joints();
+            let t0 = Instant::now();
+            if let (Some(f), Some(p)) = (self_filter.as_ref(), poses.at(info.t_capture_ns)) {
+                clear_robot(&mut slot.depth, &intr, &p.joints, &p.world_from_cam, f);
+            }
+            tracker.reset(predicted_warm_start(&poses, t_prev_ns, info.t_capture_ns, &tracker.warm_start()));
+            t_prev_ns = Some(info.t_capture_ns);
+            let frame = DepthFrame { depth: &slot.depth, labels: Some(&slot.labels) };
+            let Ok(rep) = tracker.step(&frame, &MonotonicClock) else { continue };
+            let track_ns = t0.elapsed().as_nanos() as u64;
+            let tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
+            let t_s = world.sim_time_s(info.t_capture_ns);
+            let marker_now = world.cam_from_cam0(&joints) * world.body.marker_pose(t_s);
+            res.frames.push(FrameRow {
+                t_s,
+                phase,
+                fitness: tracked.sample.fitness,
+                fitness_visible: tracked.sample.fitness_visible,
+                orientation_err_deg: orientation_error_deg(&tracked.sample.transform, &marker0, &marker_now),
+                track_ns,
+                iterations: tracked.record.iterations,
+            });
+            if pending.is_full() {
+                pending.pop_front();
+            }
+            let _ = pending.push_back(Pending { due_ns: info.t_capture_ns + latency_ns, frame: tracked });
+        }
+        let mut newest = None;
+        while pending.front().is_some_and(|p| p.due_ns <= now) {
+            newest = pending.pop_front().map(|p| p.frame);
+        }
+        let inputs = ControlInputs {
+            now_ns: now,
+            state: robot.read_state(now),
+            sample: newest.map(|f| f.sample),
+            frame: newest.map(|f| f.record),
+            deadline_missed: false,
+            camera_lost: now.saturating_sub(last_frame_ns) as Real * 1e-9
+                > cfg.control.control.camera_timeout_s,
+            shutdown: false,
+            command: None,
+        };
+        let out = controller.step(&inputs, &mut rec);
+        let _ = robot.send(now, &out.command);
+        poses.push(
+            now,
+            CameraPose {
+                t_ns: now,
+                world_from_cam: controller.camera_pose(),
+                joints: controller.measured_joints(),
+            },
+        );
+        phase = rec.phase;
+        res.max_force_n = res.max_force_n.max(rec.contact_force_n);
+        if rec.trip.reason_code != 0 && res.trip_code == 0 {
+            res.trip_code = rec.trip.reason_code;
+            res.trip_t_s = world.sim_time_s(now);
+        }
+        if phase == Phase::Follow {
+            let j = from_array(&out.command.position, &HsrJoints::default());
+            let b = ball_pose(&j, &controller.ball_in_hand()).0;
+            let d = truth.distance_to_path(&b, rec.s_m, TRUTH_WINDOW_M, now).unwrap_or(0.0);
+            res.path_max_m = res.path_max_m.max(d);
+            if let (Ok((pose, _)), Some(c)) =
+                (sample_at(controller.tracked_path(), rec.s_m), truth.ball_centre(rec.s_m, now))
+            {
+                res.track_max_m = res.track_max_m.max((pose.centre - c).norm());
+            }
+            path_sum += d;
+            path_n += 1;
+        }
+        res.sim_s = world.sim_time_s(now);
+        res.completed |= phase == Phase::Done;
+        let stopped = phase == Phase::Hold || phase == Phase::Done;
+        if (spec.strokes() && stopped) || res.sim_s >= end_s {
+            break;
+        }
+    }
+    res.path_mean_m = if path_n > 0 { path_sum / path_n as Real } else { 0.0 };
+    res.wall_s = wall.elapsed().as_secs_f64();
+    Ok(res)
+}

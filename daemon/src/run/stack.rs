@@ -1,0 +1,74 @@
+//! The daemon's processing stack built at start-up, shared by `strokerd run` (threads, real
+//! time) and `strokerd eval` (lockstep, simulated time): the model from the first frame, the
+//! warmed-up tracker, the controller with the stroke in the world frame, and the ground truth.
+
+use super::RunError;
+use super::model_init::{InitialModel, build_initial_model};
+use crate::camera::{CameraBackend, FrameSlot};
+use crate::config::Config;
+use crate::control::{Controller, WorldModel};
+use crate::pipeline::self_filter::SelfFilterConfig;
+use crate::pipeline::track::MonotonicClock;
+use crate::sim_world::{PathTruth, SimWorld};
+use rt_core::Real;
+use rt_core::extract::DepthFrame;
+use rt_core::tracker::{Tracker, TrackerConfig};
+
+/// Everything start-up builds (it allocates; nothing after it does).
+pub struct Stack {
+    /// The model and the frame it came from.
+    pub init: InitialModel,
+    /// The tracker, warmed up on the model frame, warm start at identity.
+    pub tracker: Tracker,
+    /// The controller, with the stroke moved into `odom`.
+    pub controller: Controller,
+    /// Where the stroke path really is on the simulated back.
+    pub truth: PathTruth,
+    /// Length of the stroke path (m).
+    pub stroke_length_m: Real,
+    /// The robot self-filter, when configured.
+    pub self_filter: Option<SelfFilterConfig>,
+}
+
+/// Builds the stack from the camera's first frame (captured into `slot`).
+pub fn build_stack(
+    cfg: &Config,
+    camera: &mut dyn CameraBackend,
+    world: &SimWorld,
+    slot: &mut FrameSlot,
+) -> Result<Stack, RunError> {
+    let intr = camera.intrinsics();
+    let c = &cfg.control;
+    let self_filter = cfg.self_filter_margin_px.map(|margin_px| SelfFilterConfig {
+        margin_px,
+        ball_in_hand: c.ik.ball_in_hand,
+        ball_radius_m: cfg.model.contact.ball_radius_m,
+    });
+    // The model frame is self-filtered too: the arm at its home pose must not become part of P.
+    let filter = self_filter.map(|f| (f, c.home, world.world_from_cam0));
+    let init = build_initial_model(cfg, camera, slot, filter.as_ref())?;
+    let m = &init.model;
+    let tcfg = TrackerConfig {
+        extract: rt_core::extract::ExtractConfig { depth_scale: camera.depth_scale(), ..cfg.tracker.extract },
+        ..cfg.tracker
+    };
+    let mut tracker =
+        Tracker::new(&tcfg, Some(&intr), m.points.points(), &m.normals).map_err(RunError::Tracker)?;
+    // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
+    let labels = Some(slot.labels.as_slice());
+    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
+    tracker.reset(nalgebra::Isometry3::identity());
+    if cfg.tracker.support.enabled {
+        tracker.set_support(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
+    }
+
+    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0)
+        .map_err(RunError::Tracker)?;
+    let offset = cfg.model.contact.ball_radius_m - cfg.model.contact.press_depth_m;
+    let path_points: Vec<_> = model.path.iter().map(|s| s.position).collect();
+    let step = rt_core::trajectory::uniform_step(&model.path).map_err(RunError::Tracker)?;
+    let truth = PathTruth::new(world, &path_points, step, world.sim_time_s(init.t_capture_ns), offset);
+    let stroke_length_m = model.path.last().map_or(0.0, |s| s.arc_length);
+    let controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &c.home)?;
+    Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter })
+}

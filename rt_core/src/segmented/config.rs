@@ -1,0 +1,73 @@
+//! The refinement's configuration (validated, naming each key) and its per-frame report.
+
+use super::MAX_SEGMENTS;
+use crate::Real;
+use crate::error::{Error, check_range};
+
+/// Refinement parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentedConfig {
+    /// Off: `step` returns the global T in every band (the daemon decides).
+    pub enabled: bool,
+    /// K, bands along the spine (2..=8).
+    pub segments: usize,
+    /// Association + solve iterations per frame (1..=10).
+    pub iterations: usize,
+    /// Weight of one band boundary's pseudo-pairs relative to an average band's data (0..=100).
+    pub smoothness: Real,
+    /// A band with fewer pairs takes the blend of its neighbours.
+    pub min_points: usize,
+    /// Correspondence threshold τ (m) of the refinement's own index.
+    pub threshold_m: Real,
+    /// Largest Q (the worst-case bound).
+    pub max_points: usize,
+}
+
+impl Default for SegmentedConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            segments: 4,
+            iterations: 3,
+            smoothness: 0.1,
+            min_points: 30,
+            threshold_m: 0.025,
+            max_points: 6_000,
+        }
+    }
+}
+
+impl SegmentedConfig {
+    /// Checks every value, naming the key.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range("segmented.segments", self.segments as f64, 2.0, MAX_SEGMENTS as f64, "2..=8")?;
+        check_range("segmented.iterations", self.iterations as f64, 1.0, 10.0, "1..=10")?;
+        check_range("segmented.smoothness", self.smoothness, 0.0, 100.0, "0..=100")?;
+        check_range("segmented.min_points", self.min_points as f64, 3.0, 1e6, "3..=1000000")?;
+        check_range("segmented.threshold_m", self.threshold_m, 1e-3, 0.2, "1e-3..=0.2 m")?;
+        check_range("segmented.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")
+    }
+}
+
+/// Result health of one refinement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentedReport {
+    /// Iterations performed (≤ `iterations`; fewer when every band stopped moving).
+    pub iterations: usize,
+    /// Pairs of the last association per band (model point in the band's extent); entries ≥ K are 0.
+    pub pairs_per_band: [usize; MAX_SEGMENTS],
+    /// RMS pair distance per band at the last association (m; 0 without pairs).
+    pub rmse_per_band_m: [Real; MAX_SEGMENTS],
+    /// Bands that took their neighbours' blend in the last iteration (too few pairs).
+    pub sparse_bands: usize,
+    /// Largest rotation of a band relative to the global T (degrees).
+    pub max_deviation_deg: Real,
+    /// Largest displacement of a band centroid between its band transform and the global T (m).
+    pub max_deviation_m: Real,
+    /// Pairs / finite points of Q at the last association.
+    pub fitness: Real,
+    /// Finite points of Q used.
+    pub q_points: usize,
+    /// Non-finite points of Q skipped.
+    pub non_finite: usize,
+}

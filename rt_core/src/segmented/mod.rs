@@ -1,0 +1,172 @@
+//! Piecewise-rigid refinement along the spine, run after the global ICP each frame.
+//!
+//! A twisting back is not rigid: the shoulders turn more than the hips, so the one global T of
+//! [`crate::icp`] cannot fit both ends. Here P is cut into K bands along the spine axis (the
+//! stroke path's start and direction, [`bands`]), each band gets its own rigid transform T_k,
+//! started at the global T and refined for a few iterations by hat-weighted point-to-point fits
+//! with a smoothness term tying neighbours at their shared boundary ([`refine`]); a path sample
+//! at axis coordinate s is moved with the blend of the two nearest bands ([`blend`]).
+//!
+//! Worst case per frame, all config values: `iterations` (≤ 10) association passes ×
+//! `max_points` queries × (1 cell lookup + `max_candidates` distance evaluations of the
+//! refinement's own [`ModelIndex`]) — one query per q per pass, no search over bands — plus
+//! `iterations` × K (≤ 8) 3×3 SVDs and `iterations` × 2(K − 1) × 9 anchor pseudo-pairs. With the
+//! defaults (3 iterations, 6 000 points) that is 18 000 queries. Zero heap allocations per
+//! frame: nothing is allocated after [`SegmentedTracker::new`] (the per-band state is fixed-size
+//! arrays on the stack).
+
+pub mod bands;
+pub mod blend;
+pub mod config;
+pub mod layout;
+pub mod refine;
+#[cfg(test)]
+mod tests;
+
+use crate::error::Error;
+use crate::interlock::rotation_angle;
+use crate::nn_index::{IndexConfig, ModelIndex};
+use crate::{Point, Real, Vector};
+pub use bands::{Axis, MAX_SEGMENTS};
+pub use blend::SegmentedPose;
+pub use config::{SegmentedConfig, SegmentedReport};
+use layout::Layout;
+use nalgebra::Isometry3;
+use refine::{Pass, associate, solve};
+
+/// Below this every band's update is rounding: stop iterating.
+const STILL_RAD: Real = 1e-9;
+/// See [`STILL_RAD`] (m, at the band centroid).
+const STILL_M: Real = 1e-9;
+
+/// The refinement: its own model index over P (threshold `threshold_m`) and the band layout.
+#[derive(Debug, Clone)]
+pub struct SegmentedTracker {
+    cfg: SegmentedConfig,
+    index: ModelIndex,
+    layout: Layout,
+}
+
+impl SegmentedTracker {
+    /// Lays out the bands over P (`p`, the model cloud in its own frame) along the spine axis
+    /// (`axis_origin`, `axis_dir` in P's frame: the stroke path's start and direction, upper back
+    /// toward lower) and builds the index over P with `index`'s cell size and caps and τ =
+    /// `cfg.threshold_m`. Allocates: this is the construction phase.
+    pub fn new(
+        cfg: &SegmentedConfig,
+        p: &[Point],
+        axis_origin: Point,
+        axis_dir: Vector,
+        index: &IndexConfig,
+    ) -> Result<Self, Error> {
+        cfg.validate()?;
+        if p.is_empty() {
+            return Err(Error::Empty { what: "model cloud for the segmented refinement" });
+        }
+        if !p.iter().all(crate::cloud::is_finite) {
+            return Err(Error::NonFinite { what: "model point" });
+        }
+        let axis = Axis::new(axis_origin, axis_dir)?;
+        let layout = Layout::new(p, axis, cfg.segments)?;
+        let index = ModelIndex::build(&IndexConfig { max_distance_m: cfg.threshold_m, ..*index }, p)?;
+        Ok(Self { cfg: *cfg, index, layout })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &SegmentedConfig {
+        &self.cfg
+    }
+
+    /// Every band at `t`, with this tracker's bands and axis (the rigid fallback).
+    pub fn rigid_pose(&self, t: &Isometry3<Real>) -> SegmentedPose {
+        SegmentedPose::uniform(t, &self.layout.bands, &self.layout.axis)
+    }
+
+    /// Refines the global T (`global`, from ICP on the same Q) band by band into `out`.
+    /// Disabled: `out` is the rigid pose and the report shows 0 iterations. On an error `out`
+    /// holds the rigid pose at `global` (or is untouched when `q` or `global` is rejected).
+    pub fn step(
+        &mut self,
+        q: &[Point],
+        global: &Isometry3<Real>,
+        out: &mut SegmentedPose,
+    ) -> Result<SegmentedReport, Error> {
+        if q.len() > self.cfg.max_points {
+            return Err(Error::Capacity {
+                what: "segmented target points (segmented.max_points)",
+                got: q.len(),
+                capacity: self.cfg.max_points,
+            });
+        }
+        if !is_finite_iso(global) {
+            return Err(Error::NonFinite { what: "segmented global transform" });
+        }
+        *out = self.rigid_pose(global);
+        let n = self.layout.bands.count;
+        let mut cur = [*global; MAX_SEGMENTS];
+        let mut next = cur;
+        let (mut iterations, mut sparse) = (0, 0);
+        let tau2 = self.cfg.threshold_m * self.cfg.threshold_m;
+        let mut pass: Option<Pass> = None;
+        while self.cfg.enabled && iterations < self.cfg.iterations {
+            let ps = associate(&self.index, &self.layout, global, &cur, q, tau2);
+            sparse = solve(&self.layout, &ps, &cur, self.cfg.smoothness, self.cfg.min_points, &mut next);
+            pass = Some(ps);
+            iterations += 1;
+            let (rot, lin) = deviation(&self.layout, &cur, &next);
+            cur = next;
+            if rot < STILL_RAD && lin < STILL_M {
+                break;
+            }
+        }
+        if !cur[..n].iter().all(is_finite_iso) {
+            return Err(Error::NonFinite { what: "segmented band transform" });
+        }
+        for (k, t) in cur.iter().enumerate().take(n) {
+            out.set(k, *t);
+        }
+        let (rot, lin) = deviation(&self.layout, &[*global; MAX_SEGMENTS], &cur);
+        let finite = q.iter().filter(|x| crate::cloud::is_finite(x)).count();
+        let mut rep = SegmentedReport {
+            iterations,
+            pairs_per_band: [0; MAX_SEGMENTS],
+            rmse_per_band_m: [0.0; MAX_SEGMENTS],
+            sparse_bands: sparse,
+            max_deviation_deg: rot.to_degrees(),
+            max_deviation_m: lin,
+            fitness: 0.0,
+            q_points: finite,
+            non_finite: q.len() - finite,
+        };
+        if let Some(ps) = pass {
+            rep.pairs_per_band = ps.pairs;
+            for k in 0..n {
+                rep.rmse_per_band_m[k] =
+                    if ps.pairs[k] == 0 { 0.0 } else { (ps.sse[k] / ps.pairs[k] as Real).sqrt() };
+            }
+            let pairs: usize = ps.pairs.iter().sum();
+            rep.fitness = if finite == 0 { 0.0 } else { pairs as Real / finite as Real };
+        }
+        Ok(rep)
+    }
+}
+
+/// Largest rotation angle (rad) of b_k relative to a_k and largest displacement of a band's
+/// centroid c_k between them, ‖b_k c_k − a_k c_k‖ (m), over the K bands.
+fn deviation(
+    layout: &Layout,
+    a: &[Isometry3<Real>; MAX_SEGMENTS],
+    b: &[Isometry3<Real>; MAX_SEGMENTS],
+) -> (Real, Real) {
+    (0..layout.bands.count).fold((0.0, 0.0), |(r, m), k| {
+        let c = layout.centroids[k];
+        (
+            r.max(rotation_angle(&(a[k].rotation.inverse() * b[k].rotation))),
+            m.max((b[k] * c - a[k] * c).norm()),
+        )
+    })
+}
+
+fn is_finite_iso(t: &Isometry3<Real>) -> bool {
+    t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|x| x.is_finite())
+}

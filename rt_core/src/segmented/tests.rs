@@ -1,0 +1,237 @@
+use super::*;
+use crate::clock::NoClock;
+use crate::icp::{Icp, IcpConfig};
+use crate::interlock::rotation_angle;
+use nalgebra::{Translation3, UnitQuaternion};
+
+/// A curved back-like sheet z = 1 + 0.1 x², x ∈ [−0.2, 0.2], y ∈ [−0.3, 0.3] (y down: the
+/// upper back at y = −0.3), on a grid of `step` m.
+fn sheet(step: Real) -> Vec<Point> {
+    let (nx, ny) = ((0.4 / step).round() as usize, (0.6 / step).round() as usize);
+    let mut p = Vec::with_capacity((nx + 1) * (ny + 1));
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let (x, y) = (-0.2 + i as Real * step, -0.3 + j as Real * step);
+            p.push(Point::new(x, y, 1.0 + 0.1 * x * x));
+        }
+    }
+    p
+}
+
+fn normals(p: &[Point]) -> Vec<Vector> {
+    p.iter().map(|q| Vector::new(-0.2 * q.x, 0.0, 1.0).normalize()).collect()
+}
+
+/// Twist about the spine axis (the line x = 0, z = 1 along y) by an angle growing linearly
+/// from 0 at the top (y = −0.3) to `max_deg` at the bottom (y = 0.3).
+fn twist(p: &Point, max_deg: Real) -> Point {
+    let th = max_deg.to_radians() * (p.y + 0.3) / 0.6;
+    let r = UnitQuaternion::from_axis_angle(&Vector::y_axis(), th);
+    let c = Vector::new(0.0, 0.0, 1.0);
+    Point::from(r * (p.coords - c) + c)
+}
+
+fn cfg(n: usize) -> SegmentedConfig {
+    SegmentedConfig { max_points: n, ..Default::default() }
+}
+
+fn tracker(cfg: &SegmentedConfig, p: &[Point]) -> SegmentedTracker {
+    let axis = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
+    SegmentedTracker::new(cfg, p, axis.0, axis.1, &IndexConfig::default()).unwrap()
+}
+
+fn rigid_icp(p: &[Point], q: &[Point]) -> Isometry3<Real> {
+    let c = IcpConfig {
+        max_points: q.len(),
+        max_iterations: 200,
+        relative_fitness: 0.0,
+        relative_rmse: 0.0,
+        ..Default::default()
+    };
+    let mut icp = Icp::new(&c, p, &normals(p)).unwrap();
+    icp.step(q, &Isometry3::identity(), &NoClock).unwrap().transform
+}
+
+fn rms(err: impl Iterator<Item = Real>) -> Real {
+    let (s, n) = err.fold((0.0, 0usize), |(s, n), e| (s + e * e, n + 1));
+    (s / n as Real).sqrt()
+}
+
+#[test]
+fn hat_weights_interpolate_and_clamp() {
+    let b = bands::Bands::new(4, 0.0, 0.6).unwrap();
+    assert!((b.centre(0) - 0.075).abs() < 1e-12 && (b.centre(3) - 0.525).abs() < 1e-12);
+    assert_eq!(b.hat(0.0), (0, 0.0));
+    assert_eq!(b.hat(0.6), (2, 1.0));
+    let (k, f) = b.hat(0.3);
+    assert_eq!(k, 1);
+    assert!((f - 0.5).abs() < 1e-12);
+    assert_eq!((b.band_of(0.14), b.band_of(0.16), b.band_of(0.59)), (0, 1, 3));
+    assert!(b.hat(Real::NAN).1.is_nan());
+}
+
+#[test]
+fn blend_hits_both_ends_and_the_midpoint() {
+    let a = Isometry3::new(Vector::new(0.1, 0.0, 0.0), Vector::new(0.0, 0.1, 0.0));
+    let b = Isometry3::new(Vector::new(0.0, 0.2, 0.0), Vector::new(0.0, 0.3, 0.0));
+    let pivot = Point::new(0.0, 0.0, 1.0);
+    for (f, want) in [(0.0, a), (1.0, b)] {
+        let got = blend::blend(&a, &b, f, &pivot);
+        assert!((got.translation.vector - want.translation.vector).norm() < 1e-12);
+        assert!(rotation_angle(&(got.rotation.inverse() * want.rotation)) < 1e-12);
+    }
+    let mid = blend::blend(&a, &b, 0.5, &pivot);
+    assert!((mid.rotation.angle() - 0.2).abs() < 1e-12);
+    assert!((mid * pivot - Point::from(0.5 * ((a * pivot).coords + (b * pivot).coords))).norm() < 1e-12);
+}
+
+#[test]
+fn a_rigid_motion_gives_the_same_transform_in_every_band() {
+    let p = sheet(0.005);
+    let t = Isometry3::new(Vector::new(0.01, -0.02, 0.015), Vector::new(0.03, -0.05, 0.04));
+    let q: Vec<Point> = p.iter().map(|x| t * x).collect();
+    let mut seg = tracker(&cfg(q.len()), &p);
+    let mut pose = SegmentedPose::default();
+    let rep = seg.step(&q, &t, &mut pose).unwrap();
+    assert_eq!(pose.len(), 4);
+    assert!(rep.fitness > 0.999 && rep.sparse_bands == 0, "{rep:?}");
+    for b in pose.transforms() {
+        assert!((b.translation.vector - t.translation.vector).norm() < 1e-6, "{b:?}");
+        assert!(rotation_angle(&(b.rotation.inverse() * t.rotation)) < 1e-6);
+    }
+    for x in &p {
+        assert!((pose.transform_point(x) - t * x).norm() < 1e-6);
+    }
+    assert!(rep.max_deviation_m < 1e-6 && rep.max_deviation_deg < 1e-4, "{rep:?}");
+}
+
+#[test]
+fn a_twist_is_followed_better_than_by_the_rigid_fit() {
+    let p = sheet(0.005);
+    let q: Vec<Point> = p.iter().map(|x| twist(x, 6.0)).collect();
+    let global = rigid_icp(&p, &q);
+    let mut seg = tracker(&cfg(q.len()), &p);
+    let mut pose = SegmentedPose::default();
+    let rep = seg.step(&q, &global, &mut pose).unwrap();
+    let rigid = rms(p.iter().map(|x| (global * x - twist(x, 6.0)).norm()));
+    let piecewise = rms(p.iter().map(|x| (pose.transform_point(x) - twist(x, 6.0)).norm()));
+    println!(
+        "twist 0→6°, {} points: RMS error rigid {:.3} mm, segmented {:.3} mm; {rep:?}",
+        p.len(),
+        rigid * 1e3,
+        piecewise * 1e3
+    );
+    assert!(piecewise < rigid / 2.0);
+    // Both ends (shoulder and lower back corners) individually.
+    for x in [
+        Point::new(0.2, -0.3, 1.004),
+        Point::new(-0.2, -0.3, 1.004),
+        Point::new(0.2, 0.3, 1.004),
+        Point::new(-0.2, 0.3, 1.004),
+    ] {
+        let truth = twist(&x, 6.0);
+        assert!((pose.transform_point(&x) - truth).norm() < (global * x - truth).norm(), "{x:?}");
+    }
+}
+
+#[test]
+fn a_sparse_band_follows_its_neighbours() {
+    let p = sheet(0.005);
+    let q_all: Vec<Point> = p.iter().map(|x| twist(x, 6.0)).collect();
+    let global = rigid_icp(&p, &q_all);
+    // Band 1 (y ∈ [−0.15, 0]) nearly emptied: every 200th point kept, then none at all.
+    for keep in [40, 200, usize::MAX] {
+        let q: Vec<Point> = q_all
+            .iter()
+            .enumerate()
+            .filter(|(i, x)| !(-0.155..0.005).contains(&x.y) || i % keep == 0)
+            .map(|(_, x)| *x)
+            .collect();
+        let mut seg = tracker(&cfg(q.len()), &p);
+        let mut pose = SegmentedPose::default();
+        let rep = seg.step(&q, &global, &mut pose).unwrap();
+        println!("band 1 kept 1/{keep}: {rep:?}");
+        assert!(rep.max_deviation_deg < 6.0 && rep.max_deviation_m < 0.01, "{rep:?}");
+        let t = pose.transforms();
+        let c = pose.centres();
+        let f = (c[1] - c[0]) / (c[2] - c[0]);
+        let want = blend::blend(&t[0], &t[2], f, &pose.axis().point_at(c[1]));
+        let off = rotation_angle(&(t[1].rotation.inverse() * want.rotation)).to_degrees();
+        if rep.pairs_per_band[1] < seg.config().min_points {
+            // Too few pairs: the neighbours' blend exactly.
+            assert_eq!(rep.sparse_bands, 1, "{rep:?}");
+            assert!(off < 1e-9, "{off}°");
+        } else {
+            // Solved from a handful of pairs, held by the smoothness anchors.
+            assert_eq!(rep.sparse_bands, 0, "{rep:?}");
+            assert!(off < 0.5, "{off}°");
+        }
+        let rigid = rms(p.iter().map(|x| (global * x - twist(x, 6.0)).norm()));
+        let piecewise = rms(p.iter().map(|x| (pose.transform_point(x) - twist(x, 6.0)).norm()));
+        assert!(piecewise < rigid, "{piecewise} vs {rigid}");
+    }
+}
+
+#[test]
+fn non_finite_points_are_skipped_and_counted() {
+    let p = sheet(0.01);
+    let t = Isometry3::from_parts(Translation3::new(0.0, 0.01, 0.0), UnitQuaternion::identity());
+    let mut q: Vec<Point> = p.iter().map(|x| t * x).collect();
+    for i in (0..q.len()).step_by(10) {
+        q[i] = Point::new(Real::NAN, 0.0, Real::INFINITY);
+    }
+    let nan = q.len().div_ceil(10);
+    let mut seg = tracker(&cfg(q.len()), &p);
+    let mut pose = SegmentedPose::default();
+    let rep = seg.step(&q, &t, &mut pose).unwrap();
+    assert_eq!((rep.non_finite, rep.q_points), (nan, q.len() - nan));
+    assert!(rep.fitness > 0.99, "{rep:?}");
+    assert!(pose.transforms().iter().all(|b| (b.translation.vector - t.translation.vector).norm() < 1e-6));
+    let bad = Isometry3::from_parts(Translation3::new(Real::NAN, 0.0, 0.0), UnitQuaternion::identity());
+    assert!(matches!(seg.step(&q, &bad, &mut pose), Err(Error::NonFinite { .. })));
+    let too_many = vec![Point::origin(); q.len() + 1];
+    assert!(matches!(seg.step(&too_many, &t, &mut pose), Err(Error::Capacity { .. })));
+}
+
+#[test]
+fn bad_config_and_axis_are_errors_naming_the_key() {
+    let d = SegmentedConfig::default();
+    let cases: [(SegmentedConfig, &str); 6] = [
+        (SegmentedConfig { segments: 1, ..d }, "segmented.segments"),
+        (SegmentedConfig { segments: 9, ..d }, "segmented.segments"),
+        (SegmentedConfig { iterations: 11, ..d }, "segmented.iterations"),
+        (SegmentedConfig { smoothness: Real::NAN, ..d }, "segmented.smoothness"),
+        (SegmentedConfig { min_points: 0, ..d }, "segmented.min_points"),
+        (SegmentedConfig { threshold_m: 0.5, ..d }, "segmented.threshold_m"),
+    ];
+    let p = sheet(0.02);
+    let (o, dir) = (Point::new(0.0, -0.3, 1.0), Vector::y());
+    for (c, key) in cases {
+        match SegmentedTracker::new(&c, &p, o, dir, &IndexConfig::default()) {
+            Err(Error::InvalidConfig { key: k, .. }) => assert_eq!(k, key),
+            other => panic!("{key}: {other:?}"),
+        }
+    }
+    let new = |o, dir| SegmentedTracker::new(&d, &p, o, dir, &IndexConfig::default()).err();
+    assert!(matches!(new(o, Vector::zeros()), Some(Error::OutOfRange { .. })));
+    assert!(matches!(new(Point::new(Real::NAN, 0.0, 0.0), dir), Some(Error::NonFinite { .. })));
+    // An axis along which P has no extent.
+    let line: Vec<Point> = (0..10).map(|i| Point::new(i as Real * 0.01, 0.0, 1.0)).collect();
+    let e = SegmentedTracker::new(&d, &line, o, Vector::z(), &IndexConfig::default()).err();
+    assert!(matches!(e, Some(Error::OutOfRange { .. })), "{e:?}");
+}
+
+#[test]
+fn disabled_returns_the_rigid_pose() {
+    let p = sheet(0.02);
+    let t = Isometry3::new(Vector::new(0.01, 0.0, 0.0), Vector::new(0.0, 0.02, 0.0));
+    let q: Vec<Point> = p.iter().map(|x| twist(&(t * x), 6.0)).collect();
+    let mut seg = tracker(&SegmentedConfig { enabled: false, ..cfg(q.len()) }, &p);
+    let mut pose = SegmentedPose::default();
+    let rep = seg.step(&q, &t, &mut pose).unwrap();
+    assert_eq!(rep.iterations, 0);
+    assert_eq!(pose, seg.rigid_pose(&t));
+    let mid = pose.transform_at(0.3);
+    assert!((mid.translation.vector - t.translation.vector).norm() < 1e-12);
+    assert!(rotation_angle(&(mid.rotation.inverse() * t.rotation)) < 1e-12);
+}

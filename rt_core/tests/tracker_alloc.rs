@@ -1,0 +1,82 @@
+//! `Tracker::step` allocates nothing after warm-up with every stage on, the visibility-aware
+//! fitness included: 200 frames of a synthetic back (a curved patch 1 m in front of a
+//! quarter-resolution D435), alternately whole and with a rectangle cleared as the self-filter
+//! clears the arm, counted on this thread.
+
+use nalgebra::Isometry3;
+use rt_core::camera::{Distortion, Intrinsics, pixel_to_ray};
+use rt_core::clock::NoClock;
+use rt_core::extract::{DepthFrame, TORSO_BACK};
+use rt_core::tracker::{Tracker, TrackerConfig};
+use rt_core::{Point, Real, Vector};
+
+#[global_allocator]
+static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
+
+fn surface(x: Real, y: Real) -> Real {
+    1.0 + 0.8 * x * x - 0.15 * y
+}
+
+#[test]
+fn tracker_step_with_visibility_allocates_nothing() {
+    let intr = Intrinsics {
+        width: 212,
+        height: 120,
+        ppx: 105.5,
+        ppy: 59.5,
+        fx: 106.25,
+        fy: 106.25,
+        model: Distortion::BrownConrady,
+        coeffs: [0.0; 5],
+    };
+    let n = (intr.width * intr.height) as usize;
+    let (mut depth, mut labels) = (vec![0u16; n], vec![-1i8; n]);
+    for v in 0..intr.height {
+        for u in 0..intr.width {
+            let [rx, ry] = pixel_to_ray(&intr, [u as f32, v as f32]);
+            let mut z = 1.0;
+            for _ in 0..40 {
+                z = surface(z * rx as Real, z * ry as Real);
+            }
+            if (z * rx as Real).abs() <= 0.2 && (z * ry as Real).abs() <= 0.25 {
+                let i = (v * intr.width + u) as usize;
+                (depth[i], labels[i]) = ((z * 1000.0).round() as u16, TORSO_BACK);
+            }
+        }
+    }
+    let mut occluded = depth.clone();
+    for y in 20..100 {
+        for x in 96..112 {
+            occluded[y * intr.width as usize + x] = 0;
+        }
+    }
+    let mut p = Vec::new();
+    for j in 0..51 {
+        for i in 0..41 {
+            let (x, y) = (-0.2 + 0.01 * i as Real, -0.25 + 0.01 * j as Real);
+            p.push(Point::new(x, y, surface(x, y)));
+        }
+    }
+    let normals = vec![Vector::new(0.0, 0.0, -1.0); p.len()];
+    let cfg = TrackerConfig::default();
+    assert!(cfg.visibility.enabled, "on by default");
+    let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
+    let frames = [
+        DepthFrame { depth: &depth, labels: Some(&labels) },
+        DepthFrame { depth: &occluded, labels: Some(&labels) },
+    ];
+    for f in &frames {
+        tracker.step(f, &NoClock).unwrap(); // warm-up
+    }
+    tracker.reset(Isometry3::identity());
+    let mut worst: Real = 1.0;
+    let ((), allocs) = alloc_counter::count_in(|| {
+        for k in 0..200 {
+            let rep = tracker.step(&frames[k % 2], &NoClock).unwrap();
+            worst = worst.min(rep.visibility.map_or(0.0, |v| v.fitness));
+        }
+    });
+    println!("200 frames with visibility: {allocs} allocations, worst visibility fitness {worst:.3}");
+    assert!(worst > 0.95, "tracked, and the cleared rectangle is not held against it: {worst}");
+    assert_eq!(allocs, 0);
+}
