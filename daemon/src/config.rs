@@ -15,6 +15,7 @@ use rt_core::nn_index::IndexConfig;
 use rt_core::normals::{NeighbourSearch, NormalConfig};
 use rt_core::path::PathConfig;
 use rt_core::progress::StrokeConfig;
+use rt_core::segmented::SegmentedConfig;
 use rt_core::stroke_ends::StrokeEnds;
 use rt_core::support::SupportConfig;
 use rt_core::tracker::TrackerConfig;
@@ -135,6 +136,17 @@ pub struct TrackerSection {
     pub model_support: bool,
     /// Growth of the model frame's mask for that test (pixels, 0..=30).
     pub model_support_margin_px: u32,
+    /// Piecewise-rigid refinement along the spine after ICP (the stroke path moves with the
+    /// local transforms).
+    pub segmented: bool,
+    /// Its number of bands (2..=8).
+    pub segments: usize,
+    /// Its iterations per frame (1..=10).
+    pub segment_iterations: usize,
+    /// Weight tying neighbouring bands together (0..=100).
+    pub segment_smoothness: Real,
+    /// After a few frames below the fitness gate, restart ICP from the last trusted pose.
+    pub reacquire: bool,
 }
 
 impl Default for TrackerSection {
@@ -162,6 +174,11 @@ impl Default for TrackerSection {
             visibility_min_share: t.visibility.min_visible_share,
             model_support: true,
             model_support_margin_px: t.support.margin_px,
+            segmented: true,
+            segments: t.segmented.segments,
+            segment_iterations: t.segmented.iterations,
+            segment_smoothness: t.segmented.smoothness,
+            reacquire: true,
         }
     }
 }
@@ -429,6 +446,8 @@ pub struct Config {
     pub rt: crate::rt::RtConfig,
     /// Robot self-filter margin (pixels); None = off.
     pub self_filter_margin_px: Option<Real>,
+    /// Re-acquire from the last trusted pose after a transient (`[tracker] reacquire`).
+    pub reacquire: bool,
     /// The telemetry socket.
     pub telemetry: crate::telemetry::TelemetryConfig,
 }
@@ -581,8 +600,24 @@ impl FileConfig {
             enabled: t.visibility,
         };
         let support = SupportConfig { enabled: t.model_support, margin_px: t.model_support_margin_px };
-        let tracker =
-            TrackerConfig { extract, voxel: model.voxel, max_points: t.max_points, icp, visibility, support };
+        let segmented = SegmentedConfig {
+            enabled: t.segmented,
+            segments: t.segments,
+            iterations: t.segment_iterations,
+            smoothness: t.segment_smoothness,
+            threshold_m: t.max_correspondence_m,
+            max_points: t.max_points,
+            ..SegmentedConfig::default()
+        };
+        let tracker = TrackerConfig {
+            extract,
+            voxel: model.voxel,
+            max_points: t.max_points,
+            icp,
+            visibility,
+            support,
+            segmented,
+        };
         tracker.validate()?;
         let i = &self.interlock;
         let fitness_gate = match i.fitness_gate.as_str() {
@@ -630,6 +665,7 @@ impl FileConfig {
             motion,
             rt,
             self_filter_margin_px,
+            reacquire: self.tracker.reacquire,
             telemetry: self.telemetry.validate()?,
         })
     }

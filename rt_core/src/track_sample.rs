@@ -5,6 +5,7 @@
 //! trajectory update.
 
 use crate::Real;
+use crate::segmented::SegmentedPose;
 use nalgebra::Isometry3;
 
 /// One tracking result: the pose change T of the back (P → Q) and how far it can be trusted.
@@ -28,6 +29,10 @@ pub struct TrackSample {
     pub converged: bool,
     /// The tracker found every number it computed finite (it may still be wrong: checked again).
     pub finite: bool,
+    /// The back's local transforms along the spine (piecewise-rigid refinement, P's frame →
+    /// Q's), when the tracker computes them: the stroke path moves with these, `transform`
+    /// stays the whole back's motion the interlock judges.
+    pub local: Option<SegmentedPose>,
 }
 
 impl TrackSample {
@@ -42,6 +47,7 @@ impl TrackSample {
             rmse_m: 0.0,
             converged: true,
             finite: true,
+            local: None,
         }
     }
 }

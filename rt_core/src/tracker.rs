@@ -13,6 +13,7 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
 use crate::icp::{Icp, IcpConfig, IcpReport};
+use crate::segmented::{Axis, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker};
 use crate::support::{ModelSupport, SupportConfig, keep_supported};
 use crate::thinning::thin_to_cap;
 use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
@@ -36,6 +37,9 @@ pub struct TrackerConfig {
     /// Drop Q points the model never saw before ICP (once [`Tracker::set_support`] gave the
     /// model frame).
     pub support: SupportConfig,
+    /// Piecewise-rigid refinement along the spine after ICP (once [`Tracker::set_spine`] gave
+    /// the axis): the back bends and twists, one T cannot fit both ends.
+    pub segmented: SegmentedConfig,
 }
 
 impl Default for TrackerConfig {
@@ -51,6 +55,7 @@ impl Default for TrackerConfig {
             },
             icp,
             support: SupportConfig::default(),
+            segmented: SegmentedConfig { enabled: false, ..SegmentedConfig::default() },
         }
     }
 }
@@ -62,7 +67,8 @@ impl TrackerConfig {
         check_range("tracker.max_points", self.max_points as f64, 10.0, 1e6, "10..=1000000")?;
         self.icp.validate()?;
         self.visibility.validate()?;
-        self.support.validate()
+        self.support.validate()?;
+        self.segmented.validate()
     }
 }
 
@@ -77,6 +83,10 @@ pub struct TrackReport {
     pub thinned: usize,
     /// Points of Q dropped because the model never saw where they are ([`crate::support`]).
     pub unsupported: usize,
+    /// The band transforms along the spine and their health (None when not configured).
+    pub segmented: Option<(SegmentedPose, SegmentedReport)>,
+    /// Segmented refinement time (ns).
+    pub time_segmented_ns: u64,
     /// The alignment and its health.
     pub icp: IcpReport,
     /// Extraction time (ns).
@@ -104,6 +114,7 @@ pub struct Tracker {
     icp: Icp,
     last: Isometry3<Real>,
     support: Option<ModelSupport>,
+    segments: Option<SegmentedTracker>,
 }
 
 impl Tracker {
@@ -131,6 +142,7 @@ impl Tracker {
             icp: Icp::new(&icp_cfg, points, normals)?,
             last: Isometry3::identity(),
             support: None,
+            segments: None,
         })
     }
 
@@ -162,6 +174,19 @@ impl Tracker {
             .as_ref()
             .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
         self.support = Some(ModelSupport::from_frame(ex, model_frame, self.cfg.support.margin_px)?);
+        Ok(())
+    }
+
+    /// Lays the refinement's bands along `axis` (P's frame; the stroke path's spine) when
+    /// `segmented.enabled` (allocates: call at start-up).
+    pub fn set_spine(&mut self, axis: &Axis) -> Result<(), Error> {
+        if !self.cfg.segmented.enabled {
+            return Ok(());
+        }
+        let cfg = SegmentedConfig { max_points: self.cfg.max_points, ..self.cfg.segmented };
+        let index = self.cfg.icp.index;
+        self.segments =
+            Some(SegmentedTracker::new(&cfg, self.icp.model_points(), axis.origin, axis.dir, &index)?);
         Ok(())
     }
 
@@ -240,11 +265,22 @@ impl Tracker {
         if icp.iterations > 0 {
             self.last = icp.transform;
         }
+        let c4 = clock.now_ns();
+        let segmented = match self.segments.as_mut() {
+            Some(seg) if icp.q_points > 0 => {
+                let mut pose = SegmentedPose::default();
+                let rep = seg.step(self.q.points(), &icp.transform, &mut pose)?;
+                Some((pose, rep))
+            }
+            _ => None,
+        };
         Ok(TrackReport {
             extract: None,
             voxel,
             thinned,
             unsupported,
+            segmented,
+            time_segmented_ns: clock.now_ns().saturating_sub(c4),
             icp,
             time_extract_ns: 0,
             time_voxel_ns: c2.saturating_sub(c1),

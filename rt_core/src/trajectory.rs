@@ -37,6 +37,17 @@ impl TrackedPath {
         base_poses: &[ContactPose],
         t: &Isometry3<Real>,
     ) -> Result<(), Error> {
+        self.update_local(base_path, base_poses, |_| *t)
+    }
+
+    /// As [`TrackedPath::update`], each sample i moved by its own transform `t_of(i)` (a back
+    /// that bends: the local transform where the sample lies). On error nothing is written.
+    pub fn update_local(
+        &mut self,
+        base_path: &[PathSample],
+        base_poses: &[ContactPose],
+        t_of: impl Fn(usize) -> Isometry3<Real>,
+    ) -> Result<(), Error> {
         let capacity = self.capacity();
         if base_path.len() > capacity {
             return Err(Error::Capacity { what: "tracked path samples", got: base_path.len(), capacity });
@@ -56,11 +67,18 @@ impl TrackedPath {
                 allowed: "equal to the path sample's arc length",
             });
         }
-        let r = rigid_rotation(t)?;
+        // Every transform is checked before anything is written.
+        for i in 0..base_path.len() {
+            rigid_rotation(&t_of(i))?;
+        }
         self.samples.clear();
-        self.samples.extend(base_path.iter().map(|s| move_sample(s, t, &r)));
         self.poses.clear();
-        self.poses.extend(base_poses.iter().map(|p| move_pose(p, t, &r)));
+        for i in 0..base_path.len() {
+            let t = t_of(i);
+            let r = rigid_rotation(&t)?;
+            self.samples.push(move_sample(&base_path[i], &t, &r));
+            self.poses.push(move_pose(&base_poses[i], &t, &r));
+        }
         self.step_m = step_m;
         Ok(())
     }

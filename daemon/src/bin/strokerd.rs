@@ -216,7 +216,12 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            let trial = strokerd::eval::lockstep::TrialOptions { latency_s, track_only_s, max_s };
+            let trial = strokerd::eval::lockstep::TrialOptions {
+                latency_s,
+                track_only_s,
+                max_s,
+                operator_rearm: false,
+            };
             let opts = strokerd::eval::EvalOptions {
                 runs,
                 condition_runs,

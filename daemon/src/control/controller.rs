@@ -111,6 +111,9 @@ pub struct WorldModel {
     pub world_from_cam0: Isometry3<Real>,
     /// Model centroid (odom): the interlock measures the back's speed there.
     pub centroid: Point,
+    /// Each path sample's coordinate along the spine axis in the model's camera frame (the
+    /// tracker's band layout), so that it moves with the back's local transform there.
+    pub axis_s: Vec<Real>,
 }
 
 impl WorldModel {
@@ -122,7 +125,9 @@ impl WorldModel {
         world_from_cam0: &Isometry3<Real>,
     ) -> Result<Self, rt_core::Error> {
         let r = rt_core::trajectory::rigid_rotation(world_from_cam0)?;
+        let axis = rt_core::segmented::Axis::of_path(path)?;
         Ok(Self {
+            axis_s: path.iter().map(|s| axis.coordinate(&s.position)).collect(),
             path: path.iter().map(|s| rt_core::trajectory::move_sample(s, world_from_cam0, &r)).collect(),
             poses: poses.iter().map(|p| rt_core::trajectory::move_pose(p, world_from_cam0, &r)).collect(),
             world_from_cam0: *world_from_cam0,
@@ -248,11 +253,22 @@ impl Controller {
     /// One control cycle (see the module doc). Never allocates.
     pub fn step(&mut self, inp: &ControlInputs, rec: &mut CycleRecord) -> ControlOutput {
         let (force, link_lost) = self.take_state(inp);
-        let new_sample = inp.sample.and_then(|s| self.sample_to_world(&s));
-        if let Some(s) = new_sample.filter(|s| s.finite) {
+        let in_world = inp.sample.and_then(|s| self.sample_to_world(&s));
+        let new_sample = in_world.map(|(s, _)| s);
+        if let Some((s, cam)) = in_world.filter(|(s, _)| s.finite) {
             // A rejected T (not rigid, non-finite) leaves the previous path; the interlock
-            // judges the sample on its own.
-            let _ = self.tracked.update(&self.model.path, &self.model.poses, &s.transform);
+            // judges the sample on its own. With the back's local transforms, each path sample
+            // moves with the one where it lies (camera frames into odom as for T).
+            let m = &self.model;
+            let _ = match s.local {
+                Some(local) => {
+                    let cam0_inv = m.world_from_cam0.inverse();
+                    self.tracked.update_local(&m.path, &m.poses, |i| {
+                        cam * local.transform_at(m.axis_s.get(i).copied().unwrap_or(Real::NAN)) * cam0_inv
+                    })
+                }
+                None => self.tracked.update(&m.path, &m.poses, &s.transform),
+            };
         }
         let operator_stop = matches!(inp.command.map(|c| c.command), Some(OperatorCommand::Stop));
         if self.phase == Phase::Starting && new_sample.is_some() {
@@ -380,10 +396,11 @@ impl Controller {
         }
     }
 
-    fn sample_to_world(&self, s: &TrackSample) -> Option<TrackSample> {
+    /// `s` in the world frame, with the camera's pose at its capture time.
+    fn sample_to_world(&self, s: &TrackSample) -> Option<(TrackSample, Isometry3<Real>)> {
         let j = self.history.at(s.t_capture_ns)?;
         let cam = head_camera_pose(&j, &self.cfg.mount);
-        Some(to_world(s, &cam, &self.model.world_from_cam0))
+        Some((to_world(s, &cam, &self.model.world_from_cam0), cam))
     }
 
     fn is_moving_phase(&self) -> bool {

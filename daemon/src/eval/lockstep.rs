@@ -14,20 +14,21 @@ use crate::camera::{CameraBackend, FrameSlot};
 use crate::config::Config;
 use crate::control::ControlInputs;
 use crate::pipeline::TrackedFrame;
+use crate::pipeline::recovery::Recovery;
 use crate::pipeline::self_filter::clear_robot;
-use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, predicted_warm_start, sample_of};
+use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, sample_of, warm_start_for};
 use crate::robot::{RobotBackend, from_array};
 use crate::run::RunError;
 use crate::run::control_loop::TRUTH_WINDOW_M;
 use crate::run::sim_setup::build_at;
 use crate::run::stack::{Stack, build_stack};
-use crate::telemetry::record::{CycleRecord, Phase};
+use crate::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
 use nalgebra::Isometry3;
-use rt_core::Real;
 use rt_core::extract::DepthFrame;
 use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::progress::sample_at;
 use rt_core::whole_body_ik::ball_pose;
+use rt_core::{Point, Real};
 use std::time::Instant;
 
 /// Simulated time of t = 0 on the trial's clock (ns): any fixed value; 1 s keeps every
@@ -43,11 +44,14 @@ pub struct TrialOptions {
     pub track_only_s: Real,
     /// A stroke not done by then is a failure (s).
     pub max_s: Real,
+    /// A simulated operator: after a trip has stopped the robot, ask to re-arm every 0.5 s and
+    /// start again once armed (the recovery test; the evaluation's trials never re-arm).
+    pub operator_rearm: bool,
 }
 
 impl Default for TrialOptions {
     fn default() -> Self {
-        Self { latency_s: 0.040, track_only_s: 30.0, max_s: 60.0 }
+        Self { latency_s: 0.040, track_only_s: 30.0, max_s: 60.0, operator_rearm: false }
     }
 }
 
@@ -96,6 +100,14 @@ pub struct TrialResult {
     pub wall_s: Real,
     /// Every tracked frame.
     pub frames: Vec<FrameRow>,
+    /// With the simulated operator: when a re-arm was first refused and when one was accepted
+    /// (simulated s; NaN = never).
+    pub rearm_refused_s: Real,
+    /// See `rearm_refused_s`.
+    pub rearmed_s: Real,
+    /// Largest commanded joint speed (rad/s or m/s) between the stop's completion and the
+    /// re-arm: must be 0 (the stop latches).
+    pub max_speed_while_latched: Real,
 }
 
 impl TrialResult {
@@ -104,6 +116,23 @@ impl TrialResult {
     pub fn success(&self, tolerance_m: Real) -> bool {
         self.completed && self.trip_code == 0 && self.path_max_m <= tolerance_m
     }
+}
+
+/// The simulated operator's request this cycle: while the robot holds after a trip, every
+/// 0.5 s (50 cycles at 100 Hz), arm — or start, once armed.
+fn operator(
+    opts: &TrialOptions,
+    controller: &crate::control::Controller,
+    phase: Phase,
+    trip_code: u16,
+    cycle: u64,
+) -> Option<CommandRequest> {
+    if !(opts.operator_rearm && trip_code != 0 && phase == Phase::Hold && cycle % 50 == 0) {
+        return None;
+    }
+    let armed = controller.interlock().state() == rt_core::interlock::InterlockState::Armed;
+    let command = if armed { OperatorCommand::Start } else { OperatorCommand::Arm };
+    Some(CommandRequest { id: cycle, command })
 }
 
 /// A sample waiting for its delivery time.
@@ -120,10 +149,12 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
     let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
     let intr = camera.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
-    let Stack { init, mut tracker, mut controller, truth, self_filter, .. } =
+    let Stack { init, mut tracker, mut controller, truth, self_filter, spine, .. } =
         build_stack(cfg, &mut camera, &world, &mut slot)?;
     let t_model_s = world.sim_time_s(init.t_capture_ns);
     let marker0 = world.body.marker_pose(t_model_s);
+    // Where the marker lies along the spine: with local transforms it is scored with its own.
+    let marker_s = spine.coordinate(&Point::from(marker0.translation.vector));
     let period_ns = cfg.control.period_ns();
     let latency_ns = (opts.latency_s * 1e9) as u64;
     let end_s = if spec.strokes() { opts.max_s } else { opts.track_only_s };
@@ -134,6 +165,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
         CameraPose { t_ns: T0_NS, world_from_cam: world.world_from_cam0, joints: robot.joints() },
     );
     let mut pending: heapless::Deque<Pending, 16> = heapless::Deque::new();
+    let mut recovery = Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
     let mut res = TrialResult {
         spec: *spec,
         completed: false,
@@ -146,6 +178,9 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
         sim_s: 0.0,
         wall_s: 0.0,
         frames: Vec::with_capacity((end_s * cfg.sim.fps) as usize + 8),
+        rearm_refused_s: Real::NAN,
+        rearmed_s: Real::NAN,
+        max_speed_while_latched: 0.0,
     };
     let (mut rec, mut phase, mut t_prev_ns) = (CycleRecord::default(), Phase::Starting, None);
     let (mut path_sum, mut path_n) = (0.0, 0u64);
@@ -163,12 +198,19 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             if let (Some(f), Some(p)) = (self_filter.as_ref(), poses.at(info.t_capture_ns)) {
                 clear_robot(&mut slot.depth, &intr, &p.joints, &p.world_from_cam, f);
             }
-            tracker.reset(predicted_warm_start(&poses, t_prev_ns, info.t_capture_ns, &tracker.warm_start()));
+            tracker.reset(warm_start_for(
+                &mut recovery,
+                &poses,
+                t_prev_ns,
+                info.t_capture_ns,
+                &tracker.warm_start(),
+            ));
             t_prev_ns = Some(info.t_capture_ns);
             let frame = DepthFrame { depth: &slot.depth, labels: Some(&slot.labels) };
             let Ok(rep) = tracker.step(&frame, &MonotonicClock) else { continue };
             let track_ns = t0.elapsed().as_nanos() as u64;
             let tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
+            recovery.observe(&tracked.sample);
             let t_s = world.sim_time_s(info.t_capture_ns);
             let marker_now = world.cam_from_cam0(&joints) * world.body.marker_pose(t_s);
             res.frames.push(FrameRow {
@@ -176,7 +218,11 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
                 phase,
                 fitness: tracked.sample.fitness,
                 fitness_visible: tracked.sample.fitness_visible,
-                orientation_err_deg: orientation_error_deg(&tracked.sample.transform, &marker0, &marker_now),
+                orientation_err_deg: orientation_error_deg(
+                    &tracked.sample.local.map_or(tracked.sample.transform, |l| l.transform_at(marker_s)),
+                    &marker0,
+                    &marker_now,
+                ),
                 track_ns,
                 iterations: tracked.record.iterations,
             });
@@ -198,9 +244,21 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             camera_lost: now.saturating_sub(last_frame_ns) as Real * 1e-9
                 > cfg.control.control.camera_timeout_s,
             shutdown: false,
-            command: None,
+            command: operator(opts, &controller, phase, res.trip_code, cycle),
         };
         let out = controller.step(&inputs, &mut rec);
+        if let (Some(reply), Some(c)) = (out.reply, inputs.command) {
+            let t = world.sim_time_s(now);
+            match (c.command, reply.ok) {
+                (OperatorCommand::Arm, true) if res.rearmed_s.is_nan() => res.rearmed_s = t,
+                (OperatorCommand::Arm, false) if res.rearm_refused_s.is_nan() => res.rearm_refused_s = t,
+                _ => {}
+            }
+        }
+        if phase == Phase::Hold && res.trip_code != 0 && res.rearmed_s.is_nan() {
+            let v = out.command.velocity.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
+            res.max_speed_while_latched = res.max_speed_while_latched.max(v);
+        }
         let _ = robot.send(now, &out.command);
         poses.push(
             now,
@@ -231,7 +289,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
         }
         res.sim_s = world.sim_time_s(now);
         res.completed |= phase == Phase::Done;
-        let stopped = phase == Phase::Hold || phase == Phase::Done;
+        let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == Phase::Done;
         if (spec.strokes() && stopped) || res.sim_s >= end_s {
             break;
         }

@@ -212,6 +212,10 @@ pub fn trial_config(base: &Config, spec: &TrialSpec) -> Config {
 /// robust kernel, τ = 0.025 m, no self-filter, stop on fitness < 0.4 alone.
 fn paper_mode(c: &mut Config) {
     c.self_filter_margin_px = None;
+    c.tracker.support.enabled = false;
+    c.tracker.segmented.enabled = false;
+    c.reacquire = false;
+    c.tracker.visibility.enabled = true; // reported beside Eq. (2), never gated on
     c.tracker.icp.objective = rt_core::icp::Objective::PointToPoint;
     c.tracker.icp.kernel = rt_core::icp::Kernel::None;
     c.tracker.icp.index.max_distance_m = 0.025;

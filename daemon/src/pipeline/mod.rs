@@ -4,6 +4,7 @@
 
 pub mod capture;
 pub mod pool;
+pub mod recovery;
 pub mod self_filter;
 pub mod track;
 

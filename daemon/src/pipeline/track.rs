@@ -1,6 +1,7 @@
 //! The tracker thread: newest frame → extraction + ICP → a fixed-size sample for the control
 //! thread. Allocation-free after the tracker's construction.
 
+use super::recovery::{Recovery, WarmStart};
 use super::self_filter::{SelfFilterConfig, clear_robot};
 use super::{FramePool, SampleQueue, TrackedFrame};
 use crate::control::history::TimedRing;
@@ -61,6 +62,7 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             rmse_m: icp.inlier_rmse,
             converged: icp.converged,
             finite,
+            local: rep.segmented.map(|(pose, _)| pose),
         },
         record: FrameRecord {
             seq,
@@ -110,6 +112,21 @@ pub fn predicted_warm_start(
     }
 }
 
+/// The warm start of the frame captured at `t_ns`: the previous T, or while re-acquiring the
+/// last trusted one, either moved by the camera's own motion since ([`predicted_warm_start`]).
+pub fn warm_start_for(
+    recovery: &mut Recovery,
+    poses: &PoseHistory,
+    t_prev_ns: Option<u64>,
+    t_ns: u64,
+    t_prev: &Isometry3<Real>,
+) -> Isometry3<Real> {
+    match recovery.warm_start() {
+        WarmStart::Previous => predicted_warm_start(poses, t_prev_ns, t_ns, t_prev),
+        WarmStart::LastGood(t_good_ns, t_good) => predicted_warm_start(poses, Some(t_good_ns), t_ns, &t_good),
+    }
+}
+
 /// What the tracker thread shares with the others.
 #[derive(Clone, Copy)]
 pub struct TrackerLinks<'a> {
@@ -130,6 +147,7 @@ pub fn run_tracker(
     tracker: &mut Tracker,
     links: &TrackerLinks<'_>,
     self_filter: Option<&SelfFilterConfig>,
+    recovery: &mut Recovery,
     alloc_probe: Option<fn() -> usize>,
 ) {
     let TrackerLinks { pool, out, camera_poses, stop, counters } = *links;
@@ -152,7 +170,7 @@ pub fn run_tracker(
             let cleared = clear_robot(&mut slot.depth, i, &p.joints, &p.world_from_cam, f);
             counters.self_filtered.fetch_add(cleared as u64, Ordering::Relaxed);
         }
-        tracker.reset(predicted_warm_start(&poses, t_prev_ns, info.t_capture_ns, &tracker.warm_start()));
+        tracker.reset(warm_start_for(recovery, &poses, t_prev_ns, info.t_capture_ns, &tracker.warm_start()));
         t_prev_ns = Some(info.t_capture_ns);
         let frame = DepthFrame {
             depth: &slot.depth,
@@ -173,7 +191,9 @@ pub fn run_tracker(
                         None => {}
                     }
                 }
-                let _ = out.force_push(sample_of(info.seq, info.t_capture_ns, &rep, now_ns()));
+                let tracked = sample_of(info.seq, info.t_capture_ns, &rep, now_ns());
+                recovery.observe(&tracked.sample);
+                let _ = out.force_push(tracked);
             }
             Err(_) => {
                 counters.errors.fetch_add(1, Ordering::Relaxed);

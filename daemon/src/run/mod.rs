@@ -14,6 +14,7 @@ pub mod summary;
 
 use crate::camera::FrameSlot;
 use crate::config::Config;
+use crate::pipeline::recovery::Recovery;
 use crate::pipeline::track::{TrackerCounters, TrackerLinks, run_tracker};
 use crate::pipeline::{FramePool, capture::run_capture};
 use crate::rt::watchdog::{ControlHealth, Watchdog};
@@ -119,6 +120,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         truth,
         stroke_length_m: stroke_length,
         self_filter,
+        ..
     } = stack;
     let c = &cfg.control;
 
@@ -159,6 +161,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
         let poses = camera_poses.clone();
         let filter = self_filter;
+        let mut recovery =
+            Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
         spawn("tracker")
             .spawn(move || {
                 let rt = apply_thread(Role::Tracker, &rt_cfg);
@@ -169,7 +173,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
                     stop: &stop,
                     counters: &counters,
                 };
-                run_tracker(&mut tracker, &links, filter.as_ref(), probe);
+                run_tracker(&mut tracker, &links, filter.as_ref(), &mut recovery, probe);
                 rt
             })
             .map_err(|e| RunError::Thread("tracker", e))?

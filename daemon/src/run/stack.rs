@@ -12,6 +12,7 @@ use crate::pipeline::track::MonotonicClock;
 use crate::sim_world::{PathTruth, SimWorld};
 use rt_core::Real;
 use rt_core::extract::DepthFrame;
+use rt_core::segmented::Axis;
 use rt_core::tracker::{Tracker, TrackerConfig};
 
 /// Everything start-up builds (it allocates; nothing after it does).
@@ -28,6 +29,8 @@ pub struct Stack {
     pub stroke_length_m: Real,
     /// The robot self-filter, when configured.
     pub self_filter: Option<SelfFilterConfig>,
+    /// The spine axis of the model (its camera frame): the tracker's bands lie along it.
+    pub spine: Axis,
 }
 
 /// Builds the stack from the camera's first frame (captured into `slot`).
@@ -54,13 +57,15 @@ pub fn build_stack(
     };
     let mut tracker =
         Tracker::new(&tcfg, Some(&intr), m.points.points(), &m.normals).map_err(RunError::Tracker)?;
-    // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
     let labels = Some(slot.labels.as_slice());
-    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
-    tracker.reset(nalgebra::Isometry3::identity());
     if cfg.tracker.support.enabled {
         tracker.set_support(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
     }
+    let spine = Axis::of_path(&m.path).map_err(RunError::Tracker)?;
+    tracker.set_spine(&spine).map_err(RunError::Tracker)?;
+    // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
+    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
+    tracker.reset(nalgebra::Isometry3::identity());
 
     let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0)
         .map_err(RunError::Tracker)?;
@@ -70,5 +75,5 @@ pub fn build_stack(
     let truth = PathTruth::new(world, &path_points, step, world.sim_time_s(init.t_capture_ns), offset);
     let stroke_length_m = model.path.last().map_or(0.0, |s| s.arc_length);
     let controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &c.home)?;
-    Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter })
+    Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter, spine })
 }

@@ -38,6 +38,15 @@ impl Axis {
         Ok(Self { origin, dir: dir / n })
     }
 
+    /// The spine of a stroke path: from its first sample toward its last (the path runs from
+    /// the upper back to the lower back), in the path's own frame.
+    pub fn of_path(path: &[crate::path::PathSample]) -> Result<Self, Error> {
+        match (path.first(), path.last()) {
+            (Some(a), Some(b)) if path.len() >= 2 => Self::new(a.position, b.position - a.position),
+            _ => Err(Error::Empty { what: "stroke path for the spine axis (fewer than 2 samples)" }),
+        }
+    }
+
     /// The axis coordinate s(p) = (p − o)·d (m).
     #[inline]
     pub fn coordinate(&self, p: &Point) -> Real {
