@@ -79,7 +79,7 @@ impl ModelSupport {
     #[inline]
     pub fn contains(&self, model_from_cam: &Isometry3<Real>, q: &Point) -> bool {
         let p = model_from_cam * q;
-        if !(p.z > 1e-3) || !p.coords.iter().all(|v| v.is_finite()) {
+        if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
             return false;
         }
         let [u, v] = ray_to_pixel(&self.intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);

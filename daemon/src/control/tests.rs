@@ -40,7 +40,8 @@ fn reachable_model(cfg: &super::ControlConfig) -> WorldModel {
         poses.push(ContactPose { centre, rotation: rot, contact: centre + axis * 0.05, arc_length: s });
     }
     let world_from_cam0 = head_camera_pose(&cfg.home, &cfg.mount);
-    WorldModel { path, poses, world_from_cam0, centroid: Point::new(c.x + 0.05, c.y, c.z) }
+    let axis_s = path.iter().map(|p| p.arc_length).collect();
+    WorldModel { path, poses, world_from_cam0, centroid: Point::new(c.x + 0.05, c.y, c.z), axis_s }
 }
 
 /// How the simulated world answers this cycle.

@@ -127,7 +127,7 @@ fn operator(
     trip_code: u16,
     cycle: u64,
 ) -> Option<CommandRequest> {
-    if !(opts.operator_rearm && trip_code != 0 && phase == Phase::Hold && cycle % 50 == 0) {
+    if !(opts.operator_rearm && trip_code != 0 && phase == Phase::Hold && cycle.is_multiple_of(50)) {
         return None;
     }
     let armed = controller.interlock().state() == rt_core::interlock::InterlockState::Armed;

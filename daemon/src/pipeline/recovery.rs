@@ -63,7 +63,7 @@ impl Recovery {
             Some((t_ns, t)) if self.enabled && self.bad_streak >= RESET_AFTER_FRAMES => {
                 // Keep resetting every RESET_AFTER_FRAMES bad frames, not every frame: ICP gets
                 // a few frames to converge from the trusted pose.
-                if self.bad_streak % RESET_AFTER_FRAMES == 0 {
+                if self.bad_streak.is_multiple_of(RESET_AFTER_FRAMES) {
                     self.resets += 1;
                     return WarmStart::LastGood(t_ns, t);
                 }
