@@ -219,3 +219,181 @@ mod tests {
         ));
     }
 }
+
+/// The model-support filter through the `Tracker`: P built from a frame in which the robot's
+/// arm hid a band across the back; the current frame sees the whole back. With support on, the
+/// Q points in the band P never saw are left out of ICP (counted in `unsupported`), the rest are
+/// kept, Eq. (2) fitness no longer counts the band against the fit; with it off (or no support
+/// frame given) every point of Q is used, as in the paper.
+#[cfg(test)]
+mod through_the_tracker {
+    use crate::camera::{Distortion, Intrinsics, pixel_to_ray};
+    use crate::clock::NoClock;
+    use crate::extract::{DepthFrame, TORSO_BACK};
+    use crate::support::SupportConfig;
+    use crate::tracker::{Tracker, TrackerConfig};
+    use crate::{Point, Real, Vector};
+    use nalgebra::Isometry3;
+
+    /// The columns the arm hid in the model frame (the back spans about 84..128).
+    const HOLE: std::ops::Range<u32> = 96..112;
+
+    fn intr() -> Intrinsics {
+        Intrinsics {
+            width: 212,
+            height: 120,
+            ppx: 105.5,
+            ppy: 59.5,
+            fx: 106.25,
+            fy: 106.25,
+            model: Distortion::None,
+            coeffs: [0.0; 5],
+        }
+    }
+
+    /// A back-like surface about 1 m in front of the camera, its centre moved `dx` sideways.
+    fn surface(x: Real, y: Real, dx: Real) -> Real {
+        1.0 + 0.8 * (x - dx) * (x - dx) - 0.15 * y
+    }
+
+    /// Depth (mm) and labels of the back moved by `dx`, with the columns `hole` cleared.
+    fn render(dx: Real, hole: Option<std::ops::Range<u32>>) -> (Vec<u16>, Vec<i8>) {
+        let i = intr();
+        let n = (i.width * i.height) as usize;
+        let (mut depth, mut labels) = (vec![0u16; n], vec![-1i8; n]);
+        for v in 0..i.height {
+            for u in 0..i.width {
+                let [rx, ry] = pixel_to_ray(&i, [u as f32, v as f32]);
+                let mut z = 1.0;
+                for _ in 0..40 {
+                    z = surface(z * rx as Real, z * ry as Real, dx);
+                }
+                if (z * rx as Real - dx).abs() <= 0.2 && (z * ry as Real).abs() <= 0.25 {
+                    let k = (v * i.width + u) as usize;
+                    labels[k] = TORSO_BACK;
+                    if !hole.as_ref().is_some_and(|h| h.contains(&u)) {
+                        depth[k] = (z * 1000.0).round() as u16;
+                    }
+                }
+            }
+        }
+        (depth, labels)
+    }
+
+    fn column(p: &Point) -> Real {
+        106.25 * p.x / p.z + 105.5
+    }
+
+    /// P: a 1 cm grid on the back at dx = 0, without the band the model frame did not see.
+    fn model() -> (Vec<Point>, Vec<Vector>) {
+        let mut p = Vec::new();
+        for j in 0..51 {
+            for i in 0..41 {
+                let (x, y) = (-0.2 + 0.01 * i as Real, -0.25 + 0.01 * j as Real);
+                let q = Point::new(x, y, surface(x, y, 0.0));
+                if !HOLE.contains(&(column(&q).round() as u32)) {
+                    p.push(q);
+                }
+            }
+        }
+        let normals = vec![Vector::new(0.0, 0.0, -1.0); p.len()];
+        (p, normals)
+    }
+
+    fn with_support(enabled: bool) -> TrackerConfig {
+        TrackerConfig { support: SupportConfig { enabled, margin_px: 3 }, ..TrackerConfig::default() }
+    }
+
+    #[test]
+    fn q_points_the_model_never_saw_are_left_out_of_icp() {
+        let (p, n) = model();
+        let (model_depth, labels) = render(0.0, Some(HOLE));
+        let model_frame = DepthFrame { depth: &model_depth, labels: Some(&labels) };
+        let (depth, labels) = render(0.0, None);
+        let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+
+        // Off (the paper's method): all of Q goes to ICP, and the band P lacks lowers Eq. (2).
+        let mut off = Tracker::new(&with_support(false), Some(&intr()), &p, &n).unwrap();
+        off.set_support(&model_frame).unwrap();
+        let all = off.step(&frame, &NoClock).unwrap();
+        assert_eq!(all.unsupported, 0);
+        let q_all = all.icp.q_points;
+        let in_band =
+            off.current_cloud().iter().filter(|q| HOLE.contains(&(column(q).round() as u32))).count();
+        println!("support off: |Q| {q_all}, {in_band} in the band, Eq. (2) fitness {:.3}", all.icp.fitness);
+        assert!(in_band as f64 > 0.25 * q_all as f64, "the band is a real share of Q: {in_band}/{q_all}");
+        assert!(all.icp.fitness < 0.9, "the unseen band counts against Eq. (2): {}", all.icp.fitness);
+
+        // On, but no support frame given yet: nothing is dropped.
+        let mut unset = Tracker::new(&with_support(true), Some(&intr()), &p, &n).unwrap();
+        let r = unset.step(&frame, &NoClock).unwrap();
+        assert_eq!((r.unsupported, r.icp.q_points), (0, q_all));
+
+        // On: the band (less the 3 px margin on each side) is dropped, every other point is kept.
+        let mut on = Tracker::new(&with_support(true), Some(&intr()), &p, &n).unwrap();
+        on.set_support(&model_frame).unwrap();
+        let r = on.step(&frame, &NoClock).unwrap();
+        println!(
+            "support on: {} of {q_all} dropped, Eq. (2) fitness {:.3}, |t| {:.4} m",
+            r.unsupported,
+            r.icp.fitness,
+            r.icp.transform.translation.vector.norm()
+        );
+        assert_eq!(r.unsupported + r.icp.q_points, q_all, "dropped + kept = the whole of Q");
+        let inner = (HOLE.start + 3)..(HOLE.end - 3);
+        let kept = on.current_cloud();
+        assert!(
+            kept.iter().all(|q| !inner.contains(&(column(q).round() as u32))),
+            "nothing of the band kept"
+        );
+        assert!(
+            r.unsupported as f64 >= 0.5 * in_band as f64 && r.unsupported <= in_band,
+            "{}",
+            r.unsupported
+        );
+        // What is left matches P, but for the margin's strip (up to 3 px = 2.8 cm into the band).
+        assert!(
+            r.icp.fitness > 0.9 && r.icp.fitness > all.icp.fitness + 0.15,
+            "{} vs {}",
+            r.icp.fitness,
+            all.icp.fitness
+        );
+        assert!(r.icp.transform.translation.vector.norm() < 0.005, "{:?}", r.icp.transform);
+
+        // The support is judged in the model frame through the warm start: the back moved 3 cm
+        // sideways, tracked from the true T, loses the same band, not the one now in its place.
+        let (moved, labels) = render(0.03, None);
+        let frame = DepthFrame { depth: &moved, labels: Some(&labels) };
+        let t = Isometry3::translation(0.03, 0.0, 0.0);
+        on.reset(t);
+        let r = on.step(&frame, &NoClock).unwrap();
+        let moved_inner = |q: &Point| inner.contains(&(column(&(t.inverse() * q)).round() as u32));
+        assert!(on.current_cloud().iter().all(|q| !moved_inner(q)), "the band, moved with the back, is out");
+        assert!(
+            r.unsupported > 0 && r.icp.fitness > 0.9,
+            "{} dropped, fitness {}",
+            r.unsupported,
+            r.icp.fitness
+        );
+        assert!(
+            (r.icp.transform.translation.vector - t.translation.vector).norm() < 0.005,
+            "{:?}",
+            r.icp.transform
+        );
+    }
+
+    #[test]
+    fn a_support_frame_needs_intrinsics_and_the_right_size() {
+        let (p, n) = model();
+        let mut clouds_only = Tracker::new(&with_support(true), None, &p, &n).unwrap();
+        let (depth, labels) = render(0.0, None);
+        assert!(clouds_only.set_support(&DepthFrame { depth: &depth, labels: Some(&labels) }).is_err());
+        let mut t = Tracker::new(&with_support(true), Some(&intr()), &p, &n).unwrap();
+        assert!(t.set_support(&DepthFrame { depth: &depth[1..], labels: None }).is_err());
+        let bad = TrackerConfig {
+            support: SupportConfig { enabled: true, margin_px: 31 },
+            ..TrackerConfig::default()
+        };
+        assert!(Tracker::new(&bad, Some(&intr()), &p, &n).is_err());
+    }
+}

@@ -1,12 +1,13 @@
 //! `Tracker::step` allocates nothing after warm-up with every stage on, the visibility-aware
 //! fitness included: 200 frames of a synthetic back (a curved patch 1 m in front of a
 //! quarter-resolution D435), alternately whole and with a rectangle cleared as the self-filter
-//! clears the arm, counted on this thread.
+//! clears the arm, counted on this thread; and the same with the model-support filter on.
 
 use nalgebra::Isometry3;
 use rt_core::camera::{Distortion, Intrinsics, pixel_to_ray};
 use rt_core::clock::NoClock;
 use rt_core::extract::{DepthFrame, TORSO_BACK};
+use rt_core::support::SupportConfig;
 use rt_core::tracker::{Tracker, TrackerConfig};
 use rt_core::{Point, Real, Vector};
 
@@ -17,8 +18,18 @@ fn surface(x: Real, y: Real) -> Real {
     1.0 + 0.8 * x * x - 0.15 * y
 }
 
-#[test]
-fn tracker_step_with_visibility_allocates_nothing() {
+/// The synthetic back: intrinsics, depth (mm), labels, the depth with the arm's rectangle
+/// cleared, and P (a 1 cm grid on the back) with its normals.
+struct Scene {
+    intr: Intrinsics,
+    depth: Vec<u16>,
+    labels: Vec<i8>,
+    occluded: Vec<u16>,
+    p: Vec<Point>,
+    normals: Vec<Vector>,
+}
+
+fn scene() -> Scene {
     let intr = Intrinsics {
         width: 212,
         height: 120,
@@ -58,6 +69,12 @@ fn tracker_step_with_visibility_allocates_nothing() {
         }
     }
     let normals = vec![Vector::new(0.0, 0.0, -1.0); p.len()];
+    Scene { intr, depth, labels, occluded, p, normals }
+}
+
+#[test]
+fn tracker_step_with_visibility_allocates_nothing() {
+    let Scene { intr, depth, labels, occluded, p, normals } = scene();
     let cfg = TrackerConfig::default();
     assert!(cfg.visibility.enabled, "on by default");
     let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
@@ -78,5 +95,41 @@ fn tracker_step_with_visibility_allocates_nothing() {
     });
     println!("200 frames with visibility: {allocs} allocations, worst visibility fitness {worst:.3}");
     assert!(worst > 0.95, "tracked, and the cleared rectangle is not held against it: {worst}");
+    assert_eq!(allocs, 0);
+}
+
+/// As the daemon runs it: model support on, its frame (the model frame, with the arm's
+/// rectangle cleared) given at start-up, then whole and occluded frames alternately; the whole
+/// frames have Q points in the rectangle, which the filter drops in place.
+#[test]
+fn tracker_step_with_model_support_allocates_nothing() {
+    let Scene { intr, depth, labels, occluded, p, normals } = scene();
+    let cfg =
+        TrackerConfig { support: SupportConfig { enabled: true, margin_px: 3 }, ..TrackerConfig::default() };
+    let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
+    let frames = [
+        DepthFrame { depth: &depth, labels: Some(&labels) },
+        DepthFrame { depth: &occluded, labels: Some(&labels) },
+    ];
+    tracker.set_support(&frames[1]).unwrap(); // start-up: allocates
+    for f in &frames {
+        tracker.step(f, &NoClock).unwrap(); // warm-up
+    }
+    tracker.reset(Isometry3::identity());
+    let (mut dropped, mut worst) = (usize::MAX, Real::INFINITY);
+    let ((), allocs) = alloc_counter::count_in(|| {
+        for k in 0..200 {
+            let rep = tracker.step(&frames[k % 2], &NoClock).unwrap();
+            if k % 2 == 0 {
+                dropped = dropped.min(rep.unsupported);
+            }
+            worst = worst.min(rep.icp.fitness);
+        }
+    });
+    println!(
+        "200 frames with model support: {allocs} allocations, >= {dropped} points dropped per whole frame, worst Eq. (2) fitness {worst:.3}"
+    );
+    assert!(dropped > 100, "the filter ran on every whole frame: {dropped}");
+    assert!(worst > 0.9, "tracked: {worst}");
     assert_eq!(allocs, 0);
 }

@@ -116,16 +116,68 @@ impl Primitive {
             }
             return;
         }
+        // Most of the rectangle of a slanted link lies outside its image: a cheap 2-D distance
+        // test skips those pixels before the exact ray cast (which would miss them anyway).
+        let cull = match *self {
+            Self::Sphere { centre, radius, .. } => ImageBound::new(&centre, &centre, radius),
+            Self::Capsule { a, b, radius, .. } => ImageBound::new(&a, &b, radius),
+            Self::Plane { .. } => None,
+        };
         for y in y0..y1 {
             for x in x0..x1 {
                 let i = y * w + x;
-                let r = Vector::new(rays[i][0] as Real, rays[i][1] as Real, 1.0);
+                let (rx, ry) = (rays[i][0] as Real, rays[i][1] as Real);
+                if cull.as_ref().is_some_and(|c| c.outside(rx, ry)) {
+                    continue;
+                }
+                let r = Vector::new(rx, ry, 1.0);
                 let d = r.normalize();
                 if let Some((t, n)) = self.intersect(&d) {
                     frame.write(i, (t * d.z) as f32, label, n.dot(&d).abs() as f32);
                 }
             }
         }
+    }
+}
+
+/// A conservative image of a capsule (a sphere when both ends coincide) in normalised ray
+/// coordinates (x/z, y/z): every ray that hits it passes within `rho` of the projected axis.
+///
+/// A capsule point is P = q + e with q on the axis and |e| ≤ r; its projection differs from q's by
+/// |e.xy q.z − q.xy e.z| / (q.z (q.z + e.z)) ≤ r |q| / (q.z (q.z − r)) (Cauchy–Schwarz), and the
+/// projection of the segment is the segment between the projected ends (both ends in front).
+/// `rho` takes the largest |q| and the smallest q.z, plus a 1 % margin, so a pixel it rejects is
+/// a clear miss of the exact test, far from any rounding at the silhouette.
+struct ImageBound {
+    a: [Real; 2],
+    ab: [Real; 2],
+    inv_abab: Real,
+    rho2: Real,
+}
+
+impl ImageBound {
+    fn new(a: &Point, b: &Point, r: Real) -> Option<Self> {
+        let zmin = a.z.min(b.z);
+        if zmin - r <= 0.01 || r <= 0.0 {
+            return None;
+        }
+        let qmax = a.coords.norm().max(b.coords.norm());
+        let rho = r * qmax / (zmin * (zmin - r)) * 1.01 + 1e-6;
+        let (pa, pb) = ([a.x / a.z, a.y / a.z], [b.x / b.z, b.y / b.z]);
+        let ab = [pb[0] - pa[0], pb[1] - pa[1]];
+        let abab = ab[0] * ab[0] + ab[1] * ab[1];
+        let inv_abab = if abab > 1e-18 { 1.0 / abab } else { 0.0 };
+        (rho.is_finite() && pa.iter().chain(&pb).all(|v| v.is_finite()))
+            .then_some(Self { a: pa, ab, inv_abab, rho2: rho * rho })
+    }
+
+    /// Whether the ray (x, y, 1) certainly misses the primitive.
+    #[inline]
+    fn outside(&self, x: Real, y: Real) -> bool {
+        let ap = [x - self.a[0], y - self.a[1]];
+        let s = ((ap[0] * self.ab[0] + ap[1] * self.ab[1]) * self.inv_abab).clamp(0.0, 1.0);
+        let (dx, dy) = (ap[0] - s * self.ab[0], ap[1] - s * self.ab[1]);
+        dx * dx + dy * dy > self.rho2
     }
 }
 

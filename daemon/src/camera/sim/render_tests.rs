@@ -160,3 +160,97 @@ fn label_noise_erodes_dilates_and_scatters_blobs() {
     let changed = l0.iter().zip(&lb).filter(|(a, b)| a != b).count();
     assert!(changed > 0 && changed < 4 * 120, "{changed}");
 }
+
+/// FNV-1a over a byte stream (stable across Rust versions, unlike `DefaultHasher`).
+fn fnv(h: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *h = (*h ^ b as u64).wrapping_mul(0x0100_0000_01B3);
+    }
+}
+
+/// A curved, yawing back (cylinder-like, with a spine groove), like the bench's.
+struct CurvedBack {
+    yaw: Real,
+}
+
+impl Patch for CurvedBack {
+    fn domain(&self) -> [Real; 4] {
+        [-0.20, 0.20, -0.275, 0.275]
+    }
+    fn point(&self, u: Real, v: Real) -> Point {
+        let bulge = 0.3 - (0.09 - u * u).max(0.0).sqrt() + 0.006 * (-(u / 0.02).powi(2)).exp();
+        let (s, c) = self.yaw.sin_cos();
+        Point::new(c * u + s * bulge, v, 1.0 - s * u + c * bulge)
+    }
+    fn label(&self, u: Real, _: Real) -> i8 {
+        if u < -0.15 { 12 } else { TORSO_BACK }
+    }
+}
+
+/// Hashes of the depth, label, clean z / label / incidence images and the report of a moving
+/// scene with robot occluders (capsules, a sphere, an inheriting link, a tilted wall, a link
+/// reaching behind the camera). Pinned to the values of the reference renderer, so any
+/// optimisation of the renderer must reproduce its images bit for bit.
+#[test]
+fn moving_scene_with_occluders_renders_bit_identical_to_reference() {
+    let cfg = RenderConfig { labels: LabelNoiseConfig::typical(), ..Default::default() };
+    let mut r = DepthRenderer::new(&cfg);
+    let (mut d, mut l) = images(&cfg);
+    let mut hashes = Vec::new();
+    for k in 0..6u64 {
+        let t = k as Real * 0.4;
+        let back = CurvedBack { yaw: 0.05 * t - 0.1 };
+        let flat = Plane { z0: 1.3, slope: 0.3, half: 0.25 };
+        let sx = -0.3 + 0.12 * t;
+        let view = nalgebra::Isometry3::rotation(rt_core::Vector::new(0.02 * t, -0.03, 0.01));
+        let prims = [
+            Primitive::Capsule {
+                a: Point::new(-0.25, 0.1 + 0.02 * t, 0.95),
+                b: Point::new(-0.35, 0.3, 1.0),
+                radius: 0.045,
+                label: 2,
+            },
+            Primitive::Sphere { centre: Point::new(0.0, -0.38, 1.05), radius: 0.10, label: 0 },
+            Primitive::wall(2.5).transformed(&view),
+            Primitive::Capsule {
+                a: Point::new(sx, 0.35, 0.75),
+                b: Point::new(sx + 0.1, -0.05, 0.8),
+                radius: 0.04,
+                label: -1,
+            },
+            Primitive::Capsule {
+                a: Point::new(sx + 0.1, -0.05, 0.8),
+                b: Point::new(sx + 0.3, -0.2, 0.6),
+                radius: 0.035,
+                label: crate::camera::sim::raster::INHERIT_LABEL,
+            },
+            Primitive::Sphere { centre: Point::new(sx + 0.32, -0.21, 0.58), radius: 0.03, label: -1 },
+            // Reaches behind the camera: no image rectangle, ray-cast over the whole image.
+            Primitive::Capsule {
+                a: Point::new(0.6, 0.2, -0.2),
+                b: Point::new(0.35, 0.1, 0.5 + 0.05 * t),
+                radius: 0.05,
+                label: -1,
+            },
+        ];
+        let rep = r.render(&[&back, &flat], &prims, 100 + k, &mut d, &mut l);
+        let mut h = 0xCBF2_9CE4_8422_2325u64;
+        fnv(&mut h, &d.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<_>>());
+        fnv(&mut h, &l.iter().map(|&v| v as u8).collect::<Vec<_>>());
+        let clean = r.clean();
+        fnv(&mut h, &clean.z.iter().flat_map(|v| v.to_bits().to_le_bytes()).collect::<Vec<_>>());
+        fnv(&mut h, &clean.label.iter().map(|&v| v as u8).collect::<Vec<_>>());
+        fnv(&mut h, &clean.cos.iter().flat_map(|v| v.to_bits().to_le_bytes()).collect::<Vec<_>>());
+        fnv(&mut h, format!("{rep:?}").as_bytes());
+        hashes.push(h);
+    }
+    let expect: [u64; 6] = [
+        0x90fb_720e_e442_7910,
+        0x3f3a_20a4_4932_1c45,
+        0x73f3_1b4b_abc0_42f9,
+        0x7a18_cb68_34f0_80cb,
+        0x094d_521f_0b55_2e44,
+        0xc410_20fb_75b0_7c85,
+    ];
+    assert_eq!(hashes, expect, "rendered images differ from the reference renderer's: {hashes:#018x?}");
+}
