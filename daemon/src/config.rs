@@ -136,6 +136,8 @@ pub struct TrackerSection {
     pub model_support: bool,
     /// Growth of the model frame's mask for that test (pixels, 0..=30).
     pub model_support_margin_px: u32,
+    /// Largest depth difference from the model frame at that pixel (m, 0.005..=0.5).
+    pub model_support_depth_m: Real,
     /// Piecewise-rigid refinement along the spine after ICP (the stroke path moves with the
     /// local transforms).
     pub segmented: bool,
@@ -174,6 +176,7 @@ impl Default for TrackerSection {
             visibility_min_share: t.visibility.min_visible_share,
             model_support: true,
             model_support_margin_px: t.support.margin_px,
+            model_support_depth_m: t.support.depth_margin_m,
             segmented: true,
             segments: t.segmented.segments,
             segment_iterations: t.segmented.iterations,
@@ -599,7 +602,11 @@ impl FileConfig {
             min_visible_share: t.visibility_min_share,
             enabled: t.visibility,
         };
-        let support = SupportConfig { enabled: t.model_support, margin_px: t.model_support_margin_px };
+        let support = SupportConfig {
+            enabled: t.model_support,
+            margin_px: t.model_support_margin_px,
+            depth_margin_m: t.model_support_depth_m,
+        };
         let segmented = SegmentedConfig {
             enabled: t.segmented,
             segments: t.segments,

@@ -7,7 +7,9 @@
 //! them (a systematic slide of T), and Eq. (2) counts them as failures. This is the Q-side half
 //! of the visibility reasoning whose P-side half is [`crate::visibility`]: a q is kept only if,
 //! mapped back into the model frame by the warm-start T⁻¹, it lands on a pixel that was inside
-//! the model frame's extraction mask (grown by a margin, so the back's own edges stay).
+//! the model frame's extraction mask (grown by a margin, so the back's own edges stay) and,
+//! where the model frame had a depth there, at about that depth: an object held in front of
+//! the back inside the mask (a towel the segmenter takes for the back) is not the back either.
 //!
 //! Cost per frame: one transform and one projection per q (|Q| ≤ `max_points`). No allocation
 //! after [`ModelSupport::from_frame`].
@@ -29,11 +31,14 @@ pub struct SupportConfig {
     pub enabled: bool,
     /// Growth of the model frame's mask (pixels): tolerance for the back's own edge moving.
     pub margin_px: u32,
+    /// Largest difference (m) between q's depth in the model frame and the model frame's depth
+    /// at that pixel: what the warm-start T leaves of the back's motion and bending.
+    pub depth_margin_m: Real,
 }
 
 impl Default for SupportConfig {
     fn default() -> Self {
-        Self { enabled: false, margin_px: 3 }
+        Self { enabled: false, margin_px: 3, depth_margin_m: 0.05 }
     }
 }
 
@@ -46,7 +51,8 @@ impl SupportConfig {
             0.0,
             f64::from(MAX_MARGIN_PX),
             "0..=30 px",
-        )
+        )?;
+        check_range("tracker.model_support_depth_m", self.depth_margin_m, 0.005, 0.5, "0.005..=0.5 m")
     }
 }
 
@@ -55,18 +61,23 @@ impl SupportConfig {
 pub struct ModelSupport {
     intr: Intrinsics,
     mask: Vec<bool>,
+    depth: Vec<f32>,
+    depth_margin_m: f32,
 }
 
 impl ModelSupport {
     /// From the frame P was built from, masked by `extractor` (the same test that built P).
-    pub fn from_frame(extractor: &Extractor, frame: &DepthFrame, margin_px: u32) -> Result<Self, Error> {
+    pub fn from_frame(extractor: &Extractor, frame: &DepthFrame, cfg: &SupportConfig) -> Result<Self, Error> {
+        cfg.validate()?;
         extractor.check_frame(frame)?;
         let intr = *extractor.intrinsics();
         let (w, h) = (intr.width as usize, intr.height as usize);
-        let seen: Vec<bool> = (0..w * h)
-            .map(|i| extractor.masked_depth(frame, (i % w) as u32, (i / w) as u32).is_some())
+        let depth: Vec<f32> = (0..w * h)
+            .map(|i| extractor.masked_depth(frame, (i % w) as u32, (i / w) as u32).unwrap_or(0.0))
             .collect();
-        Ok(Self { intr, mask: grow(&seen, w, h, margin_px as usize) })
+        let seen: Vec<bool> = depth.iter().map(|&d| d > 0.0).collect();
+        let mask = grow(&seen, w, h, cfg.margin_px as usize);
+        Ok(Self { intr, mask, depth, depth_margin_m: cfg.depth_margin_m as f32 })
     }
 
     /// Pixels in the (grown) support.
@@ -75,7 +86,8 @@ impl ModelSupport {
     }
 
     /// Whether `q` (current camera frame), taken into the model frame by `model_from_cam`, lands
-    /// on a pixel the model saw.
+    /// on a pixel the model saw, and near the depth it saw there (pixels of the grown margin
+    /// and holes of the model frame have no depth to compare with: the pixel test alone).
     #[inline]
     pub fn contains(&self, model_from_cam: &Isometry3<Real>, q: &Point) -> bool {
         let p = model_from_cam * q;
@@ -87,7 +99,9 @@ impl ModelSupport {
         if !(u >= 0.0 && v >= 0.0 && u < self.intr.width as f32 && v < self.intr.height as f32) {
             return false;
         }
-        self.mask[v as usize * self.intr.width as usize + u as usize]
+        let i = v as usize * self.intr.width as usize + u as usize;
+        let d = self.depth[i];
+        self.mask[i] && (d <= 0.0 || (p.z as f32 - d).abs() <= self.depth_margin_m)
     }
 }
 
@@ -166,6 +180,10 @@ mod tests {
         (depth, labels)
     }
 
+    fn margin(margin_px: u32) -> SupportConfig {
+        SupportConfig { enabled: true, margin_px, ..SupportConfig::default() }
+    }
+
     fn extractor() -> Extractor {
         let cfg = ExtractConfig { depth_scale: 0.001, ..ExtractConfig::default() };
         Extractor::new(&intr(), &cfg).expect("extractor")
@@ -176,8 +194,9 @@ mod tests {
         // The model frame had a hole (an arm) over columns 40..: the plane behind it is unseen.
         let (depth, labels) = frame_with(|x, _| x >= 40);
         let ex = extractor();
-        let s = ModelSupport::from_frame(&ex, &DepthFrame { depth: &depth, labels: Some(&labels) }, 0)
-            .expect("support");
+        let s =
+            ModelSupport::from_frame(&ex, &DepthFrame { depth: &depth, labels: Some(&labels) }, &margin(0))
+                .expect("support");
         assert_eq!(s.pixels(), 40 * 48);
         // Points on the plane z = 1 at columns 10, 30 (seen) and 50 (unseen).
         let at = |u: f64| Point::new((u - 32.0) / 60.0, 0.0, 1.0);
@@ -185,8 +204,11 @@ mod tests {
         for u in [10.0, 50.0, 30.0] {
             c.push(at(u)).expect("room");
         }
+        // And one in front of the seen back at column 20 (a towel held up, 25 cm nearer).
+        let towel = Point::new((20.0 - 32.0) / 60.0 * 0.75, 0.0, 0.75);
+        c.push(towel).expect("room");
         let dropped = keep_supported(&mut c, &s, &Isometry3::identity());
-        assert_eq!(dropped, 1);
+        assert_eq!(dropped, 2, "the unseen point and the one in front of the back");
         assert_eq!(c.points(), &[at(10.0), at(30.0)]);
         // The same point moved by T is judged where T⁻¹ takes it: shifted 20 px right, the
         // point seen at column 50 maps back to column 30, inside the support.
@@ -201,7 +223,7 @@ mod tests {
         let (depth, labels) = frame_with(|x, _| x >= 40);
         let ex = extractor();
         let f = DepthFrame { depth: &depth, labels: Some(&labels) };
-        let s = ModelSupport::from_frame(&ex, &f, 3).expect("support");
+        let s = ModelSupport::from_frame(&ex, &f, &margin(3)).expect("support");
         assert_eq!(s.pixels(), 43 * 48);
         let id = Isometry3::identity();
         assert!(s.contains(&id, &Point::new((42.0 - 32.0) / 60.0, 0.0, 1.0)));
@@ -211,7 +233,9 @@ mod tests {
         assert!(!s.contains(&id, &Point::new(5.0, 0.0, 1.0)));
         // A frame of the wrong size is an error, not a panic.
         let short = vec![0u16; 10];
-        assert!(ModelSupport::from_frame(&ex, &DepthFrame { depth: &short, labels: None }, 0).is_err());
+        assert!(
+            ModelSupport::from_frame(&ex, &DepthFrame { depth: &short, labels: None }, &margin(0)).is_err()
+        );
         let bad = SupportConfig { margin_px: 31, ..SupportConfig::default() };
         assert!(matches!(
             bad.validate(),
@@ -301,7 +325,10 @@ mod through_the_tracker {
     }
 
     fn with_support(enabled: bool) -> TrackerConfig {
-        TrackerConfig { support: SupportConfig { enabled, margin_px: 3 }, ..TrackerConfig::default() }
+        TrackerConfig {
+            support: SupportConfig { enabled, margin_px: 3, ..SupportConfig::default() },
+            ..TrackerConfig::default()
+        }
     }
 
     #[test]
@@ -391,7 +418,7 @@ mod through_the_tracker {
         let mut t = Tracker::new(&with_support(true), Some(&intr()), &p, &n).unwrap();
         assert!(t.set_support(&DepthFrame { depth: &depth[1..], labels: None }).is_err());
         let bad = TrackerConfig {
-            support: SupportConfig { enabled: true, margin_px: 31 },
+            support: SupportConfig { enabled: true, margin_px: 31, ..SupportConfig::default() },
             ..TrackerConfig::default()
         };
         assert!(Tracker::new(&bad, Some(&intr()), &p, &n).is_err());

@@ -173,7 +173,7 @@ impl Tracker {
             .extractor
             .as_ref()
             .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
-        self.support = Some(ModelSupport::from_frame(ex, model_frame, self.cfg.support.margin_px)?);
+        self.support = Some(ModelSupport::from_frame(ex, model_frame, &self.cfg.support)?);
         Ok(())
     }
 

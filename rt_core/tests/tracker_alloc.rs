@@ -104,8 +104,10 @@ fn tracker_step_with_visibility_allocates_nothing() {
 #[test]
 fn tracker_step_with_model_support_allocates_nothing() {
     let Scene { intr, depth, labels, occluded, p, normals } = scene();
-    let cfg =
-        TrackerConfig { support: SupportConfig { enabled: true, margin_px: 3 }, ..TrackerConfig::default() };
+    let cfg = TrackerConfig {
+        support: SupportConfig { enabled: true, margin_px: 3, ..SupportConfig::default() },
+        ..TrackerConfig::default()
+    };
     let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
     let frames = [
         DepthFrame { depth: &depth, labels: Some(&labels) },

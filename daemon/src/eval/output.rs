@@ -54,7 +54,7 @@ fn results_json(results: &[TrialResult], opts: &EvalOptions, fps: f64) -> String
         .map(|c| {
             json!({
                 "axes": c.pattern.axes_name(), "level": c.pattern.level_name(), "mode": c.mode.name(),
-                "runs": c.runs, "successes": c.successes, "off_path": c.off_path,
+                "runs": c.runs, "successes": c.successes, "finished": c.finished, "off_path": c.off_path,
                 "trips": c.trips.iter().map(|(n, k)| json!({"reason": n, "runs": k})).collect::<Vec<_>>(),
                 "worst_path_m": f(c.worst_path_m),
             })

@@ -17,6 +17,9 @@ pub struct SuccessCell {
     pub runs: usize,
     /// Runs that succeeded.
     pub successes: usize,
+    /// Runs that finished the stroke without a trip, the paper's own criterion (ours adds the
+    /// path tolerance).
+    pub finished: usize,
     /// Runs that completed the stroke but strayed beyond the tolerance.
     pub off_path: usize,
     /// Trips by reason name, in order of first appearance.
@@ -91,6 +94,7 @@ pub fn success_cells(results: &[TrialResult], tolerance_m: Real) -> Vec<SuccessC
                 mode,
                 runs: runs.len(),
                 successes: runs.iter().filter(|r| r.success(tolerance_m)).count(),
+                finished: runs.iter().filter(|r| r.completed && r.trip_code == 0).count(),
                 off_path: runs
                     .iter()
                     .filter(|r| r.completed && r.trip_code == 0 && r.path_max_m > tolerance_m)

@@ -42,11 +42,14 @@ pub fn success_table(cells: &[SuccessCell], tolerance_m: f64) -> String {
         }
         let _ = writeln!(
             s,
-            "| {} {} | {sp} | {} | {} | {}/{} ({:.0} %) | {} | {:.1} |",
+            "| {} {} | {sp} | {} | {} | {}/{} ({:.0} %) | {}/{} ({:.0} %) | {} | {:.1} |",
             c.pattern.axes_name(),
             c.pattern.level_name(),
             success_claim(c.pattern.axes),
             c.mode.name(),
+            c.finished,
+            c.runs,
+            100.0 * c.finished as f64 / c.runs.max(1) as f64,
             c.successes,
             c.runs,
             100.0 * c.successes as f64 / c.runs.max(1) as f64,

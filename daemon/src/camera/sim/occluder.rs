@@ -167,8 +167,12 @@ impl ImageBound {
         let ab = [pb[0] - pa[0], pb[1] - pa[1]];
         let abab = ab[0] * ab[0] + ab[1] * ab[1];
         let inv_abab = if abab > 1e-18 { 1.0 / abab } else { 0.0 };
-        (rho.is_finite() && pa.iter().chain(&pb).all(|v| v.is_finite()))
-            .then_some(Self { a: pa, ab, inv_abab, rho2: rho * rho })
+        (rho.is_finite() && pa.iter().chain(&pb).all(|v| v.is_finite())).then_some(Self {
+            a: pa,
+            ab,
+            inv_abab,
+            rho2: rho * rho,
+        })
     }
 
     /// Whether the ray (x, y, 1) certainly misses the primitive.
