@@ -25,9 +25,9 @@ pub fn success_table(cells: &[SuccessCell], tolerance_m: f64) -> String {
     );
     let _ = writeln!(
         s,
-        "| pattern | speed (deg/s) | paper (5 runs) | mode | success | why not | worst path dist. (cm) |"
+        "| pattern | speed (deg/s) | paper (5 runs) | mode | finished, no trip (the paper's criterion) | success (+ within the tolerance) | why not | worst path dist. (cm) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for c in cells {
         let w = crate::camera::sim::WaistMotion::table1(c.pattern.axes, c.pattern.level);
         let speed = |p: &crate::camera::sim::MotionProfile| p.rate_rad_s(0.0).to_degrees();
