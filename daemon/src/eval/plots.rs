@@ -105,7 +105,8 @@ fn describe(c: Condition) -> &'static str {
     ][c.index()]
 }
 
-/// The success grid: rows = the nine patterns, columns = the modes.
+/// The success grid: rows = the nine patterns; per mode two columns, the paper's criterion
+/// (finished, no trip) and ours (also within the tolerance of the true path).
 fn success_grid(results: &[TrialResult], opts: &EvalOptions) -> Result<Option<PathBuf>, EvalError> {
     let cells = success_cells(results, opts.tolerance_m);
     if cells.is_empty() {
@@ -114,24 +115,34 @@ fn success_grid(results: &[TrialResult], opts: &EvalOptions) -> Result<Option<Pa
     let rows: Vec<String> =
         Pattern::all().iter().map(|p| format!("{} {}", p.axes_name(), p.level_name())).collect();
     let row_labels: Vec<&str> = rows.iter().map(String::as_str).collect();
-    let col_labels: Vec<&str> = opts.modes.iter().map(|m| m.name()).collect();
+    let cols: Vec<String> = opts
+        .modes
+        .iter()
+        .flat_map(|m| [format!("{} finished", m.name()), format!("{} on path", m.name())])
+        .collect();
+    let col_labels: Vec<&str> = cols.iter().map(String::as_str).collect();
     let mut values = Vec::new();
     let mut text = Vec::new();
     for p in Pattern::all() {
         for &m in &opts.modes {
             match cells.iter().find(|c| c.pattern == p && c.mode == m) {
                 Some(c) => {
-                    values.push(c.successes as f64 / c.runs.max(1) as f64);
-                    text.push(format!("{}/{}", c.successes, c.runs));
+                    for k in [c.finished, c.successes] {
+                        values.push(k as f64 / c.runs.max(1) as f64);
+                        text.push(format!("{k}/{}", c.runs));
+                    }
                 }
                 None => {
-                    values.push(f64::NAN);
-                    text.push("–".into());
+                    values.extend([f64::NAN; 2]);
+                    text.extend(["-".to_string(), "-".to_string()]);
                 }
             }
         }
     }
-    let title = format!("strokes succeeded (within {:.0} cm of the true path)", opts.tolerance_m * 100.0);
+    let title = format!(
+        "strokes finished without a trip, and also within {:.0} cm of the true path",
+        opts.tolerance_m * 100.0
+    );
     let chart = GridChart {
         title: &title,
         row_labels: &row_labels,
@@ -140,6 +151,6 @@ fn success_grid(results: &[TrialResult], opts: &EvalOptions) -> Result<Option<Pa
         cell_text: &text,
     };
     let path = opts.out.join("success.png");
-    grid_png(&path, 150, 36, &chart)?;
+    grid_png(&path, 170, 36, &chart)?;
     Ok(Some(path))
 }
