@@ -70,6 +70,11 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             extract_ns: rep.time_extract_ns,
             voxel_ns: rep.time_voxel_ns,
             icp_ns: rep.time_icp_ns,
+            track_ns: rep.time_extract_ns
+                + rep.time_voxel_ns
+                + rep.time_icp_ns
+                + rep.time_segmented_ns
+                + rep.time_visibility_ns,
             fitness: icp.fitness,
             rmse_m: icp.inlier_rmse,
             iterations: icp.iterations as u32,

@@ -110,6 +110,9 @@ pub struct FrameRecord {
     pub voxel_ns: u64,
     /// ICP time (ns).
     pub icp_ns: u64,
+    /// The whole tracker step (ns): extraction, voxel, model support, ICP, the bands and the
+    /// visibility-aware fitness — the per-frame worst case to hold within the frame period.
+    pub track_ns: u64,
     /// Eq. (2) fitness N_K / N_Q.
     pub fitness: f64,
     /// Inlier RMSE (m).
