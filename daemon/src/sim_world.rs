@@ -75,6 +75,18 @@ impl SimWorld {
     }
 }
 
+/// Half-width of the arc-length window searched for the nearest true path point (m).
+pub const TRUTH_WINDOW_M: Real = 0.15;
+
+/// The commanded ball against the true moving path ([`PathTruth::follow_error`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowError {
+    /// Distance from the true path curve (m).
+    pub to_path_m: Real,
+    /// Distance from the true ball centre at the stroke's arc length (m).
+    pub to_centre_m: Real,
+}
+
 /// Ground truth of the stroke path on the simulated back: each model path sample is pinned to
 /// the body's surface coordinates (u, v) at the model's time, so at any later time its true
 /// position is where the moving, twisting surface has taken that (u, v). The control thread
@@ -118,6 +130,23 @@ impl PathTruth {
             .filter_map(|k| self.ball_centre(s_m + k as Real * h, t_ns))
             .map(|c| (c - p).norm())
             .min_by(|a, b| a.total_cmp(b))
+    }
+
+    /// How far the ball of the joint command `command` is from the truth at arc length `s_m`
+    /// and time `t_ns`: from the true path curve (nearest point within [`TRUTH_WINDOW_M`] of
+    /// `s_m`, whatever the lag along it) and from the true ball centre at `s_m` itself (m).
+    pub fn follow_error(
+        &self,
+        command: &[Real; crate::robot::DOF],
+        ball_in_hand: &[Real; 3],
+        s_m: Real,
+        t_ns: u64,
+    ) -> FollowError {
+        let b = ball_pose(&crate::robot::from_array(command, &HsrJoints::default()), ball_in_hand).0;
+        FollowError {
+            to_path_m: self.distance_to_path(&b, s_m, TRUTH_WINDOW_M, t_ns).unwrap_or(0.0),
+            to_centre_m: self.ball_centre(s_m, t_ns).map_or(0.0, |c| (b - c).norm()),
+        }
     }
 
     /// The true ball centre (odom) at arc length `s_m` and monotonic time `t_ns`.

@@ -336,21 +336,26 @@ mod tests {
         }
     }
 
-    #[test]
-    fn every_pixel_is_accounted_for() {
+    /// An extractor with an ROI that leaves out column 0 and a 0.5–1.5 m range, and an 8 × 6
+    /// frame with one pixel of each kind of rejection: no depth, out of range, not a person,
+    /// another body part.
+    fn mixed_frame() -> (Extractor, Vec<u16>, Vec<i8>) {
         let cfg = ExtractConfig {
             roi: Some(Roi { x0: 1, y0: 0, x1: 8, y1: 6 }),
             min_depth_m: 0.5,
             max_depth_m: 1.5,
             ..Default::default()
         };
-        let mut ex = Extractor::new(&intr(), &cfg).unwrap();
+        let ex = Extractor::new(&intr(), &cfg).unwrap();
         let mut depth = vec![1000u16; 48];
         let mut labels = vec![TORSO_BACK; 48];
-        depth[9] = 0;
-        depth[10] = 3000;
-        labels[11] = -1;
-        labels[12] = 12;
+        (depth[9], depth[10], labels[11], labels[12]) = (0, 3000, -1, 12);
+        (ex, depth, labels)
+    }
+
+    #[test]
+    fn every_pixel_is_accounted_for() {
+        let (mut ex, depth, labels) = mixed_frame();
         let mut out = PointCloud::with_capacity(30);
         let rep = ex.step(&DepthFrame { depth: &depth, labels: Some(&labels) }, &mut out).unwrap();
         assert_eq!(rep.outside_roi, 6);
@@ -378,16 +383,7 @@ mod tests {
 
     #[test]
     fn masked_depth_is_the_step_mask() {
-        let cfg = ExtractConfig {
-            roi: Some(Roi { x0: 1, y0: 0, x1: 8, y1: 6 }),
-            min_depth_m: 0.5,
-            max_depth_m: 1.5,
-            ..Default::default()
-        };
-        let mut ex = Extractor::new(&intr(), &cfg).unwrap();
-        let mut depth = vec![1000u16; 48];
-        let mut labels = vec![TORSO_BACK; 48];
-        (depth[9], depth[10], labels[11], labels[12]) = (0, 3000, -1, 12);
+        let (mut ex, depth, labels) = mixed_frame();
         let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
         let mut out = PointCloud::with_capacity(48);
         ex.step(&frame, &mut out).unwrap();

@@ -21,12 +21,20 @@ pub struct TrackedPath {
     samples: Vec<PathSample>,
     poses: Vec<ContactPose>,
     step_m: Real,
+    /// Each sample's transform and rotation of the update in progress: all are checked before
+    /// the path is written, and each is computed once.
+    moves: Vec<(Isometry3<Real>, Rotation3<Real>)>,
 }
 
 impl TrackedPath {
     /// Allocates room for `max_samples` samples and poses; starts empty.
     pub fn new(max_samples: usize) -> Self {
-        Self { samples: Vec::with_capacity(max_samples), poses: Vec::with_capacity(max_samples), step_m: 0.0 }
+        Self {
+            samples: Vec::with_capacity(max_samples),
+            poses: Vec::with_capacity(max_samples),
+            step_m: 0.0,
+            moves: Vec::with_capacity(max_samples),
+        }
     }
 
     /// Replaces the tracked path by `base_path` and `base_poses` moved by `t`. On error nothing
@@ -68,16 +76,16 @@ impl TrackedPath {
             });
         }
         // Every transform is checked before anything is written.
+        self.moves.clear();
         for i in 0..base_path.len() {
-            rigid_rotation(&t_of(i))?;
+            let t = t_of(i);
+            self.moves.push((t, rigid_rotation(&t)?));
         }
         self.samples.clear();
         self.poses.clear();
-        for i in 0..base_path.len() {
-            let t = t_of(i);
-            let r = rigid_rotation(&t)?;
-            self.samples.push(move_sample(&base_path[i], &t, &r));
-            self.poses.push(move_pose(&base_poses[i], &t, &r));
+        for ((s, p), (t, r)) in base_path.iter().zip(base_poses).zip(&self.moves) {
+            self.samples.push(move_sample(s, t, r));
+            self.poses.push(move_pose(p, t, r));
         }
         self.step_m = step_m;
         Ok(())
@@ -115,7 +123,7 @@ impl TrackedPath {
 
     /// The most samples an update accepts.
     pub fn capacity(&self) -> usize {
-        self.samples.capacity().min(self.poses.capacity())
+        self.samples.capacity().min(self.poses.capacity()).min(self.moves.capacity())
     }
 }
 

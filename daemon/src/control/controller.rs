@@ -117,15 +117,17 @@ pub struct WorldModel {
 }
 
 impl WorldModel {
-    /// Moves a camera-frame model (path, poses, centroid) into the world frame.
+    /// Moves a camera-frame model (path, poses, centroid) into the world frame; `spine` is the
+    /// tracker's band axis in the camera frame (each sample's coordinate along it is kept).
     pub fn from_camera(
         path: &[PathSample],
         poses: &[ContactPose],
         centroid_cam: &Point,
         world_from_cam0: &Isometry3<Real>,
+        spine: &rt_core::segmented::Axis,
     ) -> Result<Self, rt_core::Error> {
         let r = rt_core::trajectory::rigid_rotation(world_from_cam0)?;
-        let axis = rt_core::segmented::Axis::of_path(path)?;
+        let axis = spine;
         Ok(Self {
             axis_s: path.iter().map(|s| axis.coordinate(&s.position)).collect(),
             path: path.iter().map(|s| rt_core::trajectory::move_sample(s, world_from_cam0, &r)).collect(),

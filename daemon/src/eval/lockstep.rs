@@ -17,9 +17,8 @@ use crate::pipeline::TrackedFrame;
 use crate::pipeline::recovery::Recovery;
 use crate::pipeline::self_filter::clear_robot;
 use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, sample_of, warm_start_for};
-use crate::robot::{RobotBackend, from_array};
+use crate::robot::RobotBackend;
 use crate::run::RunError;
-use crate::run::control_loop::TRUTH_WINDOW_M;
 use crate::run::sim_setup::build_at;
 use crate::run::stack::{Stack, build_stack};
 use crate::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
@@ -27,7 +26,6 @@ use nalgebra::Isometry3;
 use rt_core::extract::DepthFrame;
 use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::progress::sample_at;
-use rt_core::whole_body_ik::ball_pose;
 use rt_core::{Point, Real};
 use std::time::Instant;
 
@@ -275,9 +273,8 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             res.trip_t_s = world.sim_time_s(now);
         }
         if phase == Phase::Follow {
-            let j = from_array(&out.command.position, &HsrJoints::default());
-            let b = ball_pose(&j, &controller.ball_in_hand()).0;
-            let d = truth.distance_to_path(&b, rec.s_m, TRUTH_WINDOW_M, now).unwrap_or(0.0);
+            let d =
+                truth.follow_error(&out.command.position, &controller.ball_in_hand(), rec.s_m, now).to_path_m;
             res.path_max_m = res.path_max_m.max(d);
             if let (Ok((pose, _)), Some(c)) =
                 (sample_at(controller.tracked_path(), rec.s_m), truth.ball_centre(rec.s_m, now))

@@ -245,9 +245,10 @@ pub fn run_eval(base: &Config, opts: &EvalOptions) -> Result<EvalReport, EvalErr
         done.push(r?);
     }
     let fps = base.sim.fps;
-    let tables = output::tables_text(&done, opts, fps);
-    let mut files = output::write_all(&done, opts, &tables, fps)?;
-    files.extend(plots::draw_all(&done, opts)?);
+    let summary = summary::Summary::of(&done, opts.tolerance_m, 1.0 / fps);
+    let tables = output::tables_text(&summary, opts, fps);
+    let mut files = output::write_all(&done, &summary, opts, &tables, fps)?;
+    files.extend(plots::draw_all(&done, &summary, opts)?);
     Ok(EvalReport { results: done, tables, files, wall_s: wall.elapsed().as_secs_f64() })
 }
 

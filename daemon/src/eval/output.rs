@@ -5,20 +5,19 @@ use super::EvalError;
 use super::EvalOptions;
 use super::lockstep::TrialResult;
 use super::scenario::TrialKind;
-use super::summary::{condition_cells, success_cells, timing_cells};
+use super::summary::Summary;
 use super::tables::{fitness_table, orientation_table, success_table, timing_table};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// All tables, in order.
-pub fn tables_text(results: &[TrialResult], opts: &EvalOptions, fps: f64) -> String {
-    let conditions = condition_cells(results);
+pub fn tables_text(summary: &Summary, opts: &EvalOptions, fps: f64) -> String {
     [
-        success_table(&success_cells(results, opts.tolerance_m), opts.tolerance_m),
-        fitness_table(&conditions),
-        orientation_table(&conditions),
-        timing_table(&timing_cells(results, 1.0 / fps), fps),
+        success_table(&summary.success, opts.tolerance_m),
+        fitness_table(&summary.conditions),
+        orientation_table(&summary.conditions),
+        timing_table(&summary.timing, fps),
     ]
     .join("\n")
 }
@@ -31,6 +30,7 @@ fn write(path: PathBuf, text: &str) -> Result<PathBuf, EvalError> {
 /// Writes every data file into `opts.out` (created if missing); returns their paths.
 pub fn write_all(
     results: &[TrialResult],
+    summary: &Summary,
     opts: &EvalOptions,
     tables: &str,
     fps: f64,
@@ -39,17 +39,18 @@ pub fn write_all(
     std::fs::create_dir_all(dir).map_err(|source| EvalError::Write { path: dir.to_path_buf(), source })?;
     Ok(vec![
         write(dir.join("tables.md"), tables)?,
-        write(dir.join("results.json"), &results_json(results, opts, fps))?,
+        write(dir.join("results.json"), &results_json(summary, opts, fps))?,
         write(dir.join("trials.csv"), &trials_csv(results))?,
         write(dir.join("frames.csv"), &frames_csv(results))?,
     ])
 }
 
 /// The tables' numbers as JSON (NaN, where a series is empty, becomes null).
-fn results_json(results: &[TrialResult], opts: &EvalOptions, fps: f64) -> String {
+fn results_json(summary: &Summary, opts: &EvalOptions, fps: f64) -> String {
     let f = |x: f64| if x.is_finite() { json!(x) } else { json!(null) };
     let stats = |s: &super::metrics::Stats| json!({"n": s.n, "mean": f(s.mean), "sd": f(s.sd), "min": f(s.min), "max": f(s.max)});
-    let success: Vec<_> = success_cells(results, opts.tolerance_m)
+    let success: Vec<_> = summary
+        .success
         .iter()
         .map(|c| {
             json!({
@@ -60,7 +61,8 @@ fn results_json(results: &[TrialResult], opts: &EvalOptions, fps: f64) -> String
             })
         })
         .collect();
-    let conditions: Vec<_> = condition_cells(results)
+    let conditions: Vec<_> = summary
+        .conditions
         .iter()
         .map(|c| {
             json!({
@@ -71,7 +73,8 @@ fn results_json(results: &[TrialResult], opts: &EvalOptions, fps: f64) -> String
             })
         })
         .collect();
-    let timing: Vec<_> = timing_cells(results, 1.0 / fps)
+    let timing: Vec<_> = summary
+        .timing
         .iter()
         .map(|t| {
             json!({"mode": t.mode.name(), "frames": t.frames, "median_ms": f(t.median_ms), "p99_ms": f(t.p99_ms),

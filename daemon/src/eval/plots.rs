@@ -5,7 +5,7 @@ use super::EvalError;
 use super::EvalOptions;
 use super::lockstep::TrialResult;
 use super::scenario::{Condition, Mode, Pattern, TrialKind};
-use super::summary::success_cells;
+use super::summary::Summary;
 use crate::plot::{GridChart, LineChart, Series, grid_png, panels_png};
 use std::path::PathBuf;
 
@@ -19,7 +19,11 @@ fn first_run(results: &[TrialResult], mode: Mode, condition: Condition) -> Optio
 }
 
 /// Draws every plot into `opts.out`; returns the files written.
-pub fn draw_all(results: &[TrialResult], opts: &EvalOptions) -> Result<Vec<PathBuf>, EvalError> {
+pub fn draw_all(
+    results: &[TrialResult],
+    summary: &Summary,
+    opts: &EvalOptions,
+) -> Result<Vec<PathBuf>, EvalError> {
     let mut files = Vec::new();
     for &mode in &opts.modes {
         let runs: Vec<(Condition, &TrialResult)> =
@@ -87,7 +91,7 @@ pub fn draw_all(results: &[TrialResult], opts: &EvalOptions) -> Result<Vec<PathB
         panels_png(&path, 560, 340, 3, &charts)?;
         files.push(path);
     }
-    if let Some(p) = success_grid(results, opts)? {
+    if let Some(p) = success_grid(summary, opts)? {
         files.push(p);
     }
     Ok(files)
@@ -107,8 +111,8 @@ fn describe(c: Condition) -> &'static str {
 
 /// The success grid: rows = the nine patterns; per mode two columns, the paper's criterion
 /// (finished, no trip) and ours (also within the tolerance of the true path).
-fn success_grid(results: &[TrialResult], opts: &EvalOptions) -> Result<Option<PathBuf>, EvalError> {
-    let cells = success_cells(results, opts.tolerance_m);
+fn success_grid(summary: &Summary, opts: &EvalOptions) -> Result<Option<PathBuf>, EvalError> {
+    let cells = &summary.success;
     if cells.is_empty() {
         return Ok(None);
     }

@@ -64,6 +64,28 @@ pub struct TimingCell {
     pub max_over_period: Real,
 }
 
+/// Every table's numbers, computed once from the trials.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Success per pattern and mode.
+    pub success: Vec<SuccessCell>,
+    /// Tables III/IV per condition and mode.
+    pub conditions: Vec<ConditionCell>,
+    /// Per-frame tracker time per mode.
+    pub timing: Vec<TimingCell>,
+}
+
+impl Summary {
+    /// From the trials, with the success tolerance (m) and the frame period (s).
+    pub fn of(results: &[TrialResult], tolerance_m: Real, frame_period_s: Real) -> Self {
+        Self {
+            success: success_cells(results, tolerance_m),
+            conditions: condition_cells(results),
+            timing: timing_cells(results, frame_period_s),
+        }
+    }
+}
+
 /// Success per pattern and mode, in Table I order.
 pub fn success_cells(results: &[TrialResult], tolerance_m: Real) -> Vec<SuccessCell> {
     let mut out = Vec::new();

@@ -7,7 +7,7 @@ use crate::control::{ControlInputs, Controller};
 use crate::motion::JointLimits;
 use crate::pipeline::track::{CameraPose, CameraPoseQueue};
 use crate::pipeline::{FramePool, SampleQueue, TrackedFrame};
-use crate::robot::{DOF, JointCommand, RobotBackend, from_array};
+use crate::robot::{DOF, JointCommand, RobotBackend};
 use crate::rt::PeriodicTimer;
 use crate::rt::periodic::now_ns;
 use crate::rt::watchdog::ControlHealth;
@@ -15,11 +15,7 @@ use crate::sim_world::PathTruth;
 use crate::telemetry::record::{CommandReply, CommandRequest, CycleRecord, Phase};
 use crossbeam::queue::ArrayQueue;
 use rt_core::Real;
-use rt_core::whole_body_ik::ball_pose;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Half-width of the arc-length window searched for the nearest true path point (m).
-pub const TRUTH_WINDOW_M: Real = 0.15;
 
 /// Queues and flags the control thread shares.
 pub struct ControlLinks<'a> {
@@ -187,11 +183,8 @@ pub fn run_control(
 
         account(&mut stats, &rec, &out.command, prev.as_ref(), limits, dt, wake.skipped);
         if let (Some(t), Phase::Follow) = (truth, rec.phase) {
-            let j = from_array(&out.command.position, &Default::default());
-            let b = ball_pose(&j, &ctl.ball_in_hand()).0;
-            let c = t.ball_centre(rec.s_m, now).unwrap_or(b);
-            let d = t.distance_to_path(&b, rec.s_m, TRUTH_WINDOW_M, now).unwrap_or(0.0);
-            let e = (b - c).norm();
+            let f = t.follow_error(&out.command.position, &ctl.ball_in_hand(), rec.s_m, now);
+            let (d, e) = (f.to_path_m, f.to_centre_m);
             stats.path_max_m = stats.path_max_m.max(d);
             stats.path_sum_m += d;
             stats.truth_max_m = stats.truth_max_m.max(e);

@@ -160,7 +160,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let tracking = {
         let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
         let poses = camera_poses.clone();
-        let filter = self_filter;
         let mut recovery =
             Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
         spawn("tracker")
@@ -173,7 +172,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
                     stop: &stop,
                     counters: &counters,
                 };
-                run_tracker(&mut tracker, &links, filter.as_ref(), &mut recovery, probe);
+                run_tracker(&mut tracker, &links, self_filter.as_ref(), &mut recovery, probe);
                 rt
             })
             .map_err(|e| RunError::Thread("tracker", e))?

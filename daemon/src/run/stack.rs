@@ -67,7 +67,7 @@ pub fn build_stack(
     tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
     tracker.reset(nalgebra::Isometry3::identity());
 
-    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0)
+    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0, &spine)
         .map_err(RunError::Tracker)?;
     let offset = cfg.model.contact.ball_radius_m - cfg.model.contact.press_depth_m;
     let path_points: Vec<_> = model.path.iter().map(|s| s.position).collect();
