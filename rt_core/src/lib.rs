@@ -29,6 +29,7 @@ pub mod nn_index;
 pub mod normals;
 pub mod path;
 pub mod progress;
+pub mod resolved_rate;
 pub mod segmented;
 pub mod stroke_ends;
 pub mod support;

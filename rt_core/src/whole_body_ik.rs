@@ -78,7 +78,7 @@ pub struct IkReport {
     pub iterations: usize,
 }
 
-fn to_vec(j: &HsrJoints) -> SVector<Real, 8> {
+pub(crate) fn to_vec(j: &HsrJoints) -> SVector<Real, 8> {
     SVector::from(j.whole_body())
 }
 
@@ -93,7 +93,7 @@ pub fn ball_pose(j: &HsrJoints, ball_in_hand: &[Real; 3]) -> (Point, Vector) {
 }
 
 /// The residual e = [p* − p; a × a*] (6).
-fn residual(j: &HsrJoints, cfg: &IkConfig, target: &Point, axis: &Vector) -> SVector<Real, 6> {
+pub(crate) fn residual(j: &HsrJoints, cfg: &IkConfig, target: &Point, axis: &Vector) -> SVector<Real, 6> {
     let (p, a) = ball_pose(j, &cfg.ball_in_hand);
     let dp = target - p;
     let da = a.cross(axis);
@@ -109,6 +109,43 @@ fn clamp_to_limits(q: &mut SVector<Real, 8>) {
 /// Solves for the ball at `target` with the palm's approach axis along `axis`, starting from
 /// `seed` (usually the current joints; its head pan/tilt are kept).
 pub fn solve(cfg: &IkConfig, seed: &HsrJoints, target: &Point, axis: &Vector) -> Result<IkReport, Error> {
+    solve_inner(cfg, seed, target, axis, None)
+}
+
+/// A secondary task for the 3 redundant degrees of freedom: pull toward a nominal posture.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Posture {
+    /// The posture the redundant joints return to (only its whole-body joints are used).
+    pub nominal: HsrJoints,
+    /// Fraction of the distance to `nominal` closed per iteration, in the null space (0..=1).
+    pub gain: Real,
+}
+
+/// As [`solve`], for a target that moves a little every call: seeded at the previous solution
+/// so that the joint target is a continuous function of the Cartesian one, with at least one
+/// Newton step per call (a target that moved less than the tolerance still moves the joints,
+/// so their velocity is not quantised), and the redundant joints pulled toward
+/// `posture.nominal` through the null-space projector N = I − J⁺J (Siciliano & Slotine 1991),
+/// which keeps them from drifting along the null space over many calls without disturbing the
+/// task to first order.
+pub fn solve_tracking(
+    cfg: &IkConfig,
+    previous: &HsrJoints,
+    target: &Point,
+    axis: &Vector,
+    posture: &Posture,
+) -> Result<IkReport, Error> {
+    check_range("ik posture gain", posture.gain, 0.0, 1.0, "0..=1")?;
+    solve_inner(cfg, previous, target, axis, Some(posture))
+}
+
+fn solve_inner(
+    cfg: &IkConfig,
+    seed: &HsrJoints,
+    target: &Point,
+    axis: &Vector,
+    posture: Option<&Posture>,
+) -> Result<IkReport, Error> {
     cfg.validate()?;
     if !(crate::cloud::is_finite(target) && axis.iter().all(|v| v.is_finite()) && axis.norm() > 1e-9) {
         return Err(Error::NonFinite { what: "IK target" });
@@ -117,7 +154,6 @@ pub fn solve(cfg: &IkConfig, seed: &HsrJoints, target: &Point, axis: &Vector) ->
     let mut q = to_vec(seed);
     clamp_to_limits(&mut q);
     let w_inv = SMatrix::<Real, 8, 8>::from_diagonal(&SVector::from(cfg.weights.map(|w| 1.0 / w)));
-    let h = 1e-6;
     let mut iterations = 0;
     let errors = |q: &SVector<Real, 8>| {
         let e = residual(&from_vec(q, seed), cfg, target, &axis);
@@ -125,25 +161,25 @@ pub fn solve(cfg: &IkConfig, seed: &HsrJoints, target: &Point, axis: &Vector) ->
         let (_, a) = ball_pose(&from_vec(q, seed), &cfg.ball_in_hand);
         (e, pos, a.angle(&axis))
     };
+    let min_iterations = usize::from(posture.is_some());
     let (mut e, mut pos, mut ang) = errors(&q);
-    while iterations < cfg.max_iterations && (pos > cfg.position_tolerance_m || ang > cfg.axis_tolerance_rad)
+    while iterations < cfg.max_iterations
+        && (iterations < min_iterations || pos > cfg.position_tolerance_m || ang > cfg.axis_tolerance_rad)
     {
         iterations += 1;
-        // Jacobian of the residual's negative (= of the task), by central differences.
-        let mut jac = SMatrix::<Real, 6, 8>::zeros();
-        for k in 0..8 {
-            let (mut qp, mut qm) = (q, q);
-            qp[k] += h;
-            qm[k] -= h;
-            let d = (residual(&from_vec(&qm, seed), cfg, target, &axis)
-                - residual(&from_vec(&qp, seed), cfg, target, &axis))
-                / (2.0 * h);
-            jac.set_column(k, &d);
-        }
+        let jac = task_jacobian(&q, seed, cfg, target, &axis);
         let a =
             jac * w_inv * jac.transpose() + SMatrix::<Real, 6, 6>::identity() * (cfg.damping * cfg.damping);
         let Some(chol) = a.cholesky() else { break };
-        let dq = w_inv * jac.transpose() * chol.solve(&e);
+        // Weighted damped pseudo-inverse J⁺ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹.
+        let mut dq = w_inv * jac.transpose() * chol.solve(&e);
+        // The posture pull in the first step only: N is exact only without damping, so pulling
+        // in every step would leave a residual of the pull's size in the task.
+        if let Some(p) = posture.filter(|_| iterations == 1) {
+            let j_pinv_j = w_inv * jac.transpose() * chol.solve(&jac);
+            let null = SMatrix::<Real, 8, 8>::identity() - j_pinv_j;
+            dq += null * ((to_vec(&p.nominal) - q) * p.gain);
+        }
         q += dq;
         clamp_to_limits(&mut q);
         (e, pos, ang) = errors(&q);
@@ -153,6 +189,28 @@ pub fn solve(cfg: &IkConfig, seed: &HsrJoints, target: &Point, axis: &Vector) ->
         return Err(Error::IkInfeasible { position_error_m: pos, axis_error_rad: ang });
     }
     Ok(IkReport { joints, position_error_m: pos, axis_error_rad: ang, iterations })
+}
+
+/// Jacobian of the task (the residual's negative), by central differences.
+pub(crate) fn task_jacobian(
+    q: &SVector<Real, 8>,
+    head: &HsrJoints,
+    cfg: &IkConfig,
+    target: &Point,
+    axis: &Vector,
+) -> SMatrix<Real, 6, 8> {
+    let h = 1e-6;
+    let mut jac = SMatrix::<Real, 6, 8>::zeros();
+    for k in 0..8 {
+        let (mut qp, mut qm) = (*q, *q);
+        qp[k] += h;
+        qm[k] -= h;
+        let d = (residual(&from_vec(&qm, head), cfg, target, axis)
+            - residual(&from_vec(&qp, head), cfg, target, axis))
+            / (2.0 * h);
+        jac.set_column(k, &d);
+    }
+    jac
 }
 
 #[cfg(test)]

@@ -76,6 +76,14 @@ pub struct RobotSection {
     /// Whole-body IK weights per joint (odom_x, odom_y, odom_t, arm_lift, arm_flex, arm_roll,
     /// wrist_flex, wrist_roll): larger = moves less.
     pub ik_weights: [Real; 8],
+    /// Fraction of the way back to the phase's starting posture the redundant joints move per
+    /// control cycle, in the IK's null space (0 = free to drift, 1 = snap back).
+    pub ik_posture_gain: Real,
+    /// Gain of the resolved-rate law on the ball's pose error (1/s): how fast the command closes
+    /// the distance to the moving target.
+    pub rate_error_gain: Real,
+    /// Null-space gain of the resolved-rate law toward the IK posture (1/s).
+    pub rate_posture_gain: Real,
     /// Box in `odom` the ball centre must stay in (m): min x, y, z …
     pub workspace_min: [Real; 3],
     /// … and max x, y, z.
@@ -95,6 +103,9 @@ impl Default for RobotSection {
             camera_mount_rpy: XTION_MOUNT.1,
             ball_in_hand: IkConfig::default().ball_in_hand,
             ik_weights: DEFAULT_IK_WEIGHTS,
+            ik_posture_gain: 0.05,
+            rate_error_gain: 0.5,
+            rate_posture_gain: 0.3,
             workspace_min: [0.2, -0.6, 0.3],
             workspace_max: [1.5, 0.6, 1.5],
             joint_state_timeout_s: 0.1,
@@ -113,6 +124,12 @@ pub struct ControlConfig {
     pub mount: Isometry3<Real>,
     /// IK, with the ball's place in the hand from `[robot]`.
     pub ik: IkConfig,
+    /// See `RobotSection::ik_posture_gain`.
+    pub ik_posture_gain: Real,
+    /// See `RobotSection::rate_error_gain`.
+    pub rate_error_gain: Real,
+    /// See `RobotSection::rate_posture_gain`.
+    pub rate_posture_gain: Real,
     /// Workspace box.
     pub workspace: ([Real; 3], [Real; 3]),
     /// See `RobotSection::joint_state_timeout_s`.
@@ -175,6 +192,9 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
         )?;
     }
     check_range("robot.joint_state_timeout_s", r.joint_state_timeout_s, 0.01, 2.0, "0.01..=2 s")?;
+    check_range("robot.ik_posture_gain", r.ik_posture_gain, 0.0, 1.0, "0..=1")?;
+    rt_core::resolved_rate::RateGains { error: r.rate_error_gain, posture: r.rate_posture_gain }
+        .validate()?;
     let ik = IkConfig { ball_in_hand: r.ball_in_hand, weights: r.ik_weights, ..IkConfig::default() };
     ik.validate()?;
     let home = crate::robot::from_array(
@@ -186,6 +206,9 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
         home,
         mount: origin(r.camera_mount_xyz, r.camera_mount_rpy),
         ik,
+        ik_posture_gain: r.ik_posture_gain,
+        rate_error_gain: r.rate_error_gain,
+        rate_posture_gain: r.rate_posture_gain,
         workspace: (r.workspace_min, r.workspace_max),
         joint_state_timeout_s: r.joint_state_timeout_s,
     })

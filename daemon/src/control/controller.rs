@@ -21,10 +21,11 @@ use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, first_limit_violatio
 use rt_core::interlock::{CycleInputs, Interlock, InterlockConfig, InterlockState, Verdict};
 use rt_core::path::PathSample;
 use rt_core::progress::{StrokeConfig, StrokeProgress, sample_at};
+use rt_core::resolved_rate::{RateGains, joint_velocities, scale_into};
 use rt_core::track_sample::TrackSample;
 use rt_core::trajectory::TrackedPath;
-use rt_core::whole_body_ik::{ball_pose, solve};
-use rt_core::{Point, Real};
+use rt_core::whole_body_ik::{Posture, ball_pose, solve, solve_tracking};
+use rt_core::{Point, Real, Vector};
 
 /// Why the controller could not be built. Codes in the 1100 block.
 #[derive(Debug, thiserror::Error)]
@@ -156,6 +157,10 @@ pub struct Controller {
     phase_cycles: u64,
     q_target_prev: [Real; DOF],
     v_ff: [Real; DOF],
+    ik_prev: Option<HsrJoints>,
+    nominal: HsrJoints,
+    target_prev: Option<Point>,
+    target_velocity: Vector,
     history: JointHistory,
     last_state: Option<JointState>,
     joints: HsrJoints,
@@ -204,6 +209,10 @@ impl Controller {
             phase_cycles: 0,
             q_target_prev: to_array(start),
             v_ff: [0.0; DOF],
+            ik_prev: None,
+            nominal: *start,
+            target_prev: None,
+            target_velocity: Vector::zeros(),
             history: JointHistory::default(),
             last_state: None,
             joints: *start,
@@ -285,13 +294,31 @@ impl Controller {
         let mut q_target = None;
         if let Some(t) = &target {
             workspace_limit = !in_box(&t.centre, &self.cfg.workspace);
-            // Seeded from where the command stream is, not from the last IK solution: the
-            // weighted minimum-norm step is then the smallest change of the robot's actual
-            // configuration, and the redundant joints cannot drift away from it over cycles.
-            let here = from_array(&self.limiter.state().position, &self.joints);
-            match solve(&self.cfg.ik, &here, &t.centre, &t.axis) {
+            // The first solution of a stroke (and after any stop) is seeded at the command
+            // stream; every later one at the previous solution, so that the joint target is a
+            // continuous function of the Cartesian one and does not depend on how far the
+            // jerk-limited command lags (seeding at the lagging command fed that lag back into
+            // the target and made the redundant joints oscillate). The null-space pull toward
+            // the posture where the phase began keeps the redundant joints from drifting.
+            let rep = match self.ik_prev {
+                Some(prev) => {
+                    let posture = Posture { nominal: self.nominal, gain: self.cfg.ik_posture_gain };
+                    solve_tracking(&self.cfg.ik, &prev, &t.centre, &t.axis, &posture)
+                }
+                None => solve(
+                    &self.cfg.ik,
+                    &from_array(&self.limiter.state().position, &self.joints),
+                    &t.centre,
+                    &t.axis,
+                ),
+            };
+            match rep {
                 Ok(rep) => {
                     ik_error = rep.position_error_m;
+                    if self.ik_prev.is_none() {
+                        self.nominal = rep.joints;
+                    }
+                    self.ik_prev = Some(rep.joints);
                     q_target = Some(rep.joints);
                 }
                 Err(_) => ik_infeasible = true,
@@ -326,14 +353,17 @@ impl Controller {
         }
 
         let moving = self.is_moving_phase() || self.phase == Phase::Retreat;
-        let state = match (moving && verdict.may_move, q_target) {
-            (true, Some(q)) => self.command_towards(&q),
+        let state = match (moving && verdict.may_move, q_target, target) {
+            (true, Some(q), Some(t)) if self.phase != Phase::Retreat => self.command_rate(&t, &q),
+            (true, Some(q), _) => self.command_towards(&q),
             _ => {
                 if moving {
                     self.interrupted = self.phase;
                     self.phase = Phase::Stopping;
                     self.progress.pause();
                 }
+                self.ik_prev = None;
+                self.target_prev = None;
                 self.stop()
             }
         };
@@ -425,6 +455,49 @@ impl Controller {
             Phase::LiftOff => blend(&on(&pose), &above(&pose, off), self.sigma),
             _ => return None,
         })
+    }
+
+    /// A jerk-limited step of the resolved-rate law toward Cartesian target `t`, the redundant
+    /// joints drawn toward this cycle's IK solution `q_ik` (see [`rt_core::resolved_rate`]).
+    /// The target's own velocity is its smoothed finite difference (it moves with the stroke's
+    /// arc length and the back). Velocities are scaled down together to 90 % of the limits, so
+    /// the ball keeps its direction, and each is capped at what can still brake before its
+    /// joint's limit less [`LIMIT_MARGIN`] (√(2·a·d)).
+    fn command_rate(&mut self, t: &BallTarget, q_ik: &HsrJoints) -> MotionState {
+        let raw = self.target_prev.map_or(Vector::zeros(), |p| (t.centre - p) / self.dt);
+        self.target_velocity = match self.target_prev {
+            Some(_) => self.target_velocity + (raw - self.target_velocity) * FEED_FORWARD_SMOOTHING,
+            None => Vector::zeros(),
+        };
+        self.target_prev = Some(t.centre);
+        let cur = self.limiter.state();
+        let here = from_array(&cur.position, &self.joints);
+        let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
+        let Ok(mut v) =
+            joint_velocities(&self.cfg.ik, &here, &t.centre, &t.axis, &self.target_velocity, q_ik, &gains)
+        else {
+            self.motion_failed = true;
+            return self.stop();
+        };
+        scale_into(&mut v, &self.limits.velocity.map(|l| 0.9 * l));
+        for (k, vk) in v.iter_mut().enumerate() {
+            let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
+            let room = if *vk > 0.0 {
+                hi - LIMIT_MARGIN - cur.position[k]
+            } else {
+                cur.position[k] - lo - LIMIT_MARGIN
+            };
+            let cap = 0.8 * (2.0 * self.limits.acceleration[k] * room.max(0.0)).sqrt();
+            *vk = vk.clamp(-cap, cap);
+        }
+        self.q_target_prev = cur.position;
+        match self.limiter.step_velocity(&v) {
+            Ok(r) => r.state,
+            Err(_) => {
+                self.motion_failed = true;
+                self.stop()
+            }
+        }
     }
 
     /// A jerk-limited step towards joint target `q`. The target keeps [`LIMIT_MARGIN`] inside
@@ -528,6 +601,9 @@ impl Controller {
     }
 
     fn enter(&mut self, phase: Phase, seg_len: Real) {
+        if let Some(q) = self.ik_prev {
+            self.nominal = q;
+        }
         self.phase = phase;
         self.sigma = 0.0;
         self.seg_len = seg_len;
@@ -537,6 +613,8 @@ impl Controller {
     /// Begins (or resumes, from Hold) a stroke: approach to the pose above the current s.
     fn begin(&mut self) {
         let resume = self.phase == Phase::Hold;
+        self.ik_prev = None;
+        self.target_prev = None;
         let cmd = from_array(&self.limiter.state().position, &self.joints);
         self.from = ball_target_of(&cmd, &self.cfg.ik.ball_in_hand);
         if !resume {

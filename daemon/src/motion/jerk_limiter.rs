@@ -204,6 +204,25 @@ impl JerkLimiter {
         self.finish(code, &out)
     }
 
+    /// One cycle towards joint velocities `velocity` (each joint on its own, reaching it as fast
+    /// as its acceleration and jerk limits allow): for a rate controller that decides the
+    /// velocities itself every cycle.
+    pub fn step_velocity(&mut self, velocity: &[f64; DOFS]) -> Result<StepReport, MotionError> {
+        within(velocity, &self.limits.velocity, "target velocity")?;
+        let zero = [0.0; DOFS];
+        let mut out = RuckigOutput::default();
+        // SAFETY: as in `step_position`.
+        let code = unsafe {
+            ffi::strokerd_ruckig_update_velocity(
+                self.handle.as_ptr(),
+                velocity.as_ptr(),
+                zero.as_ptr(),
+                &mut out,
+            )
+        };
+        self.finish(code, &out)
+    }
+
     /// One cycle of the jerk-limited stop: velocity mode to zero velocity and acceleration, every
     /// joint braking as fast as its own limits allow. Call every cycle until it reports `Finished`.
     pub fn step_stop(&mut self) -> Result<StepReport, MotionError> {

@@ -1,0 +1,174 @@
+//! Resolved-rate control of the ball (Whitney 1969): the joint velocities that move the ball
+//! centre along its target's motion and close the remaining pose error, for the 8 whole-body
+//! joints at once.
+//!
+//! Why not joint targets from full IK, each joint tracking its own: the joints respond at very
+//! different speeds (the base accelerates at 0.05 m/s², the wrist ten times faster), so joints
+//! chasing their own targets leave the ball off the path whenever the target turns. Here the
+//! error is measured where it matters, at the ball, and every joint's share of closing it comes
+//! from one weighted pseudo-inverse: a joint that lags shows up as ball error the others take up.
+//!
+//! q̇ = J⁺ [ṗ* + k·(p* − p); k·(a × a*)] + N·k_n·(q_n − q), with J⁺ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ the
+//! weighted damped pseudo-inverse and N = I − J⁺J its null-space projector (Siciliano & Slotine
+//! 1991): the redundant joints are drawn toward a posture q_n without disturbing the ball.
+//! Everything lives on the stack: no allocation.
+
+use crate::error::{Error, check_range};
+use crate::hsr_kinematics::HsrJoints;
+use crate::whole_body_ik::{IkConfig, residual, task_jacobian, to_vec};
+use crate::{Point, Real, Vector};
+use nalgebra::{SMatrix, SVector};
+
+/// Gains of the rate law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateGains {
+    /// Pose-error gain k (1/s): the ball error decays as e^(−k·t) while no joint saturates.
+    pub error: Real,
+    /// Null-space gain k_n (1/s) toward the posture.
+    pub posture: Real,
+}
+
+impl RateGains {
+    /// Checks both gains, naming the key.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range("robot.rate_error_gain", self.error, 0.0, 50.0, "0..=50 1/s")?;
+        check_range("robot.rate_posture_gain", self.posture, 0.0, 50.0, "0..=50 1/s")
+    }
+}
+
+/// The joint velocities (whole-body order, m/s or rad/s) that move the ball from joints `q`
+/// toward `target` with the palm along `axis`, the target centre itself moving at
+/// `target_velocity` (m/s), with redundancy resolved toward `posture`.
+pub fn joint_velocities(
+    cfg: &IkConfig,
+    q: &HsrJoints,
+    target: &Point,
+    axis: &Vector,
+    target_velocity: &Vector,
+    posture: &HsrJoints,
+    gains: &RateGains,
+) -> Result<[Real; 8], Error> {
+    gains.validate()?;
+    let finite = |v: &Vector| v.iter().all(|x| x.is_finite());
+    if !(crate::cloud::is_finite(target) && finite(axis) && finite(target_velocity) && axis.norm() > 1e-9) {
+        return Err(Error::NonFinite { what: "rate target" });
+    }
+    let axis = axis.normalize();
+    let qv = to_vec(q);
+    let e = residual(q, cfg, target, &axis);
+    let jac = task_jacobian(&qv, q, cfg, target, &axis);
+    let w_inv = SMatrix::<Real, 8, 8>::from_diagonal(&SVector::from(cfg.weights.map(|w| 1.0 / w)));
+    let a = jac * w_inv * jac.transpose() + SMatrix::<Real, 6, 6>::identity() * (cfg.damping * cfg.damping);
+    let chol = a.cholesky().ok_or(Error::NonFinite { what: "rate Jacobian" })?;
+    let mut task = e * gains.error;
+    for i in 0..3 {
+        task[i] += target_velocity[i];
+    }
+    let qdot_task = w_inv * jac.transpose() * chol.solve(&task);
+    let null = SMatrix::<Real, 8, 8>::identity() - w_inv * jac.transpose() * chol.solve(&jac);
+    let qdot = qdot_task + null * ((to_vec(posture) - qv) * gains.posture);
+    if qdot.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what: "rate joint velocities" });
+    }
+    Ok(qdot.into())
+}
+
+/// Scales `qdot` down uniformly until every joint is within `limit` (per joint, > 0): the ball
+/// keeps its direction of motion, only slower.
+pub fn scale_into(qdot: &mut [Real; 8], limit: &[Real; 8]) -> Real {
+    let worst = qdot.iter().zip(limit).fold(1.0, |m: Real, (v, l)| m.max(v.abs() / l.max(1e-12)));
+    for v in qdot.iter_mut() {
+        *v /= worst;
+    }
+    1.0 / worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::whole_body_ik::ball_pose;
+
+    fn stroke_pose() -> HsrJoints {
+        HsrJoints {
+            odom_x: 0.3,
+            arm_lift: 0.4,
+            arm_flex: -1.2,
+            arm_roll: 0.1,
+            wrist_flex: -0.5,
+            ..Default::default()
+        }
+    }
+
+    /// Integrating the rate law at 100 Hz brings the ball onto a target 3 cm away and keeps it
+    /// on a target moving at 5 cm/s (the feed-forward), with the error decaying at the gain.
+    #[test]
+    fn converges_and_follows_a_moving_target() {
+        let cfg = IkConfig::default();
+        let gains = RateGains { error: 5.0, posture: 1.0 };
+        let mut q = stroke_pose();
+        let (p0, a0) = ball_pose(&q, &cfg.ball_in_hand);
+        let vel = Vector::new(0.0, 0.0, -0.05);
+        let start = p0 + Vector::new(0.0, 0.03, 0.0);
+        let dt = 0.01;
+        let mut errs = Vec::new();
+        for k in 0..200 {
+            let target = start + vel * (k as Real * dt);
+            let qdot = joint_velocities(&cfg, &q, &target, &a0, &vel, &stroke_pose(), &gains).unwrap();
+            let mut w = q.whole_body();
+            for i in 0..8 {
+                w[i] += qdot[i] * dt;
+            }
+            q = q.with_whole_body(&w);
+            let target_next = start + vel * ((k + 1) as Real * dt);
+            errs.push((ball_pose(&q, &cfg.ball_in_hand).0 - target_next).norm());
+        }
+        assert!(errs[0] < 0.03 && errs[0] > 0.02, "first step closes k·dt of the error: {}", errs[0]);
+        assert!(errs[100] < 0.03 * (-4.0f64).exp(), "decays at about the gain: {}", errs[100]);
+        assert!(errs[199] < 1e-3, "follows the moving target: {}", errs[199]);
+        let (_, a) = ball_pose(&q, &cfg.ball_in_hand);
+        assert!(a.angle(&a0) < 0.01, "keeps the approach axis");
+    }
+
+    /// The null-space term moves the redundant joints toward the posture and leaves the ball.
+    #[test]
+    fn posture_term_does_not_move_the_ball() {
+        let cfg = IkConfig::default();
+        let q = stroke_pose();
+        let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
+        let posture = HsrJoints { arm_roll: 0.4, ..q };
+        let gains = RateGains { error: 0.0, posture: 1.0 };
+        let qdot = joint_velocities(&cfg, &q, &p, &a, &Vector::zeros(), &posture, &gains).unwrap();
+        assert!(qdot.iter().any(|v| v.abs() > 1e-3), "something moves: {qdot:?}");
+        let mut w = q.whole_body();
+        for i in 0..8 {
+            w[i] += qdot[i] * 1e-3;
+        }
+        let (p1, a1) = ball_pose(&q.with_whole_body(&w), &cfg.ball_in_hand);
+        assert!((p1 - p).norm() < 1e-6 && a1.angle(&a) < 1e-5, "ball still: {}", (p1 - p).norm());
+    }
+
+    #[test]
+    fn rejects_bad_input_and_scales_uniformly() {
+        let cfg = IkConfig::default();
+        let q = stroke_pose();
+        let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
+        let g = RateGains { error: 1.0, posture: 0.0 };
+        let nan = Point::new(Real::NAN, 0.0, 0.0);
+        assert!(matches!(
+            joint_velocities(&cfg, &q, &nan, &a, &Vector::zeros(), &q, &g),
+            Err(Error::NonFinite { .. })
+        ));
+        let bad = RateGains { error: -1.0, ..g };
+        assert!(matches!(
+            joint_velocities(&cfg, &q, &p, &a, &Vector::zeros(), &q, &bad),
+            Err(Error::InvalidConfig { .. })
+        ));
+        let mut v = [0.2, -0.1, 0.0, 0.0, 0.6, 0.0, 0.0, 0.0];
+        let f = scale_into(&mut v, &[0.1; 8]);
+        assert!(
+            (f - 1.0 / 6.0).abs() < 1e-12 && (v[4] - 0.1).abs() < 1e-12 && (v[0] - 0.2 / 6.0).abs() < 1e-12
+        );
+        let mut slow = [0.01; 8];
+        assert_eq!(scale_into(&mut slow, &[0.1; 8]), 1.0);
+    }
+}
