@@ -183,6 +183,14 @@ fn contact_on_a_flat_back_is_an_exact_spring() {
     assert_eq!(c.force_n, 0.0);
     // Beside the back.
     assert!(contact(&pose, &Point::new(0.4, 0.0, 1.0), 0.05, 0.0, &spring).at_edge);
+    // Far beside and behind the back's plane (x half-width 0.2): no contact — the distance is
+    // to the rim, not along its normal. Within a radius of the rim it touches.
+    let behind = contact(&pose, &Point::new(0.4, 0.0, 1.3), 0.05, 0.0, &spring);
+    assert!(behind.at_edge && behind.force_n == 0.0 && behind.penetration_m > 0.3, "{behind:?}");
+    let rim = contact(&pose, &Point::new(0.23, 0.0, 1.0), 0.05, 0.0, &spring);
+    let gap = (Point::new(0.23, 0.0, 1.0) - rim.nearest).norm();
+    assert!(rim.at_edge && (rim.penetration_m - (gap - 0.05)).abs() < 1e-12 && rim.force_n > 0.0, "{rim:?}");
+    assert!(rim.force.x > 0.0 && rim.force.z.abs() < 1e-9, "pushed away from the rim: {rim:?}");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //!
 //! The nearest surface point to the ball's centre is found by Gauss-Newton on (u, v) (at most
 //! [`MAX_ITERATIONS`] steps, started from the centre's position in the body frame); the signed
-//! distance is measured along the normal there. The force is a linear spring-damper on the
+//! distance is measured along the normal there (beside the patch, to its rim). The force is a linear spring-damper on the
 //! penetration, never pulling (foam does not stick).
 
 use rt_core::{Point, Vector};
@@ -35,7 +35,8 @@ pub struct Contact {
     pub penetration_m: f64,
     /// Force magnitude on the ball (N), 0 when apart.
     pub force_n: f64,
-    /// Force on the ball: along the back's outward normal at the nearest point.
+    /// Force on the ball: along the back's outward normal at the nearest point (at the rim, from
+    /// the rim toward the centre).
     pub force: Vector,
     /// Nearest point on the back.
     pub nearest: Point,
@@ -79,13 +80,19 @@ pub fn contact(
         }
     }
     let n = s.normal();
-    let penetration_m = (centre - s.p).dot(&n) - radius;
+    let eps = 1e-9;
+    let at_edge = u <= u0 + eps || u >= u1 - eps || v <= v0 + eps || v >= v1 - eps;
+    // Beside the patch the nearest point is on its rim, and the distance along the rim's normal
+    // says nothing: a ball far below a bowed back's lower edge lies behind that normal's plane
+    // (a spurious "penetration" of 9 cm, 27 N, was seen 68 cm away). The rim is touched only
+    // within a radius of it.
+    let penetration_m =
+        if at_edge { (centre - s.p).norm() - radius } else { (centre - s.p).dot(&n) - radius };
     let force_n = if penetration_m < 0.0 {
         (-spring.stiffness_n_m * penetration_m - spring.damping_n_s_m * penetration_rate_m_s).max(0.0)
     } else {
         0.0
     };
-    let eps = 1e-9;
-    let at_edge = u <= u0 + eps || u >= u1 - eps || v <= v0 + eps || v >= v1 - eps;
-    Contact { penetration_m, force_n, force: force_n * n, nearest: s.p, uv: [u, v], at_edge }
+    let push = if at_edge { (centre - s.p).try_normalize(1e-12).unwrap_or(n) } else { n };
+    Contact { penetration_m, force_n, force: force_n * push, nearest: s.p, uv: [u, v], at_edge }
 }
