@@ -18,8 +18,10 @@ fn strokerd() -> Command {
 fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latches() {
     let dir = temp_dir("drop");
     // An object the segmenter takes for the back (a towel held up), 35 cm in front of it and
-    // wider than it, from 6 s for 4 s.
-    let cfg = sim_config(&dir, &[("sim", "drop_object = [6.0, 4.0, 0.0, 0.0, 0.65, 0.3, 13.0]")]);
+    // wider than it, from 8 s for 4 s: after start-up (model, auto-arm, ~4 s of simulated time
+    // on an idle machine; once seen to take over 6 s on a loaded one, when the towel came and
+    // went before the interlock was armed and nothing tripped).
+    let cfg = sim_config(&dir, &[("sim", "drop_object = [8.0, 4.0, 0.0, 0.0, 0.65, 0.3, 13.0]")]);
     let csv = dir.join("rec.csv");
     let out = strokerd()
         .args([
@@ -27,7 +29,7 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
             "--config",
             cfg.to_str().unwrap(),
             "--max-seconds",
-            "16",
+            "18",
             "--record",
             csv.to_str().unwrap(),
         ])
