@@ -294,4 +294,46 @@ mod tests {
             Err(Error::InvalidConfig { key: "ik.damping", .. })
         ));
     }
+
+    /// Started from another configuration with the same ball pose (arm_roll turned 0.3 rad and
+    /// re-solved), tracking a target back and forth along a 7 cm line: without the posture pull
+    /// the redundant joints stay wherever they were; with it they return to the nominal
+    /// posture, and every solution stays on target.
+    #[test]
+    fn tracking_with_a_posture_returns_the_redundant_joints() {
+        let cfg = IkConfig::default();
+        let start = HsrJoints {
+            arm_lift: 0.3,
+            arm_flex: -1.2,
+            arm_roll: 0.2,
+            wrist_flex: -0.4,
+            ..Default::default()
+        };
+        let (p0, a) = ball_pose(&start, &cfg.ball_in_hand);
+        let other = solve(&cfg, &HsrJoints { arm_roll: 0.5, ..start }, &p0, &a).unwrap().joints;
+        let dist = |q: &HsrJoints| -> Real {
+            q.whole_body().iter().zip(start.whole_body()).map(|(x, y)| (x - y).powi(2)).sum::<Real>().sqrt()
+        };
+        assert!(dist(&other) > 0.1, "a different configuration: {}", dist(&other));
+        let run = |gain: Real| {
+            let posture = Posture { nominal: start, gain };
+            let mut q = other;
+            for k in 0..1000 {
+                let phase = (k % 100) as Real / 100.0;
+                let tri = if phase < 0.5 { phase * 2.0 } else { 2.0 - phase * 2.0 };
+                let target = p0 + Vector::new(0.0, 0.05, -0.05) * tri;
+                let rep = solve_tracking(&cfg, &q, &target, &a, &posture).unwrap();
+                assert!(rep.iterations >= 1 && rep.position_error_m <= cfg.position_tolerance_m);
+                q = rep.joints;
+            }
+            dist(&q)
+        };
+        let (free, held) = (run(0.0), run(0.05));
+        assert!(free > 0.5 * dist(&other), "no pull, no return: {free}");
+        assert!(held < 0.01, "back at the nominal posture within 0.01: {held}");
+        assert!(matches!(
+            solve_tracking(&cfg, &start, &p0, &a, &Posture { nominal: start, gain: 1.5 }),
+            Err(Error::InvalidConfig { .. })
+        ));
+    }
 }
