@@ -29,7 +29,8 @@ impl LabelNoiseConfig {
     }
 }
 
-/// Applies the label noise in place; `scratch` holds `labels.len()` bytes and `counts` `w` entries.
+/// Applies the label noise in place; `scratch` holds `labels.len() + w` bytes and `counts` `w`
+/// entries.
 pub fn apply(
     cfg: &LabelNoiseConfig,
     w: usize,
@@ -42,19 +43,23 @@ pub fn apply(
     let k = cfg.torso_grow_px.clamp(-100, 100);
     if k != 0 && w > 0 && h > 0 {
         let (r, grow) = (k.unsigned_abs() as usize, k > 0);
+        let (scratch, row) = scratch.split_at_mut(w * h);
         for (s, l) in scratch.iter_mut().zip(labels.iter()) {
             *s = (*l == TORSO_BACK) as u8;
         }
         // Separable min/max filter: rows into the high bit, then columns back into bit 0.
-        window_rows(scratch, w, h, r, grow);
+        window_rows(scratch, &mut row[..w], r, grow);
         window_cols(scratch, w, h, r, grow, counts);
         for (l, s) in labels.iter_mut().zip(scratch.iter()) {
             let inside = *s & 1 == 1;
-            if grow && inside {
-                *l = TORSO_BACK;
+            // A select (every label rewritten, most with itself), which vectorises.
+            *l = if grow && inside {
+                TORSO_BACK
             } else if !grow && !inside && *l == TORSO_BACK {
-                *l = -1;
-            }
+                -1
+            } else {
+                *l
+            };
         }
     }
     if cfg.blobs == 0 || w == 0 || h == 0 {
@@ -84,20 +89,26 @@ fn hit(count: u32, span: u32, any: bool) -> bool {
     if any { count > 0 } else { count == span }
 }
 
-/// Row pass of a sliding any/all filter of half-width `r` (window clipped at the image border):
-/// reads bit 0, writes bit 1.
-fn window_rows(m: &mut [u8], w: usize, h: usize, r: usize, any: bool) {
-    for line in m[..w * h].chunks_exact_mut(w) {
-        let mut count = line[..r.min(w)].iter().filter(|&&b| b & 1 != 0).count() as u32;
-        for p in 0..w {
-            if p + r < w {
-                count += (line[p + r] & 1) as u32;
+/// Row pass of the any/all filter of half-width `r` (window clipped at the image border): reads
+/// bit 0 (0/1 bytes), writes bit 1. Each line is copied to `row` (one line long) and combined
+/// with itself shifted by 1..=r either way (a pixel beyond the border is not in its window),
+/// loops that vectorise; what a sliding count over the window gives.
+fn window_rows(m: &mut [u8], row: &mut [u8], r: usize, any: bool) {
+    let w = row.len();
+    for line in m.chunks_exact_mut(w) {
+        row.copy_from_slice(line);
+        for (px, &b) in line.iter_mut().zip(row.iter()) {
+            *px = b * 3; // bit 1 = bit 0: the pixel itself
+        }
+        for o in 1..=r.min(w - 1) {
+            let (ahead, behind) = (&row[o..], &row[..w - o]);
+            if any {
+                line[..w - o].iter_mut().zip(ahead).for_each(|(px, &b)| *px |= b << 1);
+                line[o..].iter_mut().zip(behind).for_each(|(px, &b)| *px |= b << 1);
+            } else {
+                line[..w - o].iter_mut().zip(ahead).for_each(|(px, &b)| *px &= 1 | (b << 1));
+                line[o..].iter_mut().zip(behind).for_each(|(px, &b)| *px &= 1 | (b << 1));
             }
-            if p > r {
-                count -= (line[p - r - 1] & 1) as u32;
-            }
-            let span = ((p + r).min(w - 1) + 1 - p.saturating_sub(r)) as u32;
-            line[p] = if hit(count, span, any) { line[p] | 2 } else { line[p] & !2 };
         }
     }
 }
@@ -150,3 +161,7 @@ pub fn count(labels: &[i8], out: &mut [u32; LABEL_SLOTS]) {
         *o = hist.iter().map(|hh| hh[k]).sum();
     }
 }
+
+#[cfg(test)]
+#[path = "labels_tests.rs"]
+mod tests;

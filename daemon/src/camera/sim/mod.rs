@@ -7,12 +7,16 @@ pub mod marker;
 pub mod motion;
 pub mod pose;
 // The D435 image renderer (depth + labels, sensor and segmenter models, occluders).
+mod cast;
 pub mod labels;
 pub mod noise;
 pub mod occluder;
+mod plane;
 pub mod raster;
+pub mod rays;
 pub mod render;
 pub mod scene;
+mod sensor;
 
 #[cfg(test)]
 mod body_tests;

@@ -2,13 +2,14 @@
 //! (RMS = z² × subpixel / (f × baseline)), 1 mm quantisation and the invalid pixels a real
 //! unit produces (i.i.d. dropouts, grazing incidence, depth edges, Min-Z, max range).
 //!
-//! Random draws are counter-based: each pair of pixels gets its own generator keyed by
-//! (frame seed, pair index), so a pixel's noise does not depend on what the rest of the image
-//! shows (adding an occluder changes only the pixels it covers) and the same seed gives the
-//! same image bit for bit.
+//! Random draws are counter-based: each pixel's come from one hash of (frame seed, pixel
+//! index), so a pixel's noise does not depend on what the rest of the image shows (adding an
+//! occluder changes only the pixels it covers) and the same seed gives the same image bit for
+//! bit.
 
 use super::raster::Frame;
 use super::render::RenderReport;
+use super::sensor::{Counts, Params, PixelRow, sensor_row};
 
 /// Metres per depth unit (the D435 default, 1 mm).
 pub const DEPTH_UNIT_M: f32 = 0.001;
@@ -82,83 +83,114 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Turns `frame` into Z16 depth in `out` (0 = no depth) and counts the outcomes in `report`.
+/// Per-row scratch of [`apply`]: each pixel's dropout uniform, standard normal and depth-edge
+/// flag, allocated once for an image width (by the renderer) so that frames allocate nothing.
+#[derive(Debug, Clone)]
+pub struct NoiseRows {
+    uniform: Vec<f32>,
+    normal: Vec<f32>,
+    edge: Vec<u32>,
+}
+
+impl NoiseRows {
+    /// Room for rows of `width` pixels.
+    pub fn new(width: usize) -> Self {
+        Self { uniform: vec![0.0; width], normal: vec![0.0; width], edge: vec![0; width] }
+    }
+}
+
+/// Turns `frame` into Z16 depth in `out` (0 = no depth) and counts the outcomes in `report`
+/// (if given).
+///
+/// Row by row, in three passes that give what one pass per pixel would, bit for bit: the hash
+/// of every pixel (scalar: 64-bit multiplies), the depth-edge flags, then the sensor model as
+/// branch-free selects (the compiler vectorises the last two).
+///
+/// # Panics
+/// If `rows` was made for a narrower image than `frame`.
 pub fn apply(
     cfg: &NoiseConfig,
     fx: f32,
     frame: &Frame,
     seed: u64,
     out: &mut [u16],
-    report: &mut RenderReport,
+    report: Option<&mut RenderReport>,
+    rows: &mut NoiseRows,
 ) {
     let (w, h) = (frame.width, frame.height);
+    assert!(rows.edge.len() >= w, "noise rows for width {} < {w}", rows.edge.len());
     let key = mix(seed ^ 0x5EED_DE97_u64);
-    let (min_mm, max_mm) = (cfg.min_z(fx) / DEPTH_UNIT_M, cfg.max_z_m / DEPTH_UNIT_M);
     let graze_span = (cfg.grazing_cos_start - cfg.grazing_cos_end).max(f32::EPSILON);
     // Per-pixel divisions become multiplications by these (a few ulp of difference, far below
     // the noise and the 1 mm step).
-    let inv_graze = 1.0 / graze_span;
-    let rms_per_z2 = cfg.rms_m(1.0, fx);
-    let per_unit = 1.0 / DEPTH_UNIT_M;
+    let p = Params {
+        edge_drop: cfg.edge_drop,
+        graze_start: cfg.grazing_cos_start,
+        inv_graze: 1.0 / graze_span,
+        dropout: cfg.dropout,
+        rms_per_z2: cfg.rms_m(1.0, fx),
+        min_mm: cfg.min_z(fx) / DEPTH_UNIT_M,
+        max_mm: cfg.max_z_m / DEPTH_UNIT_M,
+    };
+    let table = normal_table();
     let (z, cos) = (&frame.z[..w * h], &frame.cos[..w * h]);
     let out = &mut out[..w * h];
-    let edge_jump = cfg.edge_jump_m;
-    // One 64-bit hash per pixel, mix(key ^ i): its low 24 bits give the dropout uniform, its
-    // high 24 bits the normal (independent bits of a good hash).
-    let table = normal_table();
+    let (uniform, normal, edge) = (&mut rows.uniform[..w], &mut rows.normal[..w], &mut rows.edge[..w]);
+    let mut counts = Counts::default();
     for y in 0..h {
         let row = y * w;
-        for x in 0..w {
-            let i = row + x;
-            out[i] = 0;
-            let zi = z[i];
-            if !zi.is_finite() {
-                report.no_surface += 1;
-                continue;
-            }
-            let bits = mix(key ^ i as u64);
-            // One uniform decides every dropout kind in turn (edge, grazing, i.i.d.).
-            let mut u = (bits & 0xFF_FFFF) as f32 * (1.0 / (1u32 << 24) as f32);
-            let p_edge = if cfg.edge_drop > 0.0 {
-                let jump = |j: usize| (z[j] - zi).abs() > edge_jump; // inf - finite = inf
-                let edge = (x > 0 && jump(i - 1))
-                    || (x + 1 < w && jump(i + 1))
-                    || (y > 0 && jump(i - w))
-                    || (y + 1 < h && jump(i + w));
-                if edge { cfg.edge_drop } else { 0.0 }
-            } else {
-                0.0
-            };
-            if u < p_edge {
-                report.dropped_edge += 1;
-                continue;
-            }
-            if p_edge > 0.0 {
-                u = (u - p_edge) / (1.0 - p_edge); // (u − 0) / 1 = u exactly, so skip it otherwise
-            }
-            let p_graze = ((cfg.grazing_cos_start - cos[i]) * inv_graze).clamp(0.0, 1.0);
-            if u < p_graze {
-                report.dropped_grazing += 1;
-                continue;
-            }
-            if p_graze > 0.0 {
-                u = (u - p_graze) / (1.0 - p_graze);
-            }
-            if u < cfg.dropout {
-                report.dropped_iid += 1;
-                continue;
-            }
-            // A standard normal by inverse-CDF table look-up: one hash, no ln/sin/cos.
-            let n = standard_normal(table, bits);
-            let mm = round_mm((zi + n * (rms_per_z2 * zi * zi)) * per_unit);
-            if mm < min_mm {
-                report.too_close += 1;
-            } else if mm > max_mm || mm > u16::MAX as f32 {
-                report.too_far += 1;
-            } else {
-                out[i] = mm as u16;
-                report.valid_pixels += 1;
-            }
+        let zr = &z[row..row + w];
+        hashes(key, row, table, uniform, normal);
+        if cfg.edge_drop > 0.0 {
+            let up = (y > 0).then(|| &z[row - w..row]);
+            let down = (y + 1 < h).then(|| &z[row + w..row + 2 * w]);
+            edges(zr, up, down, cfg.edge_jump_m, edge);
+        } else {
+            edge.fill(0);
+        }
+        let px = PixelRow { z: zr, cos: &cos[row..row + w], uniform, normal, edge };
+        match report {
+            Some(_) => sensor_row::<true>(&p, &px, &mut out[row..row + w], &mut counts),
+            None => sensor_row::<false>(&p, &px, &mut out[row..row + w], &mut counts),
+        }
+    }
+    let Some(report) = report else { return };
+    report.valid_pixels += counts.valid;
+    report.no_surface += counts.none;
+    report.dropped_edge += counts.edge;
+    report.dropped_grazing += counts.grazing;
+    report.dropped_iid += counts.iid;
+    report.too_close += counts.close;
+    report.too_far += counts.far;
+}
+
+/// Each pixel's random draws from one 64-bit hash, mix(key ^ pixel index): its low 24 bits give
+/// the dropout uniform, its high 24 bits the normal (independent bits of a good hash).
+fn hashes(key: u64, row: usize, table: &[f32; TABLE + 1], uniform: &mut [f32], normal: &mut [f32]) {
+    for (x, (u, n)) in uniform.iter_mut().zip(normal.iter_mut()).enumerate() {
+        let bits = mix(key ^ (row + x) as u64);
+        *u = (bits as u32 & 0xFF_FFFF) as i32 as f32 * (1.0 / (1u32 << 24) as f32);
+        *n = standard_normal(table, bits);
+    }
+}
+
+/// Depth-edge flags of one row: a 4-neighbour whose depth differs by more than `jump_m`
+/// (inf − finite = inf: a neighbour without a surface counts).
+fn edges(zr: &[f32], up: Option<&[f32]>, down: Option<&[f32]>, jump_m: f32, edge: &mut [u32]) {
+    let jump = |zj: f32, zi: f32| ((zj - zi).abs() > jump_m) as u32;
+    let w = zr.len();
+    edge.fill(0);
+    if w >= 2 {
+        edge[0] = jump(zr[1], zr[0]);
+        edge[w - 1] = jump(zr[w - 2], zr[w - 1]);
+        let inner = edge[1..w - 1].iter_mut().zip(&zr[..w - 2]).zip(&zr[1..w - 1]).zip(&zr[2..]);
+        for (((e, &l), &c), &r) in inner {
+            *e = jump(l, c) | jump(r, c);
+        }
+    }
+    for other in [up, down].into_iter().flatten() {
+        for ((e, &o), &c) in edge.iter_mut().zip(other).zip(zr) {
+            *e |= jump(o, c);
         }
     }
 }
@@ -183,11 +215,15 @@ fn normal_table() -> &'static [f32; TABLE + 1] {
 /// A standard normal draw from 64 random bits: the table interpolated linearly (the
 /// distribution is exact to < 1e-3 σ inside ±3.4 σ and clipped beyond: the variance is
 /// 0.997 of the ideal, which the noise tests bound at 10 %).
+///
+/// The position in the table is the top 24 bits m times TABLE / 2^24 = 2^-12 (exact in f32):
+/// its integer part is m >> 12 and its fraction (m & 0xFFF) · 2^-12, both exact, so integer
+/// shifts give them without a float-to-int conversion.
 #[inline]
 fn standard_normal(t: &[f32; TABLE + 1], bits: u64) -> f32 {
-    let x = (bits >> 40) as f32 * (TABLE as f32 / (1u64 << 24) as f32); // [0, TABLE)
-    let i = (x as usize).min(TABLE - 1);
-    let f = x - i as f32;
+    const _: () = assert!(TABLE == 1 << 12, "the shifts below assume a 2^12-entry table");
+    let i = (bits >> 52) as usize; // < 4096 = TABLE
+    let f = ((bits >> 40) as u32 & 0xFFF) as i32 as f32 * (1.0 / TABLE as f32);
     t[i] + f * (t[i + 1] - t[i])
 }
 
@@ -233,17 +269,6 @@ fn inverse_normal_cdf(p: f64) -> f64 {
     }
 }
 
-/// `x.round()` (half away from zero) without libm's `roundf`, which the baseline x86-64 target
-/// cannot inline; bit-identical for every input.
-#[inline]
-fn round_mm(x: f32) -> f32 {
-    // |x| < 2^23: truncation and the fraction x − trunc(x) are exact. Beyond, x is an integer
-    // (or inf/NaN) already.
-    if x.is_nan() || x.abs() >= 8_388_608.0 {
-        return x;
-    }
-    let t = x as i32 as f32;
-    let f = x - t;
-    // Branch-free: the fraction is random, a branch on it would mispredict half the time.
-    t + (f >= 0.5) as u8 as f32 - (f <= -0.5) as u8 as f32
-}
+#[cfg(test)]
+#[path = "noise_tests.rs"]
+mod tests;

@@ -2,7 +2,10 @@
 //! and the wall behind the person (a plane). They write depth and labels like any surface, so they
 //! hide whatever is behind them exactly where their image falls.
 
+use super::cast::{Caster, unit_rays};
+use super::plane::plane;
 use super::raster::Frame;
+use super::rays::RayTable;
 use rt_core::{Point, Real, Vector};
 
 /// A shape the renderer intersects exactly with each pixel's ray.
@@ -59,13 +62,24 @@ impl Primitive {
     /// Distance along the unit ray `d` from the camera to the first hit, and the unit normal there.
     pub fn intersect(&self, d: &Vector) -> Option<(Real, Vector)> {
         match *self {
-            Self::Sphere { centre, radius, .. } => sphere(&centre.coords, radius, d),
-            Self::Capsule { a, b, radius, .. } => capsule(&a.coords, &b.coords, radius, d),
             Self::Plane { point, normal, .. } => {
                 let den = normal.dot(d);
                 let t = normal.dot(&point.coords) / den;
                 (den != 0.0 && t > 0.0 && t.is_finite()).then(|| (t, normal.normalize()))
             }
+            _ => {
+                let c = self.caster()?;
+                c.hit(d).map(|(t, part)| (t, c.normal(d, t, part)))
+            }
+        }
+    }
+
+    /// The exact ray cast of a ball or a capsule (None for a plane).
+    fn caster(&self) -> Option<Caster> {
+        match *self {
+            Self::Sphere { centre, radius, .. } => Some(Caster::ball(centre.coords, radius)),
+            Self::Capsule { a, b, radius, .. } => Some(Caster::capsule(a.coords, b.coords, radius)),
+            Self::Plane { .. } => None,
         }
     }
 
@@ -78,7 +92,7 @@ impl Primitive {
 
     /// Ray-casts the pixels of its (conservative) image rectangle; `rays` holds each pixel's
     /// undistorted (x/z, y/z).
-    pub fn draw(&self, frame: &mut Frame, rays: &[[f32; 2]], fx: Real, fy: Real, pp: [Real; 2]) {
+    pub fn draw(&self, frame: &mut Frame, rays: &RayTable, fx: Real, fy: Real, pp: [Real; 2]) {
         let (w, h) = (frame.width, frame.height);
         let rect = match *self {
             Self::Sphere { centre, radius, .. } => sphere_rect(&centre, radius),
@@ -98,24 +112,11 @@ impl Primitive {
             None => (0, w, 0, h),
         };
         let label = self.label();
-        if let Self::Plane { point, normal, .. } = *self {
-            // Along the unnormalised ray (x/z, y/z, 1) the hit parameter is z itself. Single
-            // precision (2.4e-7 m at 2.5 m, far below the 1 mm depth unit): the plane covers
-            // most of the image, so this loop is a good part of a frame.
-            let nn = normal.normalize();
-            let num = nn.dot(&point.coords) as f32;
-            let n = [nn.x as f32, nn.y as f32, nn.z as f32];
-            for (i, r) in rays.iter().enumerate().take(frame.z.len()) {
-                let den = n[0] * r[0] + n[1] * r[1] + n[2];
-                let z = num / den;
-                // The incidence (a square root) only for pixels the plane wins.
-                if z > 0.0 && z.is_finite() && z < frame.z[i] {
-                    let norm = (r[0] * r[0] + r[1] * r[1] + 1.0).sqrt();
-                    frame.write(i, z, label, den.abs() / norm);
-                }
-            }
-            return;
-        }
+        let caster = match *self {
+            Self::Plane { point, normal, .. } => return plane(frame, rays, &point, &normal, label),
+            _ => self.caster(),
+        };
+        let Some(caster) = caster else { return };
         // Most of the rectangle of a slanted link lies outside its image: a cheap 2-D distance
         // test skips those pixels before the exact ray cast (which would miss them anyway).
         let cull = match *self {
@@ -124,16 +125,42 @@ impl Primitive {
             Self::Plane { .. } => None,
         };
         for y in y0..y1 {
-            for x in x0..x1 {
-                let i = y * w + x;
-                let (rx, ry) = (rays[i][0] as Real, rays[i][1] as Real);
-                if cull.as_ref().is_some_and(|c| c.outside(rx, ry)) {
-                    continue;
+            let row = y * w;
+            // The grid's short rows stay in cache; the table is megabytes (the same values).
+            let ray = |x: usize| match &rays.grid {
+                Some((cols, rows)) => (cols[x] as Real, rows[y] as Real),
+                None => (rays.xy[row + x][0] as Real, rays.xy[row + x][1] as Real),
+            };
+            let culled = |x: usize| cull.as_ref().is_some_and(|c| c.outside(ray(x).0, ray(x).1));
+            // With a grid of rays a row's rays lie on a line, x increasing, and the bound's
+            // region is convex: what it keeps of a row is one run of pixels, found from both
+            // ends. (Within the run a pixel the test would reject by rounding lies on the
+            // bound's edge, a clear miss of the exact test, so testing it changes nothing.)
+            let (xs, xe, per_pixel) = match (&cull, &rays.grid) {
+                (Some(_), Some(_)) => {
+                    let Some(first) = (x0..x1).find(|&x| !culled(x)) else { continue };
+                    let last = (first..x1).rev().find(|&x| !culled(x)).unwrap_or(first);
+                    (first, last + 1, false)
                 }
-                let r = Vector::new(rx, ry, 1.0);
-                let d = r.normalize();
-                if let Some((t, n)) = self.intersect(&d) {
-                    frame.write(i, (t * d.z) as f32, label, n.dot(&d).abs() as f32);
+                _ => (x0, x1, true),
+            };
+            // Two pixels at a time: their unit rays in two lanes (the last one twice if odd).
+            for x in (xs..xe).step_by(2) {
+                let pair = [x, (x + 1).min(xe - 1)];
+                let (r0, r1) = (ray(pair[0]), ray(pair[1]));
+                let units = unit_rays([r0.0, r1.0], [r0.1, r1.1]);
+                for (&x, d) in pair.iter().zip(&units).take(1 + (pair[1] > x) as usize) {
+                    if per_pixel && culled(x) {
+                        continue;
+                    }
+                    let i = row + x;
+                    // The normal (three divisions) only for a hit nearer than what the pixel holds.
+                    if let Some((t, part)) = caster.hit(d)
+                        && ((t * d.z) as f32) < frame.z[i]
+                    {
+                        let n = caster.normal(d, t, part);
+                        frame.write(i, (t * d.z) as f32, label, n.dot(d).abs() as f32);
+                    }
                 }
             }
         }
@@ -194,39 +221,4 @@ fn sphere_rect(c: &Point, r: Real) -> Option<[Real; 4]> {
     let lo = |v: Real| ((v - r) / zn).min((v - r) / zf);
     let hi = |v: Real| ((v + r) / zn).max((v + r) / zf);
     Some([lo(c.x), hi(c.x), lo(c.y), hi(c.y)])
-}
-
-/// Nearest positive hit of the unit ray `d` from the origin with a ball.
-fn sphere(c: &Vector, r: Real, d: &Vector) -> Option<(Real, Vector)> {
-    let b = d.dot(c);
-    let h = b * b - (c.norm_squared() - r * r);
-    if h < 0.0 {
-        return None;
-    }
-    let t = b - h.sqrt();
-    (t > 0.0).then(|| (t, (d * t - c) / r))
-}
-
-/// Nearest positive hit with a capsule: the cylinder's side between the ends, else an end ball.
-fn capsule(a: &Vector, b: &Vector, r: Real, d: &Vector) -> Option<(Real, Vector)> {
-    let ba = b - a;
-    let (baba, bard) = (ba.norm_squared(), ba.dot(d));
-    let oa = -a;
-    let (baoa, rdoa) = (ba.dot(&oa), d.dot(&oa));
-    let qa = baba - bard * bard;
-    let qb = baba * rdoa - baoa * bard;
-    let qc = baba * oa.norm_squared() - baoa * baoa - r * r * baba;
-    let h = qb * qb - qa * qc;
-    if qa > 1e-12 && h >= 0.0 {
-        let t = (-qb - h.sqrt()) / qa;
-        let y = baoa + t * bard;
-        if t > 0.0 && y > 0.0 && y < baba {
-            let p = d * t;
-            return Some((t, (p - a - ba * (y / baba)) / r));
-        }
-    }
-    match (sphere(a, r, d), sphere(b, r, d)) {
-        (Some(p), Some(q)) => Some(if p.0 <= q.0 { p } else { q }),
-        (p, q) => p.or(q),
-    }
 }

@@ -60,11 +60,14 @@ impl Frame {
 /// label of the surface they cover (background where they cover nothing labelled).
 pub const INHERIT_LABEL: i8 = -2;
 
-/// One tessellated vertex: camera-frame point and its projection (column, row, 1/z).
+/// One tessellated vertex: camera-frame point, its projection (column, row, 1/z) and the
+/// [`pixel_bounds`] of the column and the row.
 #[derive(Debug, Clone, Copy, Default)]
 struct Vertex {
     p: [Real; 3],
     s: [Real; 3],
+    bx: [i32; 2],
+    by: [i32; 2],
 }
 
 /// Streams a patch's (u, v) grid two rows at a time, so its buffers are fixed-size.
@@ -100,7 +103,7 @@ impl Tessellator {
         let nu = (((u1 - u0) / step).ceil() as usize).clamp(1, cap);
         let nv = (((v1 - v0) / step).ceil() as usize).max(1);
         let (du, dv) = ((u1 - u0) / nu as Real, (v1 - v0) / nv as Real);
-        let (wmax, hmax) = (frame.width as Real - 1.0, frame.height as Real - 1.0);
+        let max = [frame.width as i32 - 1, frame.height as i32 - 1];
         let mut tris = 0;
         for (i, u) in self.us[..=nu].iter_mut().enumerate() {
             *u = u0 + du * i as Real;
@@ -108,19 +111,19 @@ impl Tessellator {
         for j in 0..=nv {
             let v = v0 + dv * j as Real;
             patch.point_row(&self.us[..=nu], v, j == 0, &mut self.cols[..=nu], &mut self.pts[..=nu]);
-            for i in 0..=nu {
-                self.cur[i] = vertex(intr, self.pts[i]);
+            for (c, p) in self.cur[..=nu].iter_mut().zip(&self.pts[..=nu]) {
+                *c = vertex(intr, *p, max);
             }
             if j > 0 {
                 for i in 0..nu {
-                    let (a, b, c, d) = (self.prev[i], self.prev[i + 1], self.cur[i], self.cur[i + 1]);
+                    let (a, b, c, d) = (&self.prev[i], &self.prev[i + 1], &self.cur[i], &self.cur[i + 1]);
                     // Most cells are smaller than a pixel: reject the ones whose bounding box holds
                     // no pixel centre before any per-triangle setup (both triangles would draw nothing).
-                    if !cell_may_cover(&[a.s, b.s, c.s, d.s], wmax, hmax) {
+                    if !cell_may_cover(a, b, c, d, max) {
                         continue;
                     }
                     let label = patch.label(u0 + du * (i as Real + 0.5), v - 0.5 * dv);
-                    tris += triangle(frame, a, b, d, label) + triangle(frame, a, d, c, label);
+                    tris += triangle(frame, [a, b, d], label, max) + triangle(frame, [a, d, c], label, max);
                 }
             }
             std::mem::swap(&mut self.prev, &mut self.cur);
@@ -129,49 +132,59 @@ impl Tessellator {
     }
 }
 
-/// Projects a camera-frame point with the pinhole model (the D435 depth stream is rectified).
-fn vertex(intr: &Intrinsics, p: Point) -> Vertex {
+/// Projects a camera-frame point with the pinhole model (the D435 depth stream is rectified);
+/// `max` is the last column and row.
+fn vertex(intr: &Intrinsics, p: Point, max: [i32; 2]) -> Vertex {
     let iz = 1.0 / p.z;
     let s =
         [intr.fx as Real * p.x * iz + intr.ppx as Real, intr.fy as Real * p.y * iz + intr.ppy as Real, iz];
-    Vertex { p: [p.x, p.y, p.z], s }
+    Vertex { p: [p.x, p.y, p.z], s, bx: pixel_bounds(s[0], max[0]), by: pixel_bounds(s[1], max[1]) }
 }
 
-/// Whether the screen-space bounding box of `s` (clipped to the image) holds a pixel centre.
-#[inline]
-fn cell_may_cover(s: &[[Real; 3]; 4], wmax: Real, hmax: Real) -> bool {
-    let (mut x0, mut x1, mut y0, mut y1) = (s[0][0], s[0][0], s[0][1], s[0][1]);
-    for p in &s[1..] {
-        (x0, x1, y0, y1) = (x0.min(p[0]), x1.max(p[0]), y0.min(p[1]), y1.max(p[1]));
+/// [ceil(x), floor(x)] of x clamped to [−1, max + 1], or [i32::MAX, i32::MIN] for NaN, once per
+/// vertex: ceil and clamp commute with min (floor with max), so the smallest ceiling and the
+/// largest floor over a cell's or a triangle's vertices, clipped to 0..=max, are the pixel
+/// centres of its bounding box clipped to the image — integer min/max instead of float ones
+/// per triangle (and a NaN vertex is ignored, as `f64::min` ignores it).
+fn pixel_bounds(x: Real, max: i32) -> [i32; 2] {
+    if x.is_nan() {
+        return [i32::MAX, i32::MIN];
     }
-    span(x0, x1, wmax).is_some() && span(y0, y1, hmax).is_some()
+    let c = x.clamp(-1.0, max as Real + 1.0);
+    // c + 1.5·2^52 lies where the float spacing is 1: the sum rounds c to an integer k (ties to
+    // even), held in the low mantissa bits as 2^51 + k, and the subtraction is exact; a
+    // comparison with c makes k the ceiling or the floor.
+    const ROUND: Real = 6_755_399_441_055_744.0;
+    let sum = c + ROUND;
+    let (r, k) = (sum - ROUND, sum.to_bits() as u32 as i32);
+    [k + (r < c) as i32, k - (r > c) as i32]
 }
 
-/// The pixel centres `ceil(lo)..=floor(hi)` clipped to `0..=max`, None if empty (or NaN). Integer
-/// conversions instead of libm's `ceil`/`floor`, which the baseline x86-64 target cannot inline.
+/// The pixel centres `lo..=hi` of bounds from [`pixel_bounds`], clipped to `0..=max`.
 #[inline]
-fn span(lo: Real, hi: Real, max: Real) -> Option<(usize, usize)> {
-    let (lo, hi) = (lo.max(0.0), hi.min(max));
-    if lo.is_nan() || hi.is_nan() || lo > hi {
-        return None;
-    }
-    // 0 ≤ lo ≤ hi ≤ max < 2^31: truncation is floor, exactly.
-    let (l, h) = (lo as usize, hi as usize);
-    let l = if (l as Real) < lo { l + 1 } else { l };
-    (l <= h).then_some((l, h))
+fn span<const N: usize>(b: [[i32; 2]; N], max: i32) -> Option<(usize, usize)> {
+    let lo = b.iter().map(|b| b[0]).fold(i32::MAX, i32::min).max(0);
+    let hi = b.iter().map(|b| b[1]).fold(i32::MIN, i32::max).min(max);
+    (lo <= hi).then_some((lo as usize, hi as usize))
+}
+
+/// Whether the screen-space bounding box of a cell (clipped to the image) holds a pixel centre.
+#[inline]
+fn cell_may_cover(a: &Vertex, b: &Vertex, c: &Vertex, d: &Vertex, max: [i32; 2]) -> bool {
+    span([a.bx, b.bx, c.bx, d.bx], max[0]).is_some() && span([a.by, b.by, c.by, d.by], max[1]).is_some()
 }
 
 /// Fills the pixel centres inside one triangle (edges inclusive, so shared edges leave no gaps).
-fn triangle(frame: &mut Frame, a: Vertex, b: Vertex, c: Vertex, label: i8) -> u32 {
+#[inline]
+fn triangle(frame: &mut Frame, [a, b, c]: [&Vertex; 3], label: i8, max: [i32; 2]) -> u32 {
     if a.p[2] < NEAR_M || b.p[2] < NEAR_M || c.p[2] < NEAR_M {
         return 0;
     }
     let (sa, sb, sc) = (a.s, b.s, c.s);
-    let (wmax, hmax) = (frame.width as Real - 1.0, frame.height as Real - 1.0);
-    let Some((x0, x1)) = span(sa[0].min(sb[0]).min(sc[0]), sa[0].max(sb[0]).max(sc[0]), wmax) else {
+    let Some((x0, x1)) = span([a.bx, b.bx, c.bx], max[0]) else {
         return 0;
     };
-    let Some((y0, y1)) = span(sa[1].min(sb[1]).min(sc[1]), sa[1].max(sb[1]).max(sc[1]), hmax) else {
+    let Some((y0, y1)) = span([a.by, b.by, c.by], max[1]) else {
         return 0;
     };
     let area = edge(sa, sb, sc);
@@ -182,7 +195,8 @@ fn triangle(frame: &mut Frame, a: Vertex, b: Vertex, c: Vertex, label: i8) -> u3
     let mut cos = None;
     for y in y0..=y1 {
         for x in x0..=x1 {
-            let p = [x as Real, y as Real, 0.0];
+            // (x, y ≤ max < 2^31: through i32, a single conversion instruction.)
+            let p = [x as i32 as Real, y as i32 as Real, 0.0];
             let (w0, w1, w2) = (edge(sb, sc, p) * inv, edge(sc, sa, p) * inv, edge(sa, sb, p) * inv);
             if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 {
                 let iz = w0 * sa[2] + w1 * sb[2] + w2 * sc[2];
@@ -209,3 +223,7 @@ fn incidence(a: [Real; 3], b: [Real; 3], c: [Real; 3]) -> f32 {
     let norm = ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])).sqrt();
     if norm > 0.0 { (dot.abs() / norm) as f32 } else { 0.0 }
 }
+
+#[cfg(test)]
+#[path = "raster_tests.rs"]
+mod tests;

@@ -8,10 +8,11 @@
 
 use super::body::ColumnTerms;
 use super::labels::{self, LABEL_SLOTS, LabelNoiseConfig};
-use super::noise::{self, NoiseConfig};
+use super::noise::{self, NoiseConfig, NoiseRows};
 use super::occluder::Primitive;
 use super::raster::{Frame, Tessellator};
-use rt_core::camera::{Distortion, Intrinsics, pixel_to_ray};
+use super::rays::RayTable;
+use rt_core::camera::{Distortion, Intrinsics};
 use rt_core::{Point, Real};
 
 /// A surface patch given parametrically: the renderer tessellates (u, v) and rasterises.
@@ -105,10 +106,11 @@ pub struct RenderReport {
 pub struct DepthRenderer {
     cfg: RenderConfig,
     frame: Frame,
-    rays: Vec<[f32; 2]>,
+    rays: RayTable,
     tess: Tessellator,
     scratch: Vec<u8>,
     counts: Vec<u32>,
+    noise_rows: NoiseRows,
 }
 
 impl DepthRenderer {
@@ -117,10 +119,11 @@ impl DepthRenderer {
     pub fn new(cfg: &RenderConfig) -> Self {
         let intr = &cfg.intrinsics;
         let (w, h) = (intr.width as usize, intr.height as usize);
-        let rays = (0..w * h).map(|i| pixel_to_ray(intr, [(i % w) as f32, (i / w) as f32])).collect();
-        let (scratch, counts) = (vec![0; w * h], vec![0; w]);
+        let rays = RayTable::new(intr);
+        let (scratch, counts) = (vec![0; w * h + w], vec![0; w]);
         let tess = Tessellator::new(cfg.max_grid_cols);
-        Self { cfg: *cfg, frame: Frame::new(w, h), rays, tess, scratch, counts }
+        let noise_rows = NoiseRows::new(w);
+        Self { cfg: *cfg, frame: Frame::new(w, h), rays, tess, scratch, counts, noise_rows }
     }
 
     /// The configuration the renderer was built with.
@@ -146,23 +149,56 @@ impl DepthRenderer {
         out_depth: &mut [u16],
         out_labels: &mut [i8],
     ) -> RenderReport {
+        let mut report = RenderReport::default();
+        self.draw(patches, prims, seed, out_depth, out_labels, Some(&mut report));
+        labels::count(out_labels, &mut report.label_pixels_per_part);
+        report
+    }
+
+    /// [`DepthRenderer::render`] without the report (whose counts are passes over the image a
+    /// camera backend has no use for): the same images.
+    ///
+    /// # Panics
+    /// If an output slice is not width × height long.
+    pub fn render_images(
+        &mut self,
+        patches: &[&dyn Patch],
+        prims: &[Primitive],
+        seed: u64,
+        out_depth: &mut [u16],
+        out_labels: &mut [i8],
+    ) {
+        self.draw(patches, prims, seed, out_depth, out_labels, None);
+    }
+
+    /// The images of one frame, and the report's counts but the per-part ones if asked for.
+    fn draw(
+        &mut self,
+        patches: &[&dyn Patch],
+        prims: &[Primitive],
+        seed: u64,
+        out_depth: &mut [u16],
+        out_labels: &mut [i8],
+        mut report: Option<&mut RenderReport>,
+    ) {
         let (w, n) = (self.frame.width, self.frame.z.len());
         assert!(out_depth.len() == n && out_labels.len() == n, "output images must be {w} × height");
         let intr = self.cfg.intrinsics;
-        let mut report = RenderReport::default();
         self.frame.clear();
         for p in patches {
-            report.triangles += self.tess.draw(&mut self.frame, &intr, *p, self.cfg.tess_step_m);
+            let triangles = self.tess.draw(&mut self.frame, &intr, *p, self.cfg.tess_step_m);
+            if let Some(r) = report.as_deref_mut() {
+                r.triangles += triangles;
+            }
         }
         let (fx, fy, pp) = (intr.fx as Real, intr.fy as Real, [intr.ppx as Real, intr.ppy as Real]);
         for prim in prims {
             prim.draw(&mut self.frame, &self.rays, fx, fy, pp);
         }
-        noise::apply(&self.cfg.noise, intr.fx, &self.frame, seed, out_depth, &mut report);
+        let rows = &mut self.noise_rows;
+        noise::apply(&self.cfg.noise, intr.fx, &self.frame, seed, out_depth, report, rows);
         out_labels.copy_from_slice(&self.frame.label);
         labels::apply(&self.cfg.labels, w, seed, out_labels, &mut self.scratch, &mut self.counts);
-        labels::count(out_labels, &mut report.label_pixels_per_part);
-        report
     }
 }
 
