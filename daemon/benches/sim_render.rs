@@ -5,29 +5,11 @@
 //!
 //! `cargo bench -p strokerd --bench sim_render [-- --frames N]`
 
+use rt_core::extract::TORSO_BACK;
 use rt_core::{Point, Real};
 use std::time::Instant;
-use strokerd::camera::sim::{DepthRenderer, LabelNoiseConfig, Patch, Primitive, RenderConfig};
-
-/// A cylinder-like back: curved across (radius 0.3 m), a spine groove, rotated by `yaw` about
-/// the vertical axis through its centre 1 m ahead.
-struct TestBack {
-    yaw: Real,
-}
-
-impl Patch for TestBack {
-    fn domain(&self) -> [Real; 4] {
-        [-0.20, 0.20, -0.275, 0.275]
-    }
-    fn point(&self, u: Real, v: Real) -> Point {
-        let bulge = 0.3 - (0.09 - u * u).max(0.0).sqrt() + 0.006 * (-(u / 0.02).powi(2)).exp();
-        let (s, c) = self.yaw.sin_cos();
-        Point::new(c * u + s * bulge, v, 1.0 - s * u + c * bulge)
-    }
-    fn label(&self, _: Real, _: Real) -> i8 {
-        13
-    }
-}
+use strokerd::camera::sim::curved_back::CurvedBack;
+use strokerd::camera::sim::{DepthRenderer, LabelNoiseConfig, Primitive, RenderConfig};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -42,7 +24,7 @@ fn main() {
     let start = Instant::now();
     for k in 0..frames {
         let t = k as Real / 30.0;
-        let back = TestBack { yaw: (0.6 * t).to_radians() * 10.0 };
+        let back = CurvedBack { yaw: (0.6 * t).to_radians() * 10.0, side_label: TORSO_BACK };
         let sx = -0.3 + 0.06 * t;
         let arm = Primitive::Capsule {
             a: Point::new(sx, 0.35, 0.75),

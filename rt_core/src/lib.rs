@@ -33,6 +33,8 @@ pub mod resolved_rate;
 pub mod segmented;
 pub mod stroke_ends;
 pub mod support;
+#[doc(hidden)]
+pub mod synthetic_depth;
 pub mod thinning;
 pub mod track_sample;
 pub mod tracker;

@@ -251,10 +251,11 @@ mod tests {
 /// frame given) every point of Q is used, as in the paper.
 #[cfg(test)]
 mod through_the_tracker {
-    use crate::camera::{Distortion, Intrinsics, pixel_to_ray};
+    use crate::camera::{Distortion, Intrinsics};
     use crate::clock::NoClock;
     use crate::extract::{DepthFrame, TORSO_BACK};
     use crate::support::SupportConfig;
+    use crate::synthetic_depth::raycast;
     use crate::tracker::{Tracker, TrackerConfig};
     use crate::{Point, Real, Vector};
     use nalgebra::Isometry3;
@@ -285,20 +286,11 @@ mod through_the_tracker {
         let i = intr();
         let n = (i.width * i.height) as usize;
         let (mut depth, mut labels) = (vec![0u16; n], vec![-1i8; n]);
-        for v in 0..i.height {
-            for u in 0..i.width {
-                let [rx, ry] = pixel_to_ray(&i, [u as f32, v as f32]);
-                let mut z = 1.0;
-                for _ in 0..40 {
-                    z = surface(z * rx as Real, z * ry as Real, dx);
-                }
-                if (z * rx as Real - dx).abs() <= 0.2 && (z * ry as Real).abs() <= 0.25 {
-                    let k = (v * i.width + u) as usize;
-                    labels[k] = TORSO_BACK;
-                    if !hole.as_ref().is_some_and(|h| h.contains(&u)) {
-                        depth[k] = (z * 1000.0).round() as u16;
-                    }
-                }
+        let inside = |x: Real, y: Real| (x - dx).abs() <= 0.2 && y.abs() <= 0.25;
+        raycast(&i, |x, y| surface(x, y, dx), inside, TORSO_BACK, &mut depth, &mut labels);
+        for (k, d) in depth.iter_mut().enumerate() {
+            if hole.as_ref().is_some_and(|h| h.contains(&((k as u32) % i.width))) {
+                *d = 0;
             }
         }
         (depth, labels)

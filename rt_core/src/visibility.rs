@@ -181,9 +181,10 @@ fn window_matches(
 mod tests {
     use super::*;
     use crate::Vector;
-    use crate::camera::{Distortion, Intrinsics, pixel_to_ray};
+    use crate::camera::{Distortion, Intrinsics};
     use crate::clock::NoClock;
     use crate::extract::{ExtractConfig, TORSO_BACK};
+    use crate::synthetic_depth::raycast;
     use crate::tracker::{Tracker, TrackerConfig};
     use nalgebra::{Translation3, UnitQuaternion};
 
@@ -218,21 +219,8 @@ mod tests {
         fn render(intr: Intrinsics) -> Self {
             let n = (intr.width * intr.height) as usize;
             let (mut depth, mut labels) = (vec![1800u16; n], vec![-1i8; n]);
-            for v in 0..intr.height {
-                for u in 0..intr.width {
-                    let [rx, ry] = pixel_to_ray(&intr, [u as f32, v as f32]);
-                    let (rx, ry) = (rx as Real, ry as Real);
-                    let mut z = 1.0;
-                    for _ in 0..40 {
-                        z = surface(z * rx, z * ry);
-                    }
-                    if (z * rx).abs() <= HALF_W && (z * ry).abs() <= HALF_H {
-                        let i = (v * intr.width + u) as usize;
-                        depth[i] = (z * 1000.0).round() as u16;
-                        labels[i] = TORSO_BACK;
-                    }
-                }
-            }
+            let inside = |x: Real, y: Real| x.abs() <= HALF_W && y.abs() <= HALF_H;
+            raycast(&intr, surface, inside, TORSO_BACK, &mut depth, &mut labels);
             Self { intr, depth, labels }
         }
 

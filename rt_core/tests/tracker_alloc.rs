@@ -4,10 +4,11 @@
 //! clears the arm, counted on this thread; and the same with the model-support filter on.
 
 use nalgebra::Isometry3;
-use rt_core::camera::{Distortion, Intrinsics, pixel_to_ray};
+use rt_core::camera::{Distortion, Intrinsics};
 use rt_core::clock::NoClock;
 use rt_core::extract::{DepthFrame, TORSO_BACK};
 use rt_core::support::SupportConfig;
+use rt_core::synthetic_depth::raycast;
 use rt_core::tracker::{Tracker, TrackerConfig};
 use rt_core::{Point, Real, Vector};
 
@@ -42,19 +43,8 @@ fn scene() -> Scene {
     };
     let n = (intr.width * intr.height) as usize;
     let (mut depth, mut labels) = (vec![0u16; n], vec![-1i8; n]);
-    for v in 0..intr.height {
-        for u in 0..intr.width {
-            let [rx, ry] = pixel_to_ray(&intr, [u as f32, v as f32]);
-            let mut z = 1.0;
-            for _ in 0..40 {
-                z = surface(z * rx as Real, z * ry as Real);
-            }
-            if (z * rx as Real).abs() <= 0.2 && (z * ry as Real).abs() <= 0.25 {
-                let i = (v * intr.width + u) as usize;
-                (depth[i], labels[i]) = ((z * 1000.0).round() as u16, TORSO_BACK);
-            }
-        }
-    }
+    let inside = |x: Real, y: Real| x.abs() <= 0.2 && y.abs() <= 0.25;
+    raycast(&intr, surface, inside, TORSO_BACK, &mut depth, &mut labels);
     let mut occluded = depth.clone();
     for y in 20..100 {
         for x in 96..112 {

@@ -11,7 +11,7 @@ use super::history::JointHistory;
 use super::targets::{BallTarget, above, blend, in_box, on};
 use super::world_sample::to_world;
 use crate::motion::{JerkLimiter, JointLimits, MotionState, StepStatus};
-use crate::robot::{DOF, JointCommand, JointState, RobotError, from_array, to_array};
+use crate::robot::{JointCommand, JointState, RobotError, from_array, to_array};
 use crate::telemetry::record::{
     ArmState, CommandReply, CommandRequest, CycleRecord, FrameRecord, OperatorCommand, Phase, TripRecord,
 };
@@ -85,8 +85,8 @@ pub struct ControlOutput {
 /// How far inside its URDF range every commanded joint target stays (m or rad).
 pub const LIMIT_MARGIN: Real = 0.005;
 
-/// Weight of the newest finite difference in the smoothed feed-forward velocity (per cycle):
-/// 0.1 at 100 Hz is a 0.1 s time constant, a few camera frames.
+/// Weight of the newest finite difference in the target's smoothed velocity (per cycle): 0.1 at
+/// 100 Hz is a 0.1 s time constant, a few camera frames.
 pub const FEED_FORWARD_SMOOTHING: Real = 0.1;
 
 /// Reply codes of operator commands (0 = accepted).
@@ -155,8 +155,6 @@ pub struct Controller {
     from: BallTarget,
     seg_len: Real,
     phase_cycles: u64,
-    q_target_prev: [Real; DOF],
-    v_ff: [Real; DOF],
     ik_prev: Option<HsrJoints>,
     nominal: HsrJoints,
     target_prev: Option<Point>,
@@ -207,8 +205,6 @@ impl Controller {
             from: here,
             seg_len: 0.0,
             phase_cycles: 0,
-            q_target_prev: to_array(start),
-            v_ff: [0.0; DOF],
             ik_prev: None,
             nominal: *start,
             target_prev: None,
@@ -354,8 +350,9 @@ impl Controller {
 
         let moving = self.is_moving_phase() || self.phase == Phase::Retreat;
         let state = match (moving && verdict.may_move, q_target, target) {
-            (true, Some(q), Some(t)) if self.phase != Phase::Retreat => self.command_rate(&t, &q),
-            (true, Some(q), _) => self.command_towards(&q),
+            // Only the moving phases have a Cartesian target; the retreat has home.
+            (true, Some(q), Some(t)) => self.command_rate(&t, &q),
+            (true, Some(q), None) => self.retreat_towards(&q),
             _ => {
                 if moving {
                     self.interrupted = self.phase;
@@ -490,7 +487,6 @@ impl Controller {
             let cap = 0.8 * (2.0 * self.limits.acceleration[k] * room.max(0.0)).sqrt();
             *vk = vk.clamp(-cap, cap);
         }
-        self.q_target_prev = cur.position;
         match self.limiter.step_velocity(&v) {
             Ok(r) => r.state,
             Err(_) => {
@@ -500,44 +496,16 @@ impl Controller {
         }
     }
 
-    /// A jerk-limited step towards joint target `q`. The target keeps [`LIMIT_MARGIN`] inside
-    /// each joint's range. Its velocity feed-forward is the IK target's own motion, smoothed
-    /// (IK solutions of a noisy tracked path are noisy), is dropped when the target is behind by
-    /// more than a braking distance (a feed-forward that asks to pass the target at speed makes a time-optimal
-    /// generator back off first to gain run-up, the hand moving away from the back), and is
-    /// capped at what can still brake before a joint limit (√(2·a·d)).
-    fn command_towards(&mut self, q: &HsrJoints) -> MotionState {
+    /// A time-synchronised jerk-limited step of the retreat towards joint target `q` (home),
+    /// kept [`LIMIT_MARGIN`] inside each joint's range; arriving ends the stroke and disarms.
+    fn retreat_towards(&mut self, q: &HsrJoints) -> MotionState {
         let mut qa = to_array(q);
-        let cur = self.limiter.state();
-        let mut v = [0.0; DOF];
-        for k in 0..DOF {
-            let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
-            qa[k] = qa[k].clamp(lo + LIMIT_MARGIN, hi - LIMIT_MARGIN);
-            let raw = if self.phase_cycles > 0 { (qa[k] - self.q_target_prev[k]) / self.dt } else { 0.0 };
-            self.v_ff[k] += FEED_FORWARD_SMOOTHING * (raw - self.v_ff[k]);
-            if self.phase == Phase::Retreat || self.phase_cycles == 0 {
-                self.v_ff[k] = 0.0;
-            }
-            let e = qa[k] - cur.position[k];
-            let a = self.limits.acceleration[k];
-            let room = if self.v_ff[k] > 0.0 { hi - qa[k] } else { qa[k] - lo };
-            let cap = (0.9 * self.limits.velocity[k]).min((2.0 * a * room.max(0.0)).sqrt());
-            let vk = self.v_ff[k].clamp(-cap, cap);
-            // Behind the target by more than it takes to brake from vk: passing it at vk would
-            // need a run-up; aim to stop on it instead.
-            let needs_run_up = vk * e < 0.0 && e.abs() > vk * vk / (2.0 * a);
-            v[k] = if needs_run_up { 0.0 } else { vk };
+        for (x, (_, lo, hi, _)) in qa.iter_mut().zip(WHOLE_BODY_LIMITS.iter()) {
+            *x = x.clamp(lo + LIMIT_MARGIN, hi - LIMIT_MARGIN);
         }
-        self.q_target_prev = qa;
-        let target = MotionState { position: qa, velocity: v, acceleration: [0.0; DOF] };
-        let step = if self.phase == Phase::Retreat {
-            self.limiter.step_position(&target)
-        } else {
-            self.limiter.step_tracking(&target)
-        };
-        match step {
+        match self.limiter.step_position(&MotionState { position: qa, ..MotionState::default() }) {
             Ok(r) => {
-                if self.phase == Phase::Retreat && r.status == StepStatus::Finished {
+                if r.status == StepStatus::Finished {
                     self.phase = Phase::Done;
                     self.interlock.disarm();
                 }

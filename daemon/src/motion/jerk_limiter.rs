@@ -171,20 +171,6 @@ impl JerkLimiter {
     /// One cycle towards `target` (position, velocity, acceleration), time-synchronised over
     /// joints: for one large move (all joints arrive together).
     pub fn step_position(&mut self, target: &MotionState) -> Result<StepReport, MotionError> {
-        self.step_position_with(target, true)
-    }
-
-    /// One cycle towards a target that moves every cycle: each joint on its own (synchronising
-    /// would make every joint as slow as the slowest, the base, and the hand lag the target).
-    pub fn step_tracking(&mut self, target: &MotionState) -> Result<StepReport, MotionError> {
-        self.step_position_with(target, false)
-    }
-
-    fn step_position_with(
-        &mut self,
-        target: &MotionState,
-        synchronize: bool,
-    ) -> Result<StepReport, MotionError> {
         finite(&target.position, "target position")?;
         within(&target.velocity, &self.limits.velocity, "target velocity")?;
         within(&target.acceleration, &self.limits.acceleration, "target acceleration")?;
@@ -197,7 +183,7 @@ impl JerkLimiter {
                 target.position.as_ptr(),
                 target.velocity.as_ptr(),
                 target.acceleration.as_ptr(),
-                i32::from(synchronize),
+                1,
                 &mut out,
             )
         };
@@ -226,13 +212,7 @@ impl JerkLimiter {
     /// One cycle of the jerk-limited stop: velocity mode to zero velocity and acceleration, every
     /// joint braking as fast as its own limits allow. Call every cycle until it reports `Finished`.
     pub fn step_stop(&mut self) -> Result<StepReport, MotionError> {
-        let zero = [0.0; DOFS];
-        let mut out = RuckigOutput::default();
-        // SAFETY: as in `step_position`.
-        let code = unsafe {
-            ffi::strokerd_ruckig_update_velocity(self.handle.as_ptr(), zero.as_ptr(), zero.as_ptr(), &mut out)
-        };
-        self.finish(code, &out)
+        self.step_velocity(&[0.0; DOFS])
     }
 
     /// The state after the last step (or reset).

@@ -8,6 +8,8 @@ pub mod motion;
 pub mod pose;
 // The D435 image renderer (depth + labels, sensor and segmenter models, occluders).
 mod cast;
+#[doc(hidden)]
+pub mod curved_back;
 pub mod labels;
 pub mod noise;
 pub mod occluder;

@@ -1,6 +1,7 @@
 //! Renderer tests: determinism, the noise formula on flat targets, geometry, Min-Z.
 
 use super::*;
+use crate::camera::sim::curved_back::CurvedBack;
 use rt_core::camera::deproject_pixel_to_point;
 use rt_core::extract::TORSO_BACK;
 
@@ -168,25 +169,6 @@ fn fnv(h: &mut u64, bytes: &[u8]) {
     }
 }
 
-/// A curved, yawing back (cylinder-like, with a spine groove), like the bench's.
-struct CurvedBack {
-    yaw: Real,
-}
-
-impl Patch for CurvedBack {
-    fn domain(&self) -> [Real; 4] {
-        [-0.20, 0.20, -0.275, 0.275]
-    }
-    fn point(&self, u: Real, v: Real) -> Point {
-        let bulge = 0.3 - (0.09 - u * u).max(0.0).sqrt() + 0.006 * (-(u / 0.02).powi(2)).exp();
-        let (s, c) = self.yaw.sin_cos();
-        Point::new(c * u + s * bulge, v, 1.0 - s * u + c * bulge)
-    }
-    fn label(&self, u: Real, _: Real) -> i8 {
-        if u < -0.15 { 12 } else { TORSO_BACK }
-    }
-}
-
 /// Hashes of the depth, label, clean z / label / incidence images and the report of a moving
 /// scene with robot occluders (capsules, a sphere, an inheriting link, a tilted wall, a link
 /// reaching behind the camera). Pinned to the values of the reference renderer, so any
@@ -199,7 +181,7 @@ fn moving_scene_with_occluders_renders_bit_identical_to_reference() {
     let mut hashes = Vec::new();
     for k in 0..6u64 {
         let t = k as Real * 0.4;
-        let back = CurvedBack { yaw: 0.05 * t - 0.1 };
+        let back = CurvedBack { yaw: 0.05 * t - 0.1, side_label: 12 };
         let flat = Plane { z0: 1.3, slope: 0.3, half: 0.25 };
         let sx = -0.3 + 0.12 * t;
         let view = nalgebra::Isometry3::rotation(rt_core::Vector::new(0.02 * t, -0.03, 0.01));
