@@ -20,16 +20,19 @@ done
 python3 - "$OUT" <<'PY'
 import json, sys
 out = sys.argv[1]
-print(f"{'fps':>4} {'stage':<16} {'frames':>7} {'median ms':>10} {'p99 ms':>8} {'p99.9 ms':>9} {'max ms':>8} {'max/period':>10}")
+print(f"{'fps':>4} {'stage':<17} {'frames':>7} {'median ms':>10} {'p99 ms':>8} {'p99.9 ms':>9} {'max ms':>8} {'max/period':>10}")
 for fps in (30, 90):
     d = json.load(open(f"{out}/run-{fps}.json"))
     period = 1000.0 / fps
-    for key, name in (("frame_latency", "capture→sample"), ("track_time", "tracker step"), ("icp_time", "icp")):
+    for key, name in (("frame_latency", "capture→sample"), ("track_time", "tracker step"),
+                      ("track_cpu_time", "tracker step cpu"), ("icp_time", "icp")):
         h = d[key]
-        print(f"{fps:>4} {name:<16} {h['count']:>7} {h['median_us']/1e3:>10.2f} {h['p99_us']/1e3:>8.2f} "
+        print(f"{fps:>4} {name:<17} {h['count']:>7} {h['median_us']/1e3:>10.2f} {h['p99_us']/1e3:>8.2f} "
               f"{h['p999_us']/1e3:>9.2f} {h['max_us']/1e3:>8.2f} {h['max_us']/1e3/period:>10.2f}")
     f = d["frames"]
     print(f"{fps:>4} frames captured {f['captured']}, dropped {f['dropped']}, tracked {f['tracked']}")
 print("capture→sample includes the simulator's own rendering of the frame (it runs on the same two cores);")
-print("tracker step = extraction + voxel + model support + ICP + bands + visibility-aware fitness.")
+print("tracker step = extraction + voxel + model support + ICP + bands + visibility-aware fitness;")
+print("tracker step cpu = the tracker thread's CPU time for it (CLOCK_THREAD_CPUTIME_ID): its own work,")
+print("without the preemption by the renderer and other jobs on this shared machine that wall time includes.")
 PY

@@ -178,9 +178,11 @@ impl Default for TrackerSection {
             model_support_margin_px: t.support.margin_px,
             model_support_depth_m: t.support.depth_margin_m,
             segmented: true,
-            segments: t.segmented.segments,
+            // Six bands untied (measured in config/strokerd.toml): a twist is a shear, and rigid
+            // bands tied at their boundaries cannot bend with it.
+            segments: 6,
             segment_iterations: t.segmented.iterations,
-            segment_smoothness: t.segmented.smoothness,
+            segment_smoothness: 0.0,
             reacquire: true,
         }
     }

@@ -69,6 +69,12 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
         );
     }
     assert!(summary["trips"].as_array().unwrap().len() == 1, "one trip, latched");
+    // The tracker thread's CPU time per step is measured for every frame (a positive figure,
+    // never more than the frame's whole capture → sample latency).
+    let (cpu, latency) = (&summary["track_cpu_time"], &summary["frame_latency"]);
+    assert_eq!(cpu["count"], summary["track_time"]["count"], "{cpu}");
+    let (cpu_med, cpu_max) = (cpu["median_us"].as_f64().unwrap(), cpu["max_us"].as_f64().unwrap());
+    assert!(cpu_med > 0.0 && cpu_max <= latency["max_us"].as_f64().unwrap(), "{cpu} {latency}");
 }
 
 #[test]

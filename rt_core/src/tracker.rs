@@ -183,10 +183,15 @@ impl Tracker {
         if !self.cfg.segmented.enabled {
             return Ok(());
         }
-        let cfg = SegmentedConfig { max_points: self.cfg.max_points, ..self.cfg.segmented };
-        let index = self.cfg.icp.index;
-        self.segments =
-            Some(SegmentedTracker::new(&cfg, self.icp.model_points(), axis.origin, axis.dir, &index)?);
+        // The bands fit with the global ICP's objective and kernel.
+        let cfg = SegmentedConfig {
+            max_points: self.cfg.max_points,
+            objective: self.cfg.icp.objective,
+            kernel: self.cfg.icp.kernel,
+            ..self.cfg.segmented
+        };
+        let (index, p, n) = (self.cfg.icp.index, self.icp.model_points(), self.icp.model_normals());
+        self.segments = Some(SegmentedTracker::new(&cfg, p, n, axis.origin, axis.dir, &index)?);
         Ok(())
     }
 

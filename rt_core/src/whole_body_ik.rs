@@ -168,18 +168,10 @@ fn solve_inner(
     {
         iterations += 1;
         let jac = task_jacobian(&q, seed, cfg, target, &axis);
-        let a =
-            jac * w_inv * jac.transpose() + SMatrix::<Real, 6, 6>::identity() * (cfg.damping * cfg.damping);
-        let Some(chol) = a.cholesky() else { break };
-        // Weighted damped pseudo-inverse J⁺ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹.
-        let mut dq = w_inv * jac.transpose() * chol.solve(&e);
-        // The posture pull in the first step only: N is exact only without damping, so pulling
-        // in every step would leave a residual of the pull's size in the task.
-        if let Some(p) = posture.filter(|_| iterations == 1) {
-            let j_pinv_j = w_inv * jac.transpose() * chol.solve(&jac);
-            let null = SMatrix::<Real, 8, 8>::identity() - j_pinv_j;
-            dq += null * ((to_vec(&p.nominal) - q) * p.gain);
-        }
+        let Some(dq) = limited_step(&jac, &w_inv, &q, &e, cfg.damping, posture.filter(|_| iterations == 1))
+        else {
+            break;
+        };
         q += dq;
         clamp_to_limits(&mut q);
         (e, pos, ang) = errors(&q);
@@ -189,6 +181,74 @@ fn solve_inner(
         return Err(Error::IkInfeasible { position_error_m: pos, axis_error_rad: ang });
     }
     Ok(IkReport { joints, position_error_m: pos, axis_error_rad: ang, iterations })
+}
+
+/// Within this share of a joint's range from a limit, the null-space pull also pushes it back …
+const LIMIT_MARGIN_SHARE: Real = 0.08;
+/// … by this fraction of its depth into that margin per call: the redundant joints (the base
+/// above all) take over before the arm runs into a limit (a pinned arm_flex and arm_roll left
+/// the approach axis 0.67° off, beyond tolerance, in pitch+yaw/higher).
+const LIMIT_PUSH_GAIN: Real = 0.2;
+
+/// How far each joint is inside its limit margin, signed away from the limit (0 outside it).
+fn limit_push(q: &SVector<Real, 8>) -> SVector<Real, 8> {
+    SVector::from_fn(|k, _| {
+        let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
+        if !(lo.is_finite() && hi.is_finite()) {
+            return 0.0;
+        }
+        let m = LIMIT_MARGIN_SHARE * (hi - lo);
+        if q[k] < lo + m {
+            lo + m - q[k]
+        } else if q[k] > hi - m {
+            hi - m - q[k]
+        } else {
+            0.0
+        }
+    })
+}
+
+/// One damped least-squares step Δq = J⁺e with J⁺ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹, plus the posture
+/// pull N (q_nominal − q)·gain when given, with the clamping loop of Baerlocher & Boulic (2004):
+/// a joint already at a limit that the step would push further out is locked (its column of
+/// W⁻¹ zeroed) and the step solved again, so the other joints take over its share in the same
+/// iteration. Clamping after an unlocked step instead throws that share away every iteration,
+/// and with a cheap joint (arm_flex) pinned the residual shrinks too slowly to converge. At most
+/// 8 re-solves (one per joint); None when the system is singular.
+fn limited_step(
+    jac: &SMatrix<Real, 6, 8>,
+    w_inv: &SMatrix<Real, 8, 8>,
+    q: &SVector<Real, 8>,
+    e: &SVector<Real, 6>,
+    damping: Real,
+    posture: Option<&Posture>,
+) -> Option<SVector<Real, 8>> {
+    const AT_LIMIT: Real = 1e-9;
+    let mut w = *w_inv;
+    loop {
+        let a = jac * w * jac.transpose() + SMatrix::<Real, 6, 6>::identity() * (damping * damping);
+        let chol = a.cholesky()?;
+        let mut dq = w * jac.transpose() * chol.solve(e);
+        // The posture pull in the first step only (the caller decides): N is exact only without
+        // damping, so pulling in every step would leave a residual of the pull's size in the task.
+        if let Some(p) = posture {
+            let null = SMatrix::<Real, 8, 8>::identity() - w * jac.transpose() * chol.solve(jac);
+            // Locked joints take no part in the pull either.
+            let pull = (to_vec(&p.nominal) - q) * p.gain + limit_push(q) * LIMIT_PUSH_GAIN;
+            dq += null * pull.component_mul(&w.diagonal().map(|x| Real::from(x > 0.0)));
+        }
+        let mut locked = false;
+        for (k, (_, lo, hi, _)) in WHOLE_BODY_LIMITS.iter().enumerate() {
+            let out = (q[k] <= lo + AT_LIMIT && dq[k] < 0.0) || (q[k] >= hi - AT_LIMIT && dq[k] > 0.0);
+            if out && w[(k, k)] > 0.0 {
+                w[(k, k)] = 0.0;
+                locked = true;
+            }
+        }
+        if !locked {
+            return Some(dq);
+        }
+    }
 }
 
 /// Jacobian of the task (the residual's negative), by central differences.
@@ -335,5 +395,33 @@ mod tests {
             solve_tracking(&cfg, &start, &p0, &a, &Posture { nominal: start, gain: 1.5 }),
             Err(Error::InvalidConfig { .. })
         ));
+    }
+
+    /// The case that tripped `ik_infeasible` in the pitch + yaw evaluation (strokerd eval
+    /// --only pitch+yaw/higher): the person bowed, the lower back's target far and low, arm_flex
+    /// pinned at its −2.62 limit. Clamping after each step left 0.67 mm after 60 iterations; with
+    /// the pinned joint locked, the base and the lift take over and the target is reached.
+    #[test]
+    fn a_joint_pinned_at_its_limit_hands_its_share_to_the_others() {
+        let cfg = IkConfig { weights: [100.0, 100.0, 300.0, 10.0, 1.0, 1.0, 1.0, 1.0], ..Default::default() };
+        let prev = HsrJoints {
+            odom_x: 0.4371996767072592,
+            odom_y: -0.10237014279350869,
+            odom_t: -0.01834319301552443,
+            arm_lift: 0.5860266997299994,
+            arm_flex: -2.62,
+            arm_roll: -0.5752864600705578,
+            wrist_flex: 0.1320001042031883,
+            wrist_roll: -0.13462245870213446,
+            head_pan: 0.0,
+            head_tilt: -0.5,
+        };
+        let target = Point::new(0.8578945075959141, -0.025554139940808223, 0.456970694749876);
+        let axis = Vector::new(0.582701458800859, 0.06326254460184716, -0.8102202542283456);
+        let posture = Posture { nominal: prev, gain: 0.05 };
+        let rep = solve_tracking(&cfg, &prev, &target, &axis, &posture).unwrap();
+        assert!(rep.position_error_m <= cfg.position_tolerance_m, "{rep:?}");
+        assert!(rep.joints.arm_flex >= -2.62 && rep.joints.arm_flex <= 0.0);
+        assert!(rep.joints.odom_x != prev.odom_x || rep.joints.arm_lift != prev.arm_lift);
     }
 }

@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion};
 use rt_core::clock::NoClock;
-use rt_core::icp::{Icp, IcpConfig};
+use rt_core::icp::{Icp, IcpConfig, Kernel, Objective};
 use rt_core::nn_index::IndexConfig;
 use rt_core::segmented::{SegmentedConfig, SegmentedPose, SegmentedTracker};
 use rt_core::{Point, Real, Vector};
@@ -62,30 +62,33 @@ fn step_allocates_nothing_and_its_time_is_printed() {
         "rigid ICP for scale: cold {icp_ms:.3} ms ({} iterations), warm {warm_ms:.3} ms ({} iterations)",
         icp_rep.iterations, warm.iterations
     );
-    let cfg = SegmentedConfig::default();
-    let (o, d) = (Point::new(0.0, -0.3, 1.0), Vector::y());
-    let mut seg = SegmentedTracker::new(&cfg, &p, o, d, &IndexConfig::default()).unwrap();
-    let mut pose = SegmentedPose::default();
-    let (rep, n) = alloc_counter::count_in(|| seg.step(&q, &global, &mut pose).unwrap());
-    assert_eq!(n, 0, "step allocated {n} times");
-    let (_, n) = alloc_counter::count_in(|| pose.transform_point(&p[0]));
-    assert_eq!(n, 0);
-    let reps = 50;
-    let (mut total, mut worst) = (0.0, 0.0f64);
-    for _ in 0..reps {
-        let c = Instant::now();
-        std::hint::black_box(seg.step(&q, &global, &mut pose).unwrap());
-        let dt = c.elapsed().as_secs_f64() * 1e3;
-        total += dt;
-        worst = worst.max(dt);
+    for objective in [Objective::PointToPoint, Objective::PointToPlane] {
+        let kernel = Kernel::GemanMcClure { sigma: 0.01 };
+        let cfg = SegmentedConfig { objective, kernel, ..SegmentedConfig::default() };
+        let (o, d) = (Point::new(0.0, -0.3, 1.0), Vector::y());
+        let mut seg = SegmentedTracker::new(&cfg, &p, &normals, o, d, &IndexConfig::default()).unwrap();
+        let mut pose = SegmentedPose::default();
+        let (rep, n) = alloc_counter::count_in(|| seg.step(&q, &global, &mut pose).unwrap());
+        assert_eq!(n, 0, "{objective:?} step allocated {n} times");
+        let (_, n) = alloc_counter::count_in(|| pose.transform_point(&p[0]));
+        assert_eq!(n, 0);
+        let reps = 50;
+        let (mut total, mut worst) = (0.0, 0.0f64);
+        for _ in 0..reps {
+            let c = Instant::now();
+            std::hint::black_box(seg.step(&q, &global, &mut pose).unwrap());
+            let dt = c.elapsed().as_secs_f64() * 1e3;
+            total += dt;
+            worst = worst.max(dt);
+        }
+        println!(
+            "segmented step ({objective:?}), |P| = {}, |Q| = {}, K = {}, {} iterations: mean {:.3} ms, max {:.3} ms over {reps} runs; {rep:?}",
+            p.len(),
+            q.len(),
+            cfg.segments,
+            rep.iterations,
+            total / reps as Real,
+            worst
+        );
     }
-    println!(
-        "segmented step, |P| = {}, |Q| = {}, K = {}, {} iterations: mean {:.3} ms, max {:.3} ms over {reps} runs; {rep:?}",
-        p.len(),
-        q.len(),
-        cfg.segments,
-        rep.iterations,
-        total / reps as Real,
-        worst
-    );
 }

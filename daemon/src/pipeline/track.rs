@@ -5,7 +5,7 @@ use super::recovery::{Recovery, WarmStart};
 use super::self_filter::{SelfFilterConfig, clear_robot};
 use super::{FramePool, SampleQueue, TrackedFrame};
 use crate::control::history::TimedRing;
-use crate::rt::periodic::now_ns;
+use crate::rt::periodic::{now_ns, thread_cpu_ns};
 use crate::telemetry::record::FrameRecord;
 use crossbeam::queue::ArrayQueue;
 use nalgebra::Isometry3;
@@ -75,6 +75,7 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
                 + rep.time_icp_ns
                 + rep.time_segmented_ns
                 + rep.time_visibility_ns,
+            track_cpu_ns: 0,
             fitness: icp.fitness,
             rmse_m: icp.inlier_rmse,
             iterations: icp.iterations as u32,
@@ -181,7 +182,9 @@ pub fn run_tracker(
             depth: &slot.depth,
             labels: if info.has_labels { Some(&slot.labels) } else { None },
         };
+        let cpu0 = thread_cpu_ns();
         let result = tracker.step(&frame, &clock);
+        let cpu_ns = thread_cpu_ns().saturating_sub(cpu0);
         pool.give_back(slot);
         match result {
             Ok(rep) => {
@@ -196,7 +199,8 @@ pub fn run_tracker(
                         None => {}
                     }
                 }
-                let tracked = sample_of(info.seq, info.t_capture_ns, &rep, now_ns());
+                let mut tracked = sample_of(info.seq, info.t_capture_ns, &rep, now_ns());
+                tracked.record.track_cpu_ns = cpu_ns;
                 recovery.observe(&tracked.sample);
                 let _ = out.force_push(tracked);
             }

@@ -47,6 +47,20 @@ pub fn now_ns() -> u64 {
     try_now_ns().unwrap_or(0)
 }
 
+/// CPU time this thread has consumed (CLOCK_THREAD_CPUTIME_ID, ns; 0 if unreadable). A step's
+/// CPU-time delta is its own work, without the time other processes preempted it for: on this
+/// shared two-core machine the wall-clock worst case is mostly the simulator's and other
+/// jobs' preemption, which pinned SCHED_FIFO cores on the robot do not have.
+pub fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    (ts.tv_sec as u64).saturating_mul(1_000_000_000).saturating_add(ts.tv_nsec as u64)
+}
+
 /// CLOCK_MONOTONIC now, or the errno if the clock cannot be read.
 pub fn try_now_ns() -> Result<u64, RtError> {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };

@@ -13,6 +13,7 @@ pub struct Collector {
     frame_latency_ns: Vec<f64>,
     icp_ns: Vec<f64>,
     track_ns: Vec<f64>,
+    track_cpu_ns: Vec<f64>,
     fitness_min: Option<f64>,
     fitness_sum: f64,
     frames: u64,
@@ -28,6 +29,7 @@ impl Collector {
             self.frame_latency_ns.push(f.latency_ns as f64);
             self.icp_ns.push(f.icp_ns as f64);
             self.track_ns.push(f.track_ns as f64);
+            self.track_cpu_ns.push(f.track_cpu_ns as f64);
             self.fitness_min = Some(self.fitness_min.map_or(f.fitness, |m: f64| m.min(f.fitness)));
             self.fitness_sum += f.fitness;
             self.frames += 1;
@@ -126,6 +128,7 @@ impl RunSummary {
             "frame_latency": latency_json(&c.frame_latency_ns),
             "icp_time": latency_json(&c.icp_ns),
             "track_time": latency_json(&c.track_ns),
+            "track_cpu_time": latency_json(&c.track_cpu_ns),
             "fitness": {"min": c.fitness_min, "mean": if c.frames > 0 { c.fitness_sum / c.frames as f64 } else { 0.0 }},
             "limits_used": {"velocity": stats.max_velocity_ratio, "acceleration": stats.max_acceleration_ratio,
                             "jerk": stats.max_jerk_ratio},

@@ -113,6 +113,9 @@ pub struct FrameRecord {
     /// The whole tracker step (ns): extraction, voxel, model support, ICP, the bands and the
     /// visibility-aware fitness — the per-frame worst case to hold within the frame period.
     pub track_ns: u64,
+    /// The tracker thread's CPU time for that step (ns): its own work without preemption by
+    /// other threads and processes (0 where not measured, e.g. in the lockstep evaluation).
+    pub track_cpu_ns: u64,
     /// Eq. (2) fitness N_K / N_Q.
     pub fitness: f64,
     /// Inlier RMSE (m).

@@ -181,6 +181,11 @@ impl Icp {
         &self.p
     }
 
+    /// P's normals, one per model point.
+    pub fn model_normals(&self) -> &[Vector] {
+        &self.normals
+    }
+
     /// Aligns P to `q` starting from `init` (the previous frame's T for tracking).
     pub fn step(
         &mut self,

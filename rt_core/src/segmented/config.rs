@@ -3,6 +3,7 @@
 use super::MAX_SEGMENTS;
 use crate::Real;
 use crate::error::{Error, check_range};
+use crate::icp::{Kernel, Objective};
 
 /// Refinement parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +22,12 @@ pub struct SegmentedConfig {
     pub threshold_m: Real,
     /// Largest Q (the worst-case bound).
     pub max_points: usize,
+    /// Each band's fit: point to point (closed form) or point to plane with P's normals (one
+    /// Gauss-Newton step per iteration). Point to point barely slides a band along the smooth
+    /// back in a few iterations, so it cannot follow a twist's lateral shear.
+    pub objective: Objective,
+    /// Robust kernel on the point-to-plane residuals (as the global ICP's).
+    pub kernel: Kernel,
 }
 
 impl Default for SegmentedConfig {
@@ -33,6 +40,8 @@ impl Default for SegmentedConfig {
             min_points: 30,
             threshold_m: 0.025,
             max_points: 6_000,
+            objective: Objective::PointToPoint,
+            kernel: Kernel::None,
         }
     }
 }

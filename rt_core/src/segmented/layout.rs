@@ -59,8 +59,13 @@ pub fn boundary_anchors(p: &[Point], axis: &Axis, bands: &Bands, k: usize) -> [P
     })
 }
 
-/// The hat-weighted centroid of each band (the offset its pair sums are taken about).
-pub fn band_centroids(p: &[Point], axis: &Axis, bands: &Bands) -> [Point; MAX_SEGMENTS] {
+/// The hat-weighted centroid of each band (the offset its pair sums are taken about) and its
+/// hat-weighted count of model points (how much data the band has when all of it is seen).
+pub fn band_centroids(
+    p: &[Point],
+    axis: &Axis,
+    bands: &Bands,
+) -> ([Point; MAX_SEGMENTS], [Real; MAX_SEGMENTS]) {
     let mut sum = [Vector::zeros(); MAX_SEGMENTS];
     let mut w = [0.0; MAX_SEGMENTS];
     for q in p {
@@ -70,13 +75,14 @@ pub fn band_centroids(p: &[Point], axis: &Axis, bands: &Bands) -> [Point; MAX_SE
         sum[k + 1] += f * q.coords;
         w[k + 1] += f;
     }
-    std::array::from_fn(|k| {
+    let c = std::array::from_fn(|k| {
         if k < bands.count && w[k] > 0.0 {
             Point::from(sum[k] / w[k])
         } else {
             axis.point_at(bands.centre(k.min(bands.count - 1)))
         }
-    })
+    });
+    (c, w)
 }
 
 /// Everything model-side the refinement needs, fixed at construction.
@@ -88,6 +94,8 @@ pub struct Layout {
     pub bands: Bands,
     /// Hat-weighted centroid of each band.
     pub centroids: [Point; MAX_SEGMENTS],
+    /// Hat-weighted count of P's points in each band.
+    pub model_weight: [Real; MAX_SEGMENTS],
     /// Anchors of the boundary between band k and k + 1 (entry k, k ≤ K − 2).
     pub anchors: [[Point; ANCHORS]; MAX_SEGMENTS - 1],
 }
@@ -104,6 +112,7 @@ impl Layout {
         for (k, a) in anchors.iter_mut().enumerate().take(count - 1) {
             *a = boundary_anchors(p, &axis, &bands, k);
         }
-        Ok(Self { axis, bands, centroids: band_centroids(p, &axis, &bands), anchors })
+        let (centroids, model_weight) = band_centroids(p, &axis, &bands);
+        Ok(Self { axis, bands, centroids, model_weight, anchors })
     }
 }

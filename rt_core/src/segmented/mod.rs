@@ -24,6 +24,7 @@ pub mod refine;
 mod tests;
 
 use crate::error::Error;
+use crate::icp::Objective;
 use crate::interlock::rotation_angle;
 use crate::nn_index::{IndexConfig, ModelIndex};
 use crate::{Point, Real, Vector};
@@ -34,6 +35,12 @@ use layout::Layout;
 use nalgebra::Isometry3;
 use refine::{Pass, associate, solve};
 
+/// The deformation is carried into the next frame only when this share of Q paired …
+const CARRY_MIN_FITNESS: Real = 0.5;
+/// … and no band turned further than this from the global T (degrees) …
+const CARRY_MAX_DEG: Real = 30.0;
+/// … nor moved its centroid further than this (m).
+const CARRY_MAX_M: Real = 0.1;
 /// Below this every band's update is rounding: stop iterating.
 const STILL_RAD: Real = 1e-9;
 /// See [`STILL_RAD`] (m, at the band centroid).
@@ -45,16 +52,25 @@ pub struct SegmentedTracker {
     cfg: SegmentedConfig,
     index: ModelIndex,
     layout: Layout,
+    /// P's normals (point to plane only; empty otherwise).
+    normals: Vec<Vector>,
+    /// Each band's deformation relative to the global T at the last frame, D_k = T⁻¹ T_k: the
+    /// next frame starts from T' D_k. A twist builds up over seconds and each frame's few
+    /// iterations only move a band part of the way along the smooth back; carried over, the
+    /// bands converge over frames instead of restarting from the rigid fit every frame.
+    deform: [Isometry3<Real>; MAX_SEGMENTS],
 }
 
 impl SegmentedTracker {
     /// Lays out the bands over P (`p`, the model cloud in its own frame) along the spine axis
     /// (`axis_origin`, `axis_dir` in P's frame: the stroke path's start and direction, upper back
     /// toward lower) and builds the index over P with `index`'s cell size and caps and τ =
-    /// `cfg.threshold_m`. Allocates: this is the construction phase.
+    /// `cfg.threshold_m`. `normals` are P's (one per point) for the point-to-plane objective and
+    /// ignored for point to point. Allocates: this is the construction phase.
     pub fn new(
         cfg: &SegmentedConfig,
         p: &[Point],
+        normals: &[Vector],
         axis_origin: Point,
         axis_dir: Vector,
         index: &IndexConfig,
@@ -66,15 +82,33 @@ impl SegmentedTracker {
         if !p.iter().all(crate::cloud::is_finite) {
             return Err(Error::NonFinite { what: "model point" });
         }
+        let plane = cfg.objective == Objective::PointToPlane;
+        if plane && normals.len() != p.len() {
+            return Err(Error::InputSize {
+                what: "model normals for the segmented refinement",
+                got: normals.len(),
+                expected: p.len(),
+            });
+        }
+        if plane && !normals.iter().all(|n| n.iter().all(|x| x.is_finite())) {
+            return Err(Error::NonFinite { what: "model normal" });
+        }
         let axis = Axis::new(axis_origin, axis_dir)?;
         let layout = Layout::new(p, axis, cfg.segments)?;
         let index = ModelIndex::build(&IndexConfig { max_distance_m: cfg.threshold_m, ..*index }, p)?;
-        Ok(Self { cfg: *cfg, index, layout })
+        let normals = if plane { normals.to_vec() } else { Vec::new() };
+        Ok(Self { cfg: *cfg, index, layout, normals, deform: [Isometry3::identity(); MAX_SEGMENTS] })
     }
 
     /// The configuration in use.
     pub fn config(&self) -> &SegmentedConfig {
         &self.cfg
+    }
+
+    /// Drops the carried deformation: the next frame starts every band at the global T (as
+    /// after a lost track).
+    pub fn forget_deformation(&mut self) {
+        self.deform = [Isometry3::identity(); MAX_SEGMENTS];
     }
 
     /// Every band at `t`, with this tracker's bands and axis (the rigid fallback).
@@ -103,14 +137,16 @@ impl SegmentedTracker {
         }
         *out = self.rigid_pose(global);
         let n = self.layout.bands.count;
-        let mut cur = [*global; MAX_SEGMENTS];
+        let mut cur: [Isometry3<Real>; MAX_SEGMENTS] = std::array::from_fn(|k| global * self.deform[k]);
         let mut next = cur;
         let (mut iterations, mut sparse) = (0, 0);
         let tau2 = self.cfg.threshold_m * self.cfg.threshold_m;
         let mut pass: Option<Pass> = None;
         while self.cfg.enabled && iterations < self.cfg.iterations {
-            let ps = associate(&self.index, &self.layout, global, &cur, q, tau2);
-            sparse = solve(&self.layout, &ps, &cur, self.cfg.smoothness, self.cfg.min_points, &mut next);
+            let plane = self.cfg.objective == Objective::PointToPlane;
+            let normals = plane.then_some((self.normals.as_slice(), &self.cfg.kernel));
+            let ps = associate(&self.index, &self.layout, global, &cur, q, tau2, normals);
+            sparse = solve(&self.layout, global, &ps, &cur, &self.cfg, &mut next);
             pass = Some(ps);
             iterations += 1;
             let (rot, lin) = deviation(&self.layout, &cur, &next);
@@ -120,7 +156,12 @@ impl SegmentedTracker {
             }
         }
         if !cur[..n].iter().all(is_finite_iso) {
+            self.forget_deformation();
             return Err(Error::NonFinite { what: "segmented band transform" });
+        }
+        let inv = global.inverse();
+        for (d, t) in self.deform.iter_mut().zip(&cur).take(n) {
+            *d = inv * t;
         }
         for (k, t) in cur.iter().enumerate().take(n) {
             out.set(k, *t);
@@ -146,6 +187,14 @@ impl SegmentedTracker {
             }
             let pairs: usize = ps.pairs.iter().sum();
             rep.fitness = if finite == 0 { 0.0 } else { pairs as Real / finite as Real };
+        }
+        // A poor match (the back lost, a foreign object) or an implausible bend is not carried
+        // into the next frame.
+        if rep.fitness < CARRY_MIN_FITNESS
+            || rep.max_deviation_deg > CARRY_MAX_DEG
+            || rep.max_deviation_m > CARRY_MAX_M
+        {
+            self.forget_deformation();
         }
         Ok(rep)
     }

@@ -1,10 +1,15 @@
 //! One refinement iteration: association under the current band transforms, hat-weighted pair
-//! sums per band, the smoothness pseudo-pairs at the band boundaries, and each band's
-//! closed-form solve; bands with too few pairs take the blend of their nearest solved neighbours.
+//! sums per band (point to point, or point to plane with P's normals), the smoothness
+//! pseudo-pairs at the band boundaries, and each band's solve (closed form, or one Gauss-Newton
+//! step); bands with too few pairs take the blend of their nearest solved neighbours.
 
 use super::bands::MAX_SEGMENTS;
 use super::blend::blend;
+use super::config::SegmentedConfig;
 use super::layout::{ANCHORS, Layout};
+use crate::icp::Objective;
+use crate::icp::kernel::{Kernel, weight};
+use crate::icp::plane::PlaneSums;
 use crate::icp::umeyama::{PairSums, rigid_from_sums};
 use crate::nn_index::ModelIndex;
 use crate::{Point, Real, Vector};
@@ -13,8 +18,11 @@ use nalgebra::{Isometry3, Matrix3};
 /// What one association pass found, per band.
 #[derive(Debug, Clone, Copy)]
 pub struct Pass {
-    /// Hat-weighted pair sums of each band (its data term).
+    /// Hat-weighted pair sums of each band (its point-to-point data term).
     pub sums: [PairSums; MAX_SEGMENTS],
+    /// Hat- and kernel-weighted point-to-plane normal equations of each band, about the band's
+    /// moved centroid T_k c_k (filled only with model normals).
+    pub plane: [PlaneSums; MAX_SEGMENTS],
     /// Pairs whose model point lies in each band's extent (nearest centre).
     pub pairs: [usize; MAX_SEGMENTS],
     /// Σ squared pair distance of those pairs (m², measured in P's frame).
@@ -34,7 +42,9 @@ fn inverse_parts(t: &Isometry3<Real>) -> (Matrix3<Real>, Vector) {
 /// each finite q is placed in P's frame at x = (1 − f) T_k⁻¹q + f T_{k+1}⁻¹q, with (k, f) the hat
 /// weights at the axis coordinate of global⁻¹q (bounded: no per-point state, no search over
 /// bands), and paired with the nearest model point p within τ of x. The pair enters band j's
-/// sums with p's own hat weight w_j(p). One index query per q.
+/// sums with p's own hat weight w_j(p). One index query per q. With `normals` (P's, with the
+/// kernel on the residual), the pair enters band j's point-to-plane sums instead:
+/// residual (T_j p − q)·R_j n(p), weight w_j(p)·w(r) (Chen & Medioni, as [`crate::icp::plane`]).
 pub fn associate(
     index: &ModelIndex,
     layout: &Layout,
@@ -42,6 +52,7 @@ pub fn associate(
     t: &[Isometry3<Real>; MAX_SEGMENTS],
     q: &[Point],
     tau2: Real,
+    normals: Option<(&[Vector], &Kernel)>,
 ) -> Pass {
     let (axis, bands) = (&layout.axis, &layout.bands);
     let mut pass = Pass {
@@ -49,10 +60,14 @@ pub fn associate(
             let c = layout.centroids[k];
             PairSums::new(c.coords, (t[k] * c).coords)
         }),
+        plane: [PlaneSums::default(); MAX_SEGMENTS],
         pairs: [0; MAX_SEGMENTS],
         sse: [0.0; MAX_SEGMENTS],
         finite: 0,
     };
+    let fwd: [Matrix3<Real>; MAX_SEGMENTS] =
+        std::array::from_fn(|k| t[k].rotation.to_rotation_matrix().into_inner());
+    let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
     // s(global⁻¹q) = d·(R⁻¹q + t⁻¹ − o) = g·q + g0: one dot product per point.
     let (rg, tg) = inverse_parts(global);
     let g = rg.transpose() * axis.dir;
@@ -67,18 +82,26 @@ pub fn associate(
         let (ra, ta) = &inv[k];
         let (rb, tb) = &inv[k + 1];
         let x = Point::from((1.0 - f) * (ra * qi.coords + ta) + f * (rb * qi.coords + tb));
-        let Some((_, p)) = index.nearest_with_point(&x) else { continue };
+        let Some((i, p)) = index.nearest_with_point(&x) else { continue };
         let d2 = (p - x).norm_squared();
         if d2 > tau2 {
             continue;
         }
         let s = axis.coordinate(&p);
         let (j, g) = bands.hat(s);
-        if g < 1.0 {
-            pass.sums[j].add(&p, qi, 1.0 - g);
-        }
-        if g > 0.0 {
-            pass.sums[j + 1].add(&p, qi, g);
+        for (b, w) in [(j, 1.0 - g), (j + 1, g)] {
+            if w <= 0.0 {
+                continue;
+            }
+            match normals {
+                Some((n, kernel)) => {
+                    let y = t[b] * p;
+                    let nb = fwd[b] * n[i as usize];
+                    let r = (y - qi).dot(&nb);
+                    pass.plane[b].add(&y, &nb, qi, &centres[b], w * weight(kernel, r));
+                }
+                None => pass.sums[b].add(&p, qi, w),
+            }
         }
         let b = bands.band_of(s);
         pass.pairs[b] += 1;
@@ -94,22 +117,107 @@ fn add_anchors(sums: &mut PairSums, anchors: &[Point; ANCHORS], neighbour: &Isom
     }
 }
 
+/// The same pseudo-pairs in point-to-plane form: ‖T a − T_nb a‖² is the sum of three plane
+/// residuals along the axes, linearised about `own` (T_k) with the centre `c`.
+fn add_anchor_planes(
+    sums: &mut PlaneSums,
+    anchors: &[Point; ANCHORS],
+    own: &Isometry3<Real>,
+    neighbour: &Isometry3<Real>,
+    c: &Point,
+    w: Real,
+) {
+    for a in anchors {
+        let (y, target) = (own * a, neighbour * a);
+        for e in [Vector::x(), Vector::y(), Vector::z()] {
+            sums.add(&y, &e, &target, c, w);
+        }
+    }
+}
+
+/// A weak prior tying band k to the straight-line trend of its neighbours (`target`, see
+/// [`trend`]): pseudo-pairs (T_k a, B_k a) for the seven points a = c_k and c_k ± L e_i
+/// (L = [`PRIOR_LENGTH_M`]), along the three axes, of total weight `weight` = ε (see
+/// [`RIGID_PRIOR`]) times the band's count of model points. A band half hidden by the arm has
+/// little data, and a smooth stretch of back leaves some of its motion barely constrained (it
+/// slides along itself): without a prior a band carried over frames drifts (measured: 5.6 cm
+/// sideways on a pure bow, strokerd eval --only pitch/middle --runs 2, #1, the bands below the
+/// ball hidden by the arm). Tied to the global T instead, a hidden band cannot follow a twist's
+/// shear (yaw/higher 4.5–5.8 cm off). The trend is rigid when the neighbours are and continues a
+/// shear when they shear; scaled by what the band has when fully seen, the prior is negligible
+/// for a band in full view and grows as its share of its data shrinks.
+fn add_rigid_prior(
+    s: &mut PlaneSums,
+    own: &Isometry3<Real>,
+    target: &Isometry3<Real>,
+    c_model: &Point,
+    c: &Point,
+    weight: Real,
+) {
+    let w = weight / 7.0;
+    let axes = [Vector::x(), Vector::y(), Vector::z()];
+    let star = std::iter::once(*c_model)
+        .chain(axes.iter().flat_map(|e| [c_model + PRIOR_LENGTH_M * e, c_model - PRIOR_LENGTH_M * e]));
+    for a in star {
+        let (y, t) = (own * a, target * a);
+        for e in &axes {
+            s.add(&y, e, &t, c, w);
+        }
+    }
+}
+
+/// The trend of band k's neighbours at its centre: the midway blend of T_{k−1} and T_{k+1} for
+/// an inner band (the bands are equally spaced: a straight-line trend), the one neighbour for
+/// an end band. Extrapolating the next two at an end instead (blend at f = −1) makes the
+/// neighbour coupling amplify a zigzag between iterations. None for K < 2.
+fn trend(layout: &Layout, t: &[Isometry3<Real>; MAX_SEGMENTS], k: usize) -> Option<Isometry3<Real>> {
+    let n = layout.bands.count;
+    let pivot = layout.axis.point_at(layout.bands.centre(k));
+    match k {
+        _ if n < 2 => None,
+        0 => Some(t[1]),
+        k if k == n - 1 => Some(t[n - 2]),
+        k => Some(blend(&t[k - 1], &t[k + 1], 0.5, &pivot)),
+    }
+}
+
+/// A band's step is kept only if it turns less than [`MAX_STEP_RAD`] and moves its centre `c`
+/// less than [`MAX_STEP_M`]: one frame never throws a band (and the path on it) across the back.
+fn plausible_step(prev: &Isometry3<Real>, next: &Isometry3<Real>, c: &Point) -> bool {
+    let d = next * prev.inverse();
+    d.rotation.angle() < MAX_STEP_RAD && (d * c - c).norm() < MAX_STEP_M
+}
+
+/// ε of [`add_rigid_prior`] (relative to a band's count of model points).
+pub const RIGID_PRIOR: Real = 0.005;
+/// See [`add_rigid_prior`] (m): about a band's half-extent.
+const PRIOR_LENGTH_M: Real = 0.1;
+/// See [`plausible_step`] (5°).
+const MAX_STEP_RAD: Real = 0.087;
+/// See [`plausible_step`] (m).
+const MAX_STEP_M: Real = 0.03;
+
 /// Solves every band into `out`: T_k minimises
 ///   Σ_pairs w_k(p) ‖q − T p‖² + λ Σ_{nb = k±1} Σ_{a ∈ anchors(k, nb)} ‖T_nb a − T a‖²
 /// in closed form (Umeyama, [`rigid_from_sums`]), with the neighbours at their previous values
-/// (`prev`, Jacobi style) and λ = smoothness × (pairs / K) / ANCHORS: one boundary weighs
-/// `smoothness` times an average band's data. A band with fewer than `min_points` pairs (or a
+/// (`prev`, Jacobi style) and λ = `cfg.smoothness` × (pairs / K) / ANCHORS: one boundary weighs
+/// `smoothness` times an average band's data. A band with fewer than `cfg.min_points` pairs (or a
 /// degenerate solve) is not solved: it takes the blend of its nearest solved neighbours at its
 /// centre, or the one solved neighbour's transform, or keeps `prev` when none was solved.
-/// Returns the number of bands so filled.
+/// Returns the number of bands so filled. With `cfg.objective` point to plane it solves the
+/// point-to-plane sums instead, one
+/// Gauss-Newton step from `prev` with the anchors as point-to-point residuals and the weak
+/// prior toward the neighbours' trend ([`add_rigid_prior`]; `global` when there is none).
 pub fn solve(
     layout: &Layout,
+    global: &Isometry3<Real>,
     pass: &Pass,
     prev: &[Isometry3<Real>; MAX_SEGMENTS],
-    smoothness: Real,
-    min_points: usize,
+    cfg: &SegmentedConfig,
     out: &mut [Isometry3<Real>; MAX_SEGMENTS],
 ) -> usize {
+    let (smoothness, min_points) = (cfg.smoothness, cfg.min_points);
+    let plane = cfg.objective == Objective::PointToPlane;
     let n = layout.bands.count;
     let total: usize = pass.pairs[..n].iter().sum();
     let lambda = smoothness * (total as Real / n as Real) / ANCHORS as Real;
@@ -119,16 +227,34 @@ pub fn solve(
         if pass.pairs[k] < min_points {
             continue;
         }
-        let mut s = pass.sums[k];
-        if lambda > 0.0 {
-            if k > 0 {
-                add_anchors(&mut s, &layout.anchors[k - 1], &prev[k - 1], lambda);
+        let solved_k = if plane {
+            let c = prev[k] * layout.centroids[k];
+            let mut s = pass.plane[k];
+            if lambda > 0.0 {
+                if k > 0 {
+                    add_anchor_planes(&mut s, &layout.anchors[k - 1], &prev[k], &prev[k - 1], &c, lambda);
+                }
+                if k + 1 < n {
+                    add_anchor_planes(&mut s, &layout.anchors[k], &prev[k], &prev[k + 1], &c, lambda);
+                }
             }
-            if k + 1 < n {
-                add_anchors(&mut s, &layout.anchors[k], &prev[k + 1], lambda);
+            let weight = RIGID_PRIOR * layout.model_weight[k];
+            let target = trend(layout, prev, k).unwrap_or(*global);
+            add_rigid_prior(&mut s, &prev[k], &target, &layout.centroids[k], &c, weight);
+            s.step(&prev[k], &c).filter(|t| plausible_step(&prev[k], t, &c))
+        } else {
+            let mut s = pass.sums[k];
+            if lambda > 0.0 {
+                if k > 0 {
+                    add_anchors(&mut s, &layout.anchors[k - 1], &prev[k - 1], lambda);
+                }
+                if k + 1 < n {
+                    add_anchors(&mut s, &layout.anchors[k], &prev[k + 1], lambda);
+                }
             }
-        }
-        if let Some(t) = rigid_from_sums(&s) {
+            rigid_from_sums(&s)
+        };
+        if let Some(t) = solved_k {
             out[k] = t;
             solved[k] = true;
         }

@@ -37,7 +37,7 @@ fn cfg(n: usize) -> SegmentedConfig {
 
 fn tracker(cfg: &SegmentedConfig, p: &[Point]) -> SegmentedTracker {
     let axis = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
-    SegmentedTracker::new(cfg, p, axis.0, axis.1, &IndexConfig::default()).unwrap()
+    SegmentedTracker::new(cfg, p, &normals(p), axis.0, axis.1, &IndexConfig::default()).unwrap()
 }
 
 fn rigid_icp(p: &[Point], q: &[Point]) -> Isometry3<Real> {
@@ -134,6 +134,104 @@ fn a_twist_is_followed_better_than_by_the_rigid_fit() {
     }
 }
 
+/// A back-like sheet, as curved across as a back (z = 1 + 2.5 x²: 10 cm deeper at the sides,
+/// 0.2 m radius at the spine), with its normals.
+fn curved_back(step: Real) -> (Vec<Point>, Vec<Vector>) {
+    let p: Vec<Point> = sheet(step).iter().map(|q| Point::new(q.x, q.y, 1.0 + 2.5 * q.x * q.x)).collect();
+    let n = p.iter().map(|q| Vector::new(-5.0 * q.x, 0.0, 1.0).normalize()).collect();
+    (p, n)
+}
+
+/// The simulator's twist: about a vertical line 10 cm behind the sheet (x = 0, z = 1.1), by an
+/// angle growing from 0 at the lower back (y = 0.3) to `max_deg` at the top: a lateral shear.
+fn shear(p: &Point, max_deg: Real) -> Point {
+    let th = max_deg.to_radians() * (0.3 - p.y) / 0.6;
+    let r = UnitQuaternion::from_axis_angle(&Vector::y_axis(), th);
+    let c = Vector::new(0.0, 0.0, 1.1);
+    Point::from(r * (p.coords - c) + c)
+}
+
+/// What the evaluation showed (yaw/higher: the tracked path 4–5 cm off at the lower back): on a
+/// shear, point-to-plane bands carried over frames converge on the bend, and a foreign frame
+/// drops what was carried.
+#[test]
+fn point_to_plane_bands_carried_over_frames_follow_a_shear() {
+    let (p, n) = curved_back(0.005);
+    let q: Vec<Point> = p.iter().map(|x| shear(x, 12.0)).collect();
+    let c = IcpConfig {
+        max_points: q.len(),
+        max_iterations: 200,
+        relative_fitness: 0.0,
+        relative_rmse: 0.0,
+        objective: crate::icp::Objective::PointToPlane,
+        ..Default::default()
+    };
+    let global = Icp::new(&c, &p, &n).unwrap().step(&q, &Isometry3::identity(), &NoClock).unwrap().transform;
+    let plane = SegmentedConfig {
+        objective: crate::icp::Objective::PointToPlane,
+        kernel: crate::icp::Kernel::GemanMcClure { sigma: 0.01 },
+        segments: 6,
+        smoothness: 0.0,
+        ..cfg(q.len())
+    };
+    let axis = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
+    let tracker = |c: &SegmentedConfig, p: &[Point]| {
+        SegmentedTracker::new(c, p, &n, axis.0, axis.1, &IndexConfig::default()).unwrap()
+    };
+    let mut seg = tracker(&plane, &p);
+    let mut pose = SegmentedPose::default();
+    let err = |pose: &SegmentedPose| rms(p.iter().map(|x| (pose.transform_point(x) - shear(x, 12.0)).norm()));
+    seg.step(&q, &global, &mut pose).unwrap();
+    let first = err(&pose);
+    for _ in 0..20 {
+        seg.step(&q, &global, &mut pose).unwrap();
+    }
+    let carried = err(&pose);
+    let rigid = rms(p.iter().map(|x| (global * x - shear(x, 12.0)).norm()));
+    println!(
+        "shear 0→12°: RMS error rigid {:.2} mm, 1 frame {:.2} mm, 21 frames {:.2} mm",
+        rigid * 1e3,
+        first * 1e3,
+        carried * 1e3
+    );
+    // Damped, one frame goes part of the way; carried, the bands settle at the piecewise-rigid
+    // approximation of the shear (6 bands of 2° each).
+    assert!(carried <= first && carried < 0.55 * rigid, "{rigid} {first} {carried}");
+    // Along the spine, the worst point is far nearer than the rigid fit's. (The ends are where
+    // the bands do worst: along the surface's slide, which this featureless sheet leaves
+    // unobserved, an end band is held by its one neighbour, and follows the shear less.)
+    let (mut worst_rigid, mut worst_bands) = (0.0f64, 0.0f64);
+    for y in [-0.28, -0.15, 0.0, 0.15, 0.28] {
+        let x = Point::new(0.0, y, 1.0);
+        worst_rigid = worst_rigid.max((global * x - shear(&x, 12.0)).norm());
+        worst_bands = worst_bands.max((pose.transform_point(&x) - shear(&x, 12.0)).norm());
+    }
+    println!("spine worst point: rigid {:.2} mm, bands {:.2} mm", worst_rigid * 1e3, worst_bands * 1e3);
+    assert!(worst_bands < 0.6 * worst_rigid, "{worst_bands} {worst_rigid}");
+
+    // The lower half hidden (the arm in front of it) on a rigid motion: over 20 carried frames
+    // the bands there stay with the rigid fit, they do not wander along the smooth back.
+    let t = Isometry3::new(Vector::new(0.01, -0.02, 0.005), Vector::new(0.0, 0.03, 0.0));
+    let upper: Vec<Point> = p.iter().filter(|x| x.y < 0.0).map(|x| t * x).collect();
+    let mut hidden = tracker(&plane, &p);
+    for _ in 0..20 {
+        hidden.step(&upper, &t, &mut pose).unwrap();
+    }
+    for x in [Point::new(0.15, 0.25, 1.056), Point::new(-0.15, 0.25, 1.056), Point::new(0.0, 0.28, 1.0)] {
+        assert!((pose.transform_point(&x) - t * x).norm() < 1e-3, "{x:?}");
+    }
+
+    // A frame of something else (nothing within τ): the carried bend is dropped, the next frame
+    // starts from the rigid fit exactly as a fresh tracker does.
+    let far: Vec<Point> = q.iter().map(|x| x + Vector::new(0.0, 0.0, 0.5)).collect();
+    seg.step(&far, &global, &mut pose).unwrap();
+    let mut fresh = tracker(&plane, &p);
+    let (mut a, mut b) = (SegmentedPose::default(), SegmentedPose::default());
+    seg.step(&q, &global, &mut a).unwrap();
+    fresh.step(&q, &global, &mut b).unwrap();
+    assert_eq!(a.transforms(), b.transforms());
+}
+
 #[test]
 fn a_sparse_band_follows_its_neighbours() {
     let p = sheet(0.005);
@@ -207,17 +305,17 @@ fn bad_config_and_axis_are_errors_naming_the_key() {
     let p = sheet(0.02);
     let (o, dir) = (Point::new(0.0, -0.3, 1.0), Vector::y());
     for (c, key) in cases {
-        match SegmentedTracker::new(&c, &p, o, dir, &IndexConfig::default()) {
+        match SegmentedTracker::new(&c, &p, &[], o, dir, &IndexConfig::default()) {
             Err(Error::InvalidConfig { key: k, .. }) => assert_eq!(k, key),
             other => panic!("{key}: {other:?}"),
         }
     }
-    let new = |o, dir| SegmentedTracker::new(&d, &p, o, dir, &IndexConfig::default()).err();
+    let new = |o, dir| SegmentedTracker::new(&d, &p, &[], o, dir, &IndexConfig::default()).err();
     assert!(matches!(new(o, Vector::zeros()), Some(Error::OutOfRange { .. })));
     assert!(matches!(new(Point::new(Real::NAN, 0.0, 0.0), dir), Some(Error::NonFinite { .. })));
     // An axis along which P has no extent.
     let line: Vec<Point> = (0..10).map(|i| Point::new(i as Real * 0.01, 0.0, 1.0)).collect();
-    let e = SegmentedTracker::new(&d, &line, o, Vector::z(), &IndexConfig::default()).err();
+    let e = SegmentedTracker::new(&d, &line, &[], o, Vector::z(), &IndexConfig::default()).err();
     assert!(matches!(e, Some(Error::OutOfRange { .. })), "{e:?}");
 }
 
