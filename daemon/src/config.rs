@@ -147,6 +147,8 @@ pub struct TrackerSection {
     pub segment_iterations: usize,
     /// Weight tying neighbouring bands together (0..=100).
     pub segment_smoothness: Real,
+    /// Low-pass share per frame of each band's bend (0.01..=1; 1 = none).
+    pub segment_bend_smoothing: Real,
     /// After a few frames below the fitness gate, restart ICP from the last trusted pose.
     pub reacquire: bool,
 }
@@ -183,6 +185,7 @@ impl Default for TrackerSection {
             segments: 6,
             segment_iterations: t.segmented.iterations,
             segment_smoothness: 0.0,
+            segment_bend_smoothing: 0.3,
             reacquire: true,
         }
     }
@@ -614,6 +617,7 @@ impl FileConfig {
             segments: t.segments,
             iterations: t.segment_iterations,
             smoothness: t.segment_smoothness,
+            bend_smoothing: t.segment_bend_smoothing,
             threshold_m: t.max_correspondence_m,
             max_points: t.max_points,
             ..SegmentedConfig::default()

@@ -85,6 +85,19 @@ pub struct ControlOutput {
 /// How far inside its URDF range every commanded joint target stays (m or rad).
 pub const LIMIT_MARGIN: Real = 0.005;
 
+/// The highest speed from which a jerk-limited stop (acceleration ≤ `a`, jerk ≤ `j`, starting at
+/// zero acceleration) still ends within `room`: the stop covers v²/(2a) + v·a/(2j), so
+/// v = √(a⁴/(4j²) + 2a·room) − a²/(2j). The jerk-free √(2a·room) overshot: the lift ran 0.5 mm
+/// past its lower limit on lifting off the lower back (strokerd eval, pitch/lower #2, seed 3),
+/// which tripped joint_limit in 5 of 45 strokes. 0 for no room.
+pub fn braking_speed(a: Real, j: Real, room: Real) -> Real {
+    if room <= 0.0 || a <= 0.0 || j <= 0.0 {
+        return 0.0;
+    }
+    let h = a * a / (2.0 * j);
+    ((h * h + 2.0 * a * room).sqrt() - h).max(0.0)
+}
+
 /// Weight of the newest finite difference in the target's smoothed velocity (per cycle): 0.1 at
 /// 100 Hz is a 0.1 s time constant, a few camera frames.
 pub const FEED_FORWARD_SMOOTHING: Real = 0.1;
@@ -459,7 +472,7 @@ impl Controller {
     /// The target's own velocity is its smoothed finite difference (it moves with the stroke's
     /// arc length and the back). Velocities are scaled down together to 90 % of the limits, so
     /// the ball keeps its direction, and each is capped at what can still brake before its
-    /// joint's limit less [`LIMIT_MARGIN`] (√(2·a·d)).
+    /// joint's limit less [`LIMIT_MARGIN`] ([`braking_speed`]).
     fn command_rate(&mut self, t: &BallTarget, q_ik: &HsrJoints) -> MotionState {
         let raw = self.target_prev.map_or(Vector::zeros(), |p| (t.centre - p) / self.dt);
         self.target_velocity = match self.target_prev {
@@ -484,7 +497,7 @@ impl Controller {
             } else {
                 cur.position[k] - lo - LIMIT_MARGIN
             };
-            let cap = 0.8 * (2.0 * self.limits.acceleration[k] * room.max(0.0)).sqrt();
+            let cap = 0.9 * braking_speed(self.limits.acceleration[k], self.limits.jerk[k], room);
             *vk = vk.clamp(-cap, cap);
         }
         match self.limiter.step_velocity(&v) {

@@ -360,3 +360,41 @@ fn nothing_moves_before_arm_and_start() {
     let out = rig.step(Fault::None, Some(OperatorCommand::Start));
     assert_eq!(out.reply.unwrap().code, super::controller::reply_code::NOT_ARMED);
 }
+
+/// Distance a jerk-limited stop from speed `v` (zero acceleration at first) covers: jerk −j
+/// until the deceleration reaches a (or half the speed is gone), hold it, then ease it off.
+fn stop_distance(v: Real, a: Real, j: Real) -> Real {
+    let dt = 1e-5;
+    let (mut x, mut vel, mut acc) = (0.0, v, 0.0);
+    while vel > 0.0 {
+        // Ease off once the remaining speed is what easing off removes (acc² / 2j).
+        let jerk = if vel <= acc * acc / (2.0 * j) {
+            j
+        } else if -acc < a {
+            -j
+        } else {
+            0.0
+        };
+        acc = (acc + jerk * dt).clamp(-a, a);
+        vel += acc * dt;
+        x += vel.max(0.0) * dt;
+    }
+    x
+}
+
+#[test]
+fn the_speed_cap_before_a_limit_accounts_for_the_jerk_limit() {
+    use super::controller::braking_speed;
+    // The lift (a 0.1 m/s², j 0.4 m/s³) and arm_flex (0.4 rad/s², 1.6 rad/s³).
+    for (a, j) in [(0.1, 0.4), (0.4, 1.6)] {
+        for room in [0.0005, 0.002, 0.01, 0.05] {
+            let v = braking_speed(a, j, room);
+            let d = stop_distance(v, a, j);
+            assert!(v > 0.0 && d <= room * 1.001, "a {a} j {j} room {room}: v {v} stops in {d}");
+            // The jerk-free cap √(2a·room) does not stop in time.
+            assert!(stop_distance((2.0 * a * room).sqrt(), a, j) > room, "{a} {j} {room}");
+        }
+    }
+    assert_eq!(braking_speed(0.1, 0.4, 0.0), 0.0);
+    assert_eq!(braking_speed(0.1, 0.4, -0.01), 0.0);
+}

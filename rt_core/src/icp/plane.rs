@@ -12,7 +12,8 @@ use nalgebra::{Isometry3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vect
 /// Normal equations of the point-to-plane problem, accumulated per pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlaneSums {
-    /// Σ w J Jᵀ.
+    /// Σ w J Jᵀ, lower triangle (the upper is not kept up to date: read it through
+    /// [`PlaneSums::symmetric`]).
     pub h: Matrix6<Real>,
     /// Σ w J r.
     pub g: Vector6<Real>,
@@ -39,14 +40,22 @@ impl PlaneSums {
     pub fn add(&mut self, y: &Point, n: &Vector, q: &Point, c: &Point, w: Real) {
         let j = jacobian(y, c, n);
         let r = (y - q).dot(n);
-        self.h += (w * j) * j.transpose();
+        // Rank-1 update of the lower triangle in place (Cholesky reads only it, see `step`).
+        self.h.syger(w, &j, &j, 1.0);
         self.g += (w * r) * j;
         self.w += w;
     }
 
+    /// Σ w J Jᵀ in full: [`PlaneSums::add`] accumulates its lower triangle only.
+    pub fn symmetric(&self) -> Matrix6<Real> {
+        let mut h = self.h;
+        h.fill_upper_triangle_with_lower_triangle();
+        h
+    }
+
     /// The updated transform after one Gauss-Newton step from `t`, or None if singular.
     pub fn step(&self, t: &Isometry3<Real>, c: &Point) -> Option<Isometry3<Real>> {
-        let chol = self.h.cholesky()?;
+        let chol = self.symmetric().cholesky()?;
         let d = -chol.solve(&self.g);
         if !d.iter().all(|x| x.is_finite()) {
             return None;

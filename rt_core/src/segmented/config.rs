@@ -28,6 +28,11 @@ pub struct SegmentedConfig {
     pub objective: Objective,
     /// Robust kernel on the point-to-plane residuals (as the global ICP's).
     pub kernel: Kernel,
+    /// Share of the way each band's bend (relative to the global T) moves toward this frame's
+    /// fit (0.01..=1; 1 = no smoothing). A twist builds up over seconds, while frame to frame
+    /// the fit of a band (a sixth of the back, part of it hidden) jitters by tenths of a degree
+    /// about its weakly observed axes.
+    pub bend_smoothing: Real,
 }
 
 impl Default for SegmentedConfig {
@@ -42,6 +47,7 @@ impl Default for SegmentedConfig {
             max_points: 6_000,
             objective: Objective::PointToPoint,
             kernel: Kernel::None,
+            bend_smoothing: 1.0,
         }
     }
 }
@@ -54,6 +60,7 @@ impl SegmentedConfig {
         check_range("segmented.smoothness", self.smoothness, 0.0, 100.0, "0..=100")?;
         check_range("segmented.min_points", self.min_points as f64, 3.0, 1e6, "3..=1000000")?;
         check_range("segmented.threshold_m", self.threshold_m, 1e-3, 0.2, "1e-3..=0.2 m")?;
+        check_range("segmented.bend_smoothing", self.bend_smoothing, 0.01, 1.0, "0.01..=1")?;
         check_range("segmented.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")
     }
 }

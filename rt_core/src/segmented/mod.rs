@@ -30,6 +30,7 @@ use crate::nn_index::{IndexConfig, ModelIndex};
 use crate::{Point, Real, Vector};
 pub use bands::{Axis, MAX_SEGMENTS};
 pub use blend::SegmentedPose;
+use blend::blend;
 pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
@@ -159,9 +160,17 @@ impl SegmentedTracker {
             self.forget_deformation();
             return Err(Error::NonFinite { what: "segmented band transform" });
         }
+        // Each band's bend relative to T, low-passed over frames (`bend_smoothing`), is what is
+        // reported and carried.
         let inv = global.inverse();
-        for (d, t) in self.deform.iter_mut().zip(&cur).take(n) {
-            *d = inv * t;
+        let f = self.cfg.bend_smoothing;
+        for ((d, t), c) in self.deform.iter_mut().zip(cur.iter_mut()).zip(&self.layout.centroids).take(n) {
+            if f < 1.0 {
+                *d = blend(d, &(inv * *t), f, c);
+                *t = global * *d;
+            } else {
+                *d = inv * *t;
+            }
         }
         for (k, t) in cur.iter().enumerate().take(n) {
             out.set(k, *t);

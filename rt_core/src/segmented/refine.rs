@@ -95,7 +95,7 @@ pub fn associate(
             }
             match normals {
                 Some((n, kernel)) => {
-                    let y = t[b] * p;
+                    let y = Point::from(fwd[b] * p.coords + t[b].translation.vector);
                     let nb = fwd[b] * n[i as usize];
                     let r = (y - qi).dot(&nb);
                     pass.plane[b].add(&y, &nb, qi, &centres[b], w * weight(kernel, r));

@@ -209,6 +209,13 @@ fn point_to_plane_bands_carried_over_frames_follow_a_shear() {
     println!("spine worst point: rigid {:.2} mm, bands {:.2} mm", worst_rigid * 1e3, worst_bands * 1e3);
     assert!(worst_bands < 0.6 * worst_rigid, "{worst_bands} {worst_rigid}");
 
+    // Low-passed (a share of 0.3 a frame), the bend settles at the same fit.
+    let mut smooth = tracker(&SegmentedConfig { bend_smoothing: 0.3, ..plane }, &p);
+    for _ in 0..40 {
+        smooth.step(&q, &global, &mut pose).unwrap();
+    }
+    assert!((err(&pose) - carried).abs() < 0.1 * carried, "{} {carried}", err(&pose));
+
     // The lower half hidden (the arm in front of it) on a rigid motion: over 20 carried frames
     // the bands there stay with the rigid fit, they do not wander along the smooth back.
     let t = Isometry3::new(Vector::new(0.01, -0.02, 0.005), Vector::new(0.0, 0.03, 0.0));
