@@ -48,9 +48,10 @@ pub fn now_ns() -> u64 {
 }
 
 /// CPU time this thread has consumed (CLOCK_THREAD_CPUTIME_ID, ns; 0 if unreadable). A step's
-/// CPU-time delta is its own work, without the time other processes preempted it for: on this
-/// shared two-core machine the wall-clock worst case is mostly the simulator's and other
-/// jobs' preemption, which pinned SCHED_FIFO cores on the robot do not have.
+/// CPU-time delta is its own work, without the time other threads and processes preempted it
+/// for, which tells a slow step from a preempted one (a hypervisor's stall of the vCPU still
+/// counts as the thread's time). One clock read, a non-blocking syscall, before and after each
+/// tracker step.
 pub fn thread_cpu_ns() -> u64 {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: `ts` is a valid, writable timespec for the duration of the call.

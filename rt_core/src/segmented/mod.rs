@@ -143,11 +143,11 @@ impl SegmentedTracker {
         let (mut iterations, mut sparse) = (0, 0);
         let tau2 = self.cfg.threshold_m * self.cfg.threshold_m;
         let mut pass: Option<Pass> = None;
+        let plane = self.cfg.objective == Objective::PointToPlane;
+        let normals = plane.then_some((self.normals.as_slice(), &self.cfg.kernel));
         while self.cfg.enabled && iterations < self.cfg.iterations {
-            let plane = self.cfg.objective == Objective::PointToPlane;
-            let normals = plane.then_some((self.normals.as_slice(), &self.cfg.kernel));
             let ps = associate(&self.index, &self.layout, global, &cur, q, tau2, normals);
-            sparse = solve(&self.layout, global, &ps, &cur, &self.cfg, &mut next);
+            sparse = solve(&self.layout, &ps, &cur, &self.cfg, &mut next);
             pass = Some(ps);
             iterations += 1;
             let (rot, lin) = deviation(&self.layout, &cur, &next);

@@ -117,8 +117,16 @@ fn add_anchors(sums: &mut PairSums, anchors: &[Point; ANCHORS], neighbour: &Isom
     }
 }
 
-/// The same pseudo-pairs in point-to-plane form: ‖T a − T_nb a‖² is the sum of three plane
-/// residuals along the axes, linearised about `own` (T_k) with the centre `c`.
+/// A point-to-point pseudo-pair (y = T_k a, `target`) in point-to-plane form: ‖y − target‖² is
+/// the sum of three plane residuals along the axes, linearised about T_k with the centre `c`.
+fn add_point_pair(sums: &mut PlaneSums, y: &Point, target: &Point, c: &Point, w: Real) {
+    for e in [Vector::x(), Vector::y(), Vector::z()] {
+        sums.add(y, &e, target, c, w);
+    }
+}
+
+/// The smoothness pseudo-pairs (T_k a, T_nb a) of one boundary's anchors in point-to-plane
+/// form, linearised about `own` (T_k).
 fn add_anchor_planes(
     sums: &mut PlaneSums,
     anchors: &[Point; ANCHORS],
@@ -128,17 +136,14 @@ fn add_anchor_planes(
     w: Real,
 ) {
     for a in anchors {
-        let (y, target) = (own * a, neighbour * a);
-        for e in [Vector::x(), Vector::y(), Vector::z()] {
-            sums.add(&y, &e, &target, c, w);
-        }
+        add_point_pair(sums, &(own * a), &(neighbour * a), c, w);
     }
 }
 
 /// A weak prior tying band k to the straight-line trend of its neighbours (`target`, see
 /// [`trend`]): pseudo-pairs (T_k a, B_k a) for the seven points a = c_k and c_k ± L e_i
 /// (L = [`PRIOR_LENGTH_M`]), along the three axes, of total weight `weight` = ε (see
-/// [`RIGID_PRIOR`]) times the band's count of model points. A band half hidden by the arm has
+/// [`TREND_PRIOR`]) times the band's count of model points. A band half hidden by the arm has
 /// little data, and a smooth stretch of back leaves some of its motion barely constrained (it
 /// slides along itself): without a prior a band carried over frames drifts (measured: 5.6 cm
 /// sideways on a pure bow, strokerd eval --only pitch/middle --runs 2, #1, the bands below the
@@ -146,7 +151,7 @@ fn add_anchor_planes(
 /// shear (yaw/higher 4.5–5.8 cm off). The trend is rigid when the neighbours are and continues a
 /// shear when they shear; scaled by what the band has when fully seen, the prior is negligible
 /// for a band in full view and grows as its share of its data shrinks.
-fn add_rigid_prior(
+fn add_trend_prior(
     s: &mut PlaneSums,
     own: &Isometry3<Real>,
     target: &Isometry3<Real>,
@@ -159,25 +164,21 @@ fn add_rigid_prior(
     let star = std::iter::once(*c_model)
         .chain(axes.iter().flat_map(|e| [c_model + PRIOR_LENGTH_M * e, c_model - PRIOR_LENGTH_M * e]));
     for a in star {
-        let (y, t) = (own * a, target * a);
-        for e in &axes {
-            s.add(&y, e, &t, c, w);
-        }
+        add_point_pair(s, &(own * a), &(target * a), c, w);
     }
 }
 
 /// The trend of band k's neighbours at its centre: the midway blend of T_{k−1} and T_{k+1} for
 /// an inner band (the bands are equally spaced: a straight-line trend), the one neighbour for
-/// an end band. Extrapolating the next two at an end instead (blend at f = −1) makes the
-/// neighbour coupling amplify a zigzag between iterations. None for K < 2.
-fn trend(layout: &Layout, t: &[Isometry3<Real>; MAX_SEGMENTS], k: usize) -> Option<Isometry3<Real>> {
+/// an end band (K ≥ 2 always: the config allows no fewer). Extrapolating the next two at an
+/// end instead (blend at f = −1) makes the neighbour coupling amplify a zigzag between
+/// iterations.
+fn trend(layout: &Layout, t: &[Isometry3<Real>; MAX_SEGMENTS], k: usize) -> Isometry3<Real> {
     let n = layout.bands.count;
-    let pivot = layout.axis.point_at(layout.bands.centre(k));
     match k {
-        _ if n < 2 => None,
-        0 => Some(t[1]),
-        k if k == n - 1 => Some(t[n - 2]),
-        k => Some(blend(&t[k - 1], &t[k + 1], 0.5, &pivot)),
+        0 => t[1],
+        k if k + 1 >= n => t[n - 2],
+        k => blend(&t[k - 1], &t[k + 1], 0.5, &layout.axis.point_at(layout.bands.centre(k))),
     }
 }
 
@@ -188,9 +189,9 @@ fn plausible_step(prev: &Isometry3<Real>, next: &Isometry3<Real>, c: &Point) -> 
     d.rotation.angle() < MAX_STEP_RAD && (d * c - c).norm() < MAX_STEP_M
 }
 
-/// ε of [`add_rigid_prior`] (relative to a band's count of model points).
-pub const RIGID_PRIOR: Real = 0.005;
-/// See [`add_rigid_prior`] (m): about a band's half-extent.
+/// ε of [`add_trend_prior`] (relative to a band's count of model points).
+pub const TREND_PRIOR: Real = 0.005;
+/// See [`add_trend_prior`] (m): about a band's half-extent.
 const PRIOR_LENGTH_M: Real = 0.1;
 /// See [`plausible_step`] (5°).
 const MAX_STEP_RAD: Real = 0.087;
@@ -205,12 +206,10 @@ const MAX_STEP_M: Real = 0.03;
 /// degenerate solve) is not solved: it takes the blend of its nearest solved neighbours at its
 /// centre, or the one solved neighbour's transform, or keeps `prev` when none was solved.
 /// Returns the number of bands so filled. With `cfg.objective` point to plane it solves the
-/// point-to-plane sums instead, one
-/// Gauss-Newton step from `prev` with the anchors as point-to-point residuals and the weak
-/// prior toward the neighbours' trend ([`add_rigid_prior`]; `global` when there is none).
+/// point-to-plane sums instead, one Gauss-Newton step from `prev` with the anchors as
+/// point-to-point residuals and the weak prior toward the neighbours' trend ([`add_trend_prior`]).
 pub fn solve(
     layout: &Layout,
-    global: &Isometry3<Real>,
     pass: &Pass,
     prev: &[Isometry3<Real>; MAX_SEGMENTS],
     cfg: &SegmentedConfig,
@@ -238,9 +237,8 @@ pub fn solve(
                     add_anchor_planes(&mut s, &layout.anchors[k], &prev[k], &prev[k + 1], &c, lambda);
                 }
             }
-            let weight = RIGID_PRIOR * layout.model_weight[k];
-            let target = trend(layout, prev, k).unwrap_or(*global);
-            add_rigid_prior(&mut s, &prev[k], &target, &layout.centroids[k], &c, weight);
+            let weight = TREND_PRIOR * layout.model_weight[k];
+            add_trend_prior(&mut s, &prev[k], &trend(layout, prev, k), &layout.centroids[k], &c, weight);
             s.step(&prev[k], &c).filter(|t| plausible_step(&prev[k], t, &c))
         } else {
             let mut s = pass.sums[k];
