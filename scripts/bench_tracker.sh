@@ -4,6 +4,10 @@
 # tracker path: extraction, voxel, thinning, ICP), and the ICP stage alone; median, p99, p99.9,
 # max, and the ratio of the worst case to the frame period.
 #
+# Then the step's own worst case told apart from the machine's stalls (benches/tracker_repeat.rs):
+# C6 in lockstep, each frame's step repeated from the same state; the least of the repeats is
+# the step's work, the spread above it the machine (a vCPU stall counts as thread CPU time too).
+#
 #   scripts/bench_tracker.sh [--seconds N]
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -34,5 +38,7 @@ for fps in (30, 90):
 print("capture→sample includes the simulator's own rendering of the frame (it runs on the same two cores);")
 print("tracker step = extraction + voxel + model support + ICP + bands + visibility-aware fitness;")
 print("tracker step cpu = the tracker thread's CPU time for it (CLOCK_THREAD_CPUTIME_ID): its own work,")
-print("without the preemption by the renderer and other jobs on this shared machine that wall time includes.")
+print("without preemption by other threads; a hypervisor's stall of the vCPU still counts (see below).")
 PY
+echo
+(cd "$REPO" && cargo bench -q -p strokerd --bench tracker_repeat -- --seconds "$SECONDS_RUN" --reps 4)

@@ -13,7 +13,9 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
 use crate::icp::{Icp, IcpConfig, IcpReport};
-use crate::segmented::{Axis, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker};
+use crate::segmented::{
+    Axis, MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker,
+};
 use crate::support::{ModelSupport, SupportConfig, keep_supported};
 use crate::thinning::thin_to_cap;
 use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
@@ -100,6 +102,15 @@ pub struct TrackReport {
     pub visibility: Option<VisibilityReport>,
     /// Visibility time (ns; 0 when not computed).
     pub time_visibility_ns: u64,
+}
+
+/// What one step carries into the next: the warm start and the bands' deformation. Saved and
+/// restored around a step, it lets a benchmark time the same frame's step repeatedly from the
+/// same state (the minimum of the repeats is the step's own work, without the machine's stalls).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerState {
+    last: Isometry3<Real>,
+    deform: Option<[Isometry3<Real>; MAX_SEGMENTS]>,
 }
 
 /// Extraction + ICP with warm start.
@@ -198,6 +209,19 @@ impl Tracker {
     /// The warm start the next frame will use (the last frame's T).
     pub fn warm_start(&self) -> Isometry3<Real> {
         self.last
+    }
+
+    /// The state the next step starts from (copied; allocates nothing).
+    pub fn state(&self) -> TrackerState {
+        TrackerState { last: self.last, deform: self.segments.as_ref().map(|s| s.deformation()) }
+    }
+
+    /// Puts back a state saved with [`Tracker::state`] (allocates nothing).
+    pub fn restore(&mut self, state: &TrackerState) {
+        self.last = state.last;
+        if let (Some(seg), Some(d)) = (self.segments.as_mut(), state.deform.as_ref()) {
+            seg.set_deformation(d);
+        }
     }
 
     /// Tracks one depth frame: extraction, voxel, cap, ICP, then (when `visibility.enabled`)

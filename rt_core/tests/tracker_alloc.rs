@@ -125,3 +125,37 @@ fn tracker_step_with_model_support_allocates_nothing() {
     assert!(worst > 0.9, "tracked: {worst}");
     assert_eq!(allocs, 0);
 }
+
+/// A saved state, restored, makes the next step repeat exactly (the timing benchmark's repeats
+/// are identical work), while stepping on without it starts from the moved T and the carried
+/// bend; saving and restoring allocate nothing.
+#[test]
+fn a_restored_state_repeats_the_step_exactly() {
+    use rt_core::segmented::{Axis, SegmentedConfig};
+    let Scene { intr, p, normals, .. } = scene();
+    // The back 1 cm farther and 5 mm to the side: the step has something to fit.
+    let shifted = |x: Real, y: Real| surface(x - 0.005, y) + 0.01;
+    let inside = |x: Real, y: Real| (x - 0.005).abs() <= 0.2 && y.abs() <= 0.25;
+    let n = (intr.width * intr.height) as usize;
+    let (mut depth, mut shifted_labels) = (vec![0u16; n], vec![-1i8; n]);
+    raycast(&intr, shifted, inside, TORSO_BACK, &mut depth, &mut shifted_labels);
+    let cfg = TrackerConfig {
+        segmented: SegmentedConfig { enabled: true, ..SegmentedConfig::default() },
+        ..TrackerConfig::default()
+    };
+    let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
+    let axis = Axis::new(Point::new(0.0, -0.25, 1.0), Vector::new(0.0, 1.0, 0.0)).unwrap();
+    tracker.set_spine(&axis).unwrap();
+    let frame = DepthFrame { depth: &depth, labels: Some(&shifted_labels) };
+    let (saved, allocs) = alloc_counter::count_in(|| tracker.state());
+    let first = tracker.step(&frame, &NoClock).unwrap();
+    let ((), restore_allocs) = alloc_counter::count_in(|| tracker.restore(&saved));
+    assert_eq!(tracker.state(), saved, "back where it was");
+    let again = tracker.step(&frame, &NoClock).unwrap();
+    assert_eq!(again.icp, first.icp, "the same ICP result and health");
+    assert_eq!(again.segmented, first.segmented, "the same bands");
+    assert!(first.icp.transform.translation.vector.norm() > 0.005, "it moved: {:?}", first.icp.transform);
+    let on = tracker.step(&frame, &NoClock).unwrap();
+    assert_ne!(on.icp, first.icp, "without a restore the step starts from the moved T");
+    assert_eq!((allocs, restore_allocs), (0, 0));
+}

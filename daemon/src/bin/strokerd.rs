@@ -221,6 +221,7 @@ fn main() -> ExitCode {
                 track_only_s,
                 max_s,
                 operator_rearm: false,
+                timing_reps: 0,
             };
             let opts = strokerd::eval::EvalOptions {
                 runs,

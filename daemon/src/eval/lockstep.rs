@@ -26,6 +26,7 @@ use nalgebra::Isometry3;
 use rt_core::extract::DepthFrame;
 use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::progress::sample_at;
+use rt_core::tracker::Tracker;
 use rt_core::{Point, Real};
 use std::time::Instant;
 
@@ -45,11 +46,15 @@ pub struct TrialOptions {
     /// A simulated operator: after a trip has stopped the robot, ask to re-arm every 0.5 s and
     /// start again once armed (the recovery test; the evaluation's trials never re-arm).
     pub operator_rearm: bool,
+    /// Times each frame's tracker step this many more times from the same state before the
+    /// step that counts (benchmarks only: 0 in the evaluation). Identical work, so the least
+    /// of them is the step's own cost and the spread is the machine's.
+    pub timing_reps: usize,
 }
 
 impl Default for TrialOptions {
     fn default() -> Self {
-        Self { latency_s: 0.040, track_only_s: 30.0, max_s: 60.0, operator_rearm: false }
+        Self { latency_s: 0.040, track_only_s: 30.0, max_s: 60.0, operator_rearm: false, timing_reps: 0 }
     }
 }
 
@@ -70,6 +75,9 @@ pub struct FrameRow {
     pub track_ns: u64,
     /// ICP iterations.
     pub iterations: u32,
+    /// With `timing_reps` > 0: the least and the greatest wall time of the repeated steps
+    /// (extraction to visibility-aware fitness, ns); 0 otherwise.
+    pub repeat_ns: [u64; 2],
 }
 
 /// What a trial found.
@@ -131,6 +139,21 @@ fn operator(
     let armed = controller.interlock().state() == rt_core::interlock::InterlockState::Armed;
     let command = if armed { OperatorCommand::Start } else { OperatorCommand::Arm };
     Some(CommandRequest { id: cycle, command })
+}
+
+/// Least and greatest wall time of `reps` steps of `tracker` on `frame`, each from the state it
+/// is in now, which it is left in ([0, 0] for no repeats).
+fn time_repeats(tracker: &mut Tracker, frame: &DepthFrame, reps: usize) -> [u64; 2] {
+    let state = tracker.state();
+    let mut out = [u64::MAX, 0];
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let _ = tracker.step(frame, &MonotonicClock);
+        let ns = t0.elapsed().as_nanos() as u64;
+        tracker.restore(&state);
+        out = [out[0].min(ns), out[1].max(ns)];
+    }
+    if reps == 0 { [0, 0] } else { out }
 }
 
 /// A sample waiting for its delivery time.
@@ -196,6 +219,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             if let (Some(f), Some(p)) = (self_filter.as_ref(), poses.at(info.t_capture_ns)) {
                 clear_robot(&mut slot.depth, &intr, &p.joints, &p.world_from_cam, f);
             }
+            let filter_ns = t0.elapsed().as_nanos() as u64;
             tracker.reset(warm_start_for(
                 &mut recovery,
                 &poses,
@@ -205,8 +229,10 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             ));
             t_prev_ns = Some(info.t_capture_ns);
             let frame = DepthFrame { depth: &slot.depth, labels: Some(&slot.labels) };
+            let repeat_ns = time_repeats(&mut tracker, &frame, opts.timing_reps);
+            let t1 = Instant::now();
             let Ok(rep) = tracker.step(&frame, &MonotonicClock) else { continue };
-            let track_ns = t0.elapsed().as_nanos() as u64;
+            let track_ns = filter_ns + t1.elapsed().as_nanos() as u64;
             let tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
             recovery.observe(&tracked.sample);
             let t_s = world.sim_time_s(info.t_capture_ns);
@@ -223,6 +249,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
                 ),
                 track_ns,
                 iterations: tracked.record.iterations,
+                repeat_ns,
             });
             if pending.is_full() {
                 pending.pop_front();

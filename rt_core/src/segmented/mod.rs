@@ -112,6 +112,17 @@ impl SegmentedTracker {
         self.deform = [Isometry3::identity(); MAX_SEGMENTS];
     }
 
+    /// The deformation carried into the next frame ([`SegmentedTracker::set_deformation`]).
+    pub fn deformation(&self) -> [Isometry3<Real>; MAX_SEGMENTS] {
+        self.deform
+    }
+
+    /// Puts back a carried deformation saved with [`SegmentedTracker::deformation`]: a
+    /// benchmark repeats one frame's step from the same state.
+    pub fn set_deformation(&mut self, deform: &[Isometry3<Real>; MAX_SEGMENTS]) {
+        self.deform = *deform;
+    }
+
     /// Every band at `t`, with this tracker's bands and axis (the rigid fallback).
     pub fn rigid_pose(&self, t: &Isometry3<Real>) -> SegmentedPose {
         SegmentedPose::uniform(t, &self.layout.bands, &self.layout.axis)
