@@ -187,7 +187,8 @@ impl ModelIndex {
                         origin.z + iz as Real * h,
                     );
                     let centre = Point::new(cl.x + 0.5 * h, cl.y + 0.5 * h, cl.z + 0.5 * h);
-                    let Some(n0) = tree.nearest(&centre, Real::INFINITY, &mut nb) else { continue };
+                    // A cell farther than τ from all of P is empty: the nearest query need not look beyond.
+                    let Some(n0) = tree.nearest(&centre, tau + half_diag, &mut nb) else { continue };
                     if n0.dist2.sqrt() - half_diag > tau {
                         continue;
                     }
@@ -237,6 +238,11 @@ impl ModelIndex {
         rep.candidates = cands.len();
         cands.shrink_to_fit();
         Ok(Self { origin, inv_cell: 1.0 / h, dims, offsets, cands, max_d2: tau * tau, report: rep })
+    }
+
+    /// The correspondence threshold τ it was built with (m).
+    pub fn max_distance_m(&self) -> Real {
+        self.max_d2.sqrt()
     }
 
     /// What the build found.

@@ -202,7 +202,13 @@ impl Tracker {
             ..self.cfg.segmented
         };
         let (index, p, n) = (self.cfg.icp.index, self.icp.model_points(), self.icp.model_normals());
-        self.segments = Some(SegmentedTracker::new(&cfg, p, n, axis.origin, axis.dir, &index)?);
+        // The same threshold: the ICP's index serves the bands too (building one is most of
+        // the start-up time).
+        self.segments = Some(if index.max_distance_m == cfg.threshold_m {
+            SegmentedTracker::with_index(&cfg, p, n, axis.origin, axis.dir, self.icp.index().clone())?
+        } else {
+            SegmentedTracker::new(&cfg, p, n, axis.origin, axis.dir, &index)?
+        });
         Ok(())
     }
 

@@ -62,6 +62,17 @@ pub struct SegmentedTracker {
     deform: [Isometry3<Real>; MAX_SEGMENTS],
 }
 
+/// P must be non-empty and finite.
+fn check_model(p: &[Point]) -> Result<(), Error> {
+    if p.is_empty() {
+        return Err(Error::Empty { what: "model cloud for the segmented refinement" });
+    }
+    if !p.iter().all(crate::cloud::is_finite) {
+        return Err(Error::NonFinite { what: "model point" });
+    }
+    Ok(())
+}
+
 impl SegmentedTracker {
     /// Lays out the bands over P (`p`, the model cloud in its own frame) along the spine axis
     /// (`axis_origin`, `axis_dir` in P's frame: the stroke path's start and direction, upper back
@@ -77,11 +88,31 @@ impl SegmentedTracker {
         index: &IndexConfig,
     ) -> Result<Self, Error> {
         cfg.validate()?;
-        if p.is_empty() {
-            return Err(Error::Empty { what: "model cloud for the segmented refinement" });
-        }
-        if !p.iter().all(crate::cloud::is_finite) {
-            return Err(Error::NonFinite { what: "model point" });
+        check_model(p)?;
+        let index = ModelIndex::build(&IndexConfig { max_distance_m: cfg.threshold_m, ..*index }, p)?;
+        Self::with_index(cfg, p, normals, axis_origin, axis_dir, index)
+    }
+
+    /// As [`SegmentedTracker::new`] with an index already built over `p` (the global ICP's,
+    /// when its threshold is `cfg.threshold_m`): building one is most of a model's start-up
+    /// cost, and the evaluation starts a model per trial. Errors when the index's threshold
+    /// differs from `cfg.threshold_m`. Allocates: this is the construction phase.
+    pub fn with_index(
+        cfg: &SegmentedConfig,
+        p: &[Point],
+        normals: &[Vector],
+        axis_origin: Point,
+        axis_dir: Vector,
+        index: ModelIndex,
+    ) -> Result<Self, Error> {
+        cfg.validate()?;
+        check_model(p)?;
+        if (index.max_distance_m() - cfg.threshold_m).abs() > 1e-12 {
+            return Err(Error::InvalidConfig {
+                key: "segmented.threshold_m",
+                value: cfg.threshold_m,
+                allowed: "the threshold the given index was built with",
+            });
         }
         let plane = cfg.objective == Objective::PointToPlane;
         if plane && normals.len() != p.len() {
@@ -96,7 +127,6 @@ impl SegmentedTracker {
         }
         let axis = Axis::new(axis_origin, axis_dir)?;
         let layout = Layout::new(p, axis, cfg.segments)?;
-        let index = ModelIndex::build(&IndexConfig { max_distance_m: cfg.threshold_m, ..*index }, p)?;
         let normals = if plane { normals.to_vec() } else { Vec::new() };
         Ok(Self { cfg: *cfg, index, layout, normals, deform: [Isometry3::identity(); MAX_SEGMENTS] })
     }

@@ -340,3 +340,28 @@ fn disabled_returns_the_rigid_pose() {
     assert!((mid.translation.vector - t.translation.vector).norm() < 1e-12);
     assert!(rotation_angle(&(mid.rotation.inverse() * t.rotation)) < 1e-12);
 }
+
+#[test]
+fn a_given_index_tracks_as_its_own_build_and_a_wrong_threshold_is_refused() {
+    use crate::nn_index::ModelIndex;
+    let p = sheet(0.01);
+    let t = Isometry3::new(Vector::new(0.004, 0.0, 0.002), Vector::new(0.0, 0.01, 0.0));
+    let q: Vec<Point> = p.iter().map(|x| twist(&(t * x), 4.0)).collect();
+    let c = cfg(q.len());
+    let (o, dir) = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
+    let built =
+        ModelIndex::build(&IndexConfig { max_distance_m: c.threshold_m, ..IndexConfig::default() }, &p);
+    let mut shared = SegmentedTracker::with_index(&c, &p, &normals(&p), o, dir, built.unwrap()).unwrap();
+    let mut own = tracker(&c, &p);
+    let (mut a, mut b) = (SegmentedPose::default(), SegmentedPose::default());
+    let ra = shared.step(&q, &t, &mut a).unwrap();
+    let rb = own.step(&q, &t, &mut b).unwrap();
+    assert_eq!((ra, a), (rb, b), "the same index, the same fit");
+    assert!(ra.fitness > 0.9, "{ra:?}");
+    let other =
+        ModelIndex::build(&IndexConfig { max_distance_m: 0.05, ..IndexConfig::default() }, &p).unwrap();
+    match SegmentedTracker::with_index(&c, &p, &normals(&p), o, dir, other) {
+        Err(Error::InvalidConfig { key, .. }) => assert_eq!(key, "segmented.threshold_m"),
+        r => panic!("{:?}", r.err()),
+    }
+}
