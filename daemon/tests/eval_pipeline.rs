@@ -47,7 +47,15 @@ fn a_short_evaluation_writes_every_table_and_plot_with_numbers_in_range() {
 
     // Every table in the paper's layout, the paper's numbers beside ours.
     let t = &report.tables;
-    for needle in ["### Success rate", "### Table III", "### Table IV", "### Tracker time", "0.560 (0.059)"] {
+    let needles = [
+        "### Success rate",
+        "### Table III",
+        "### Table IV",
+        "### Table IV against the marker's surface frame",
+        "### Tracker time",
+        "0.560 (0.059)",
+    ];
+    for needle in needles {
         assert!(t.contains(needle), "tables lack {needle:?}:\n{t}");
     }
     for row in ["| pitch lower |", "| yaw higher |", "| pitch+yaw middle |"] {
@@ -73,10 +81,13 @@ fn a_short_evaluation_writes_every_table_and_plot_with_numbers_in_range() {
                 assert!((0.0..=1.0).contains(&v), "{key}.{stat} = {v}");
             }
         }
-        for axis in ["x", "y", "z"] {
-            let o = &c["orientation_deg"][axis];
+        for (truth, axis) in ["orientation_deg", "orientation_surface_frame_deg"]
+            .iter()
+            .flat_map(|t| ["x", "y", "z"].map(|a| (t, a)))
+        {
+            let o = &c[truth][axis];
             let (mean, max) = (o["mean"].as_f64().expect("finite"), o["max"].as_f64().expect("finite"));
-            assert!(mean >= 0.0 && max >= mean && max <= 180.0, "{axis}: {o}");
+            assert!(mean >= 0.0 && max >= mean && max <= 180.0, "{truth}.{axis}: {o}");
         }
     }
     for t in json["tracker_time"].as_array().expect("timing") {

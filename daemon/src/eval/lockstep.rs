@@ -69,8 +69,13 @@ pub struct FrameRow {
     pub fitness: Real,
     /// Visibility-aware fitness (the raw one where the tracker does not compute it).
     pub fitness_visible: Real,
-    /// |orientation error| about the marker's X, Y, Z axes (deg).
+    /// |orientation error| about the marker's X, Y, Z axes (deg), the marker as the rigid plate
+    /// it is ([`crate::camera::sim::Body::marker_plate_pose`]).
     pub orientation_err_deg: [Real; 3],
+    /// The same against the marker's surface frame (x on the u tangent,
+    /// [`crate::camera::sim::Body::marker_pose`]): the truth before the plate; it holds
+    /// the shear's rotation about the normal on a twisting back.
+    pub orientation_err_surface_deg: [Real; 3],
     /// Tracker time for this frame: self-filter + extraction + voxel + ICP (ns, wall clock).
     pub track_ns: u64,
     /// ICP iterations.
@@ -173,7 +178,8 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
     let Stack { init, mut tracker, mut controller, truth, self_filter, spine, .. } =
         build_stack(cfg, &mut camera, &world, &mut slot)?;
     let t_model_s = world.sim_time_s(init.t_capture_ns);
-    let marker0 = world.body.marker_pose(t_model_s);
+    let marker0 = world.body.marker_plate_pose(t_model_s);
+    let surface0 = world.body.marker_pose(t_model_s);
     // Where the marker lies along the spine: with local transforms it is scored with its own.
     let marker_s = spine.coordinate(&Point::from(marker0.translation.vector));
     let period_ns = cfg.control.period_ns();
@@ -236,17 +242,19 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             let tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
             recovery.observe(&tracked.sample);
             let t_s = world.sim_time_s(info.t_capture_ns);
-            let marker_now = world.cam_from_cam0(&joints) * world.body.marker_pose(t_s);
+            let surface = world.body.surface_at(t_s);
+            let cam = world.cam_from_cam0(&joints);
+            let marker_now = cam * world.body.marker_plate_pose_on(&surface);
+            let surface_now = cam * world.body.marker_pose_on(&surface);
+            let t_marker =
+                tracked.sample.local.map_or(tracked.sample.transform, |l| l.transform_at(marker_s));
             res.frames.push(FrameRow {
                 t_s,
                 phase,
                 fitness: tracked.sample.fitness,
                 fitness_visible: tracked.sample.fitness_visible,
-                orientation_err_deg: orientation_error_deg(
-                    &tracked.sample.local.map_or(tracked.sample.transform, |l| l.transform_at(marker_s)),
-                    &marker0,
-                    &marker_now,
-                ),
+                orientation_err_deg: orientation_error_deg(&t_marker, &marker0, &marker_now),
+                orientation_err_surface_deg: orientation_error_deg(&t_marker, &surface0, &surface_now),
                 track_ns,
                 iterations: tracked.record.iterations,
                 repeat_ns,

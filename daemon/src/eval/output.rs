@@ -6,7 +6,7 @@ use super::EvalOptions;
 use super::lockstep::TrialResult;
 use super::scenario::TrialKind;
 use super::summary::Summary;
-use super::tables::{fitness_table, orientation_table, success_table, timing_table};
+use super::tables::{fitness_table, orientation_table, success_table, surface_frame_table, timing_table};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,6 +17,7 @@ pub fn tables_text(summary: &Summary, opts: &EvalOptions, fps: f64) -> String {
         success_table(&summary.success, opts.tolerance_m),
         fitness_table(&summary.conditions),
         orientation_table(&summary.conditions),
+        surface_frame_table(&summary.conditions),
         timing_table(&summary.timing, fps),
     ]
     .join("\n")
@@ -69,6 +70,7 @@ fn results_json(summary: &Summary, opts: &EvalOptions, fps: f64) -> String {
                 "condition": c.condition.name(), "mode": c.mode.name(), "frames": c.frames,
                 "fitness": stats(&c.fitness), "fitness_visible": stats(&c.fitness_visible),
                 "orientation_deg": {"x": stats(&c.orientation[0]), "y": stats(&c.orientation[1]), "z": stats(&c.orientation[2])},
+                "orientation_surface_frame_deg": {"x": stats(&c.orientation_surface[0]), "y": stats(&c.orientation_surface[1]), "z": stats(&c.orientation_surface[2])},
                 "tripped_runs": c.tripped_runs,
             })
         })
@@ -122,14 +124,15 @@ fn trials_csv(results: &[TrialResult]) -> String {
 /// Every frame of the Table II trials.
 fn frames_csv(results: &[TrialResult]) -> String {
     let mut s = String::from(
-        "condition,mode,run,t_s,phase,fitness,fitness_visible,err_x_deg,err_y_deg,err_z_deg,track_ms,iterations\n",
+        "condition,mode,run,t_s,phase,fitness,fitness_visible,err_x_deg,err_y_deg,err_z_deg,track_ms,iterations,\
+         surface_err_x_deg,surface_err_y_deg,surface_err_z_deg\n",
     );
     for r in results.iter().filter(|r| matches!(r.spec.kind, TrialKind::Condition(_))) {
         for f in &r.frames {
-            let e = f.orientation_err_deg;
+            let (e, es) = (f.orientation_err_deg, f.orientation_err_surface_deg);
             let _ = writeln!(
                 s,
-                "{},{},{},{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{}",
+                "{},{},{},{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{},{:.4},{:.4},{:.4}",
                 r.spec.kind.name(),
                 r.spec.mode.name(),
                 r.spec.run,
@@ -141,7 +144,10 @@ fn frames_csv(results: &[TrialResult]) -> String {
                 e[1],
                 e[2],
                 f.track_ns as f64 * 1e-6,
-                f.iterations
+                f.iterations,
+                es[0],
+                es[1],
+                es[2]
             );
         }
     }

@@ -41,8 +41,10 @@ pub struct ConditionCell {
     pub fitness: Stats,
     /// Visibility-aware fitness over the frames.
     pub fitness_visible: Stats,
-    /// |orientation error| about X, Y, Z (deg).
+    /// |orientation error| about X, Y, Z (deg), against the marker as a rigid plate.
     pub orientation: [Stats; 3],
+    /// The same against the marker's surface frame (the earlier truth).
+    pub orientation_surface: [Stats; 3],
     /// Runs whose stroke tripped (C4–C6).
     pub tripped_runs: usize,
 }
@@ -143,6 +145,7 @@ pub fn condition_cells(results: &[TrialResult]) -> Vec<ConditionCell> {
             }
             let frames = || runs.iter().flat_map(|r| r.frames.iter());
             let axis = |k: usize| Stats::of(frames().map(|f| f.orientation_err_deg[k]));
+            let surface_axis = |k: usize| Stats::of(frames().map(|f| f.orientation_err_surface_deg[k]));
             out.push(ConditionCell {
                 condition,
                 mode,
@@ -150,6 +153,7 @@ pub fn condition_cells(results: &[TrialResult]) -> Vec<ConditionCell> {
                 fitness: Stats::of(frames().map(|f| f.fitness)),
                 fitness_visible: Stats::of(frames().map(|f| f.fitness_visible)),
                 orientation: [axis(0), axis(1), axis(2)],
+                orientation_surface: [surface_axis(0), surface_axis(1), surface_axis(2)],
                 tripped_runs: runs.iter().filter(|r| r.trip_code != 0).count(),
             });
         }

@@ -92,7 +92,10 @@ pub fn fitness_table(cells: &[ConditionCell]) -> String {
 /// Table IV: |orientation error| per marker axis, the paper's beside ours.
 pub fn orientation_table(cells: &[ConditionCell]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "### Table IV — orientation error against the marker (deg): mean (SD) / max\n");
+    let _ = writeln!(
+        s,
+        "### Table IV — orientation error against the marker, a rigid 7 cm plate on the skin (deg): mean (SD) / max\n"
+    );
     let _ =
         writeln!(s, "| cond. | source | X mean (SD) | X max | Y mean (SD) | Y max | Z mean (SD) | Z max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
@@ -115,6 +118,35 @@ pub fn orientation_table(cells: &[ConditionCell]) -> String {
             last = Some(i);
         }
         let o = &c.orientation;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            c.condition.name(),
+            c.mode.name(),
+            msd(o[0].mean, o[0].sd, 2),
+            num(o[0].max, 2),
+            msd(o[1].mean, o[1].sd, 2),
+            num(o[1].max, 2),
+            msd(o[2].mean, o[2].sd, 2),
+            num(o[2].max, 2)
+        );
+    }
+    s
+}
+
+/// Table IV's error against the marker's surface frame instead of the rigid plate (ours only:
+/// the paper measured a physical marker): on a twisting back the two differ by the skin's shear
+/// under the marker, which this truth counts as a rotation about the normal.
+pub fn surface_frame_table(cells: &[ConditionCell]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "### Table IV against the marker's surface frame (x on the u tangent) instead of the rigid plate (deg): mean (SD) / max\n"
+    );
+    let _ = writeln!(s, "| cond. | mode | X mean (SD) | X max | Y mean (SD) | Y max | Z mean (SD) | Z max |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for c in cells {
+        let o = &c.orientation_surface;
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",

@@ -265,3 +265,42 @@ fn the_row_path_equals_point_to_the_last_bit() {
         }
     }
 }
+
+/// RMS distance between the marker square's skin at `now` and `motion` applied to it at rest.
+fn plate_rms(body: &Body, rest: &BodyPose, now: &BodyPose, motion: &Isometry3<f64>) -> f64 {
+    let [u0, v0] = body.marker_uv;
+    let mut sum = 0.0;
+    for i in 0..7 {
+        for j in 0..7 {
+            let (u, v) = (u0 - 0.035 + 0.07 * i as f64 / 6.0, v0 - 0.035 + 0.07 * j as f64 / 6.0);
+            sum += (now.point(u, v) - motion * rest.point(u, v)).norm_squared();
+        }
+    }
+    (sum / 49.0).sqrt()
+}
+
+#[test]
+fn the_marker_plate_follows_a_rigid_motion_as_the_surface_frame_and_a_twist_as_the_best_rigid_fit() {
+    let body = Body::new(&quiet());
+    let rest = body.surface_with(0.0, 0.0, 0.0);
+    // A bow is rigid: the plate and the surface frame agree.
+    let bow = body.surface_with(8f64.to_radians(), 0.0, 0.0);
+    let (plate, frame) = (body.marker_plate_pose_on(&bow), body.marker_pose_on(&bow));
+    assert!(plate.rotation.angle_to(&frame.rotation) < 1e-9, "{}", plate.rotation.angle_to(&frame.rotation));
+    assert!((plate.translation.vector - frame.translation.vector).norm() < 1e-9);
+    assert!(body.marker_plate_pose_on(&rest).rotation.angle_to(&body.marker_pose_on(&rest).rotation) < 1e-12);
+    // A twist shears the skin under the marker: the plate turns about the normal by a fraction
+    // of a degree against the surface frame, and it is the motion that fits the skin best.
+    let tw = body.surface_with(0.0, 10f64.to_radians(), 0.0);
+    let (plate, frame) = (body.marker_plate_pose_on(&tw), body.marker_pose_on(&tw));
+    let r0 = body.marker_pose_on(&rest);
+    let diff = (frame.rotation.inverse() * plate.rotation).scaled_axis().map(f64::to_degrees);
+    println!("plate against surface frame at 10° of yaw: {diff:?} deg");
+    assert!(diff.z.abs() > 0.2 && diff.z.abs() < 1.5, "about the normal: {diff:?}");
+    assert!(diff.x.abs() < 0.5 * diff.z.abs() && diff.y.abs() < 0.5 * diff.z.abs(), "{diff:?}");
+    let (plate_motion, frame_motion) = (plate * r0.inverse(), frame * r0.inverse());
+    let (fit, surface) =
+        (plate_rms(&body, &rest, &tw, &plate_motion), plate_rms(&body, &rest, &tw, &frame_motion));
+    assert!(fit < surface, "plate {fit} m, surface frame {surface} m");
+    assert!((body.marker_plate_pose(0.0).translation.vector - r0.translation.vector).norm() < 1e-3);
+}

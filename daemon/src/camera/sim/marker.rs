@@ -2,6 +2,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rt_core::extract::TORSO_BACK;
+use rt_core::icp::umeyama::{PairSums, rigid_from_sums};
 
 use rt_core::{Point, Real};
 
@@ -11,6 +12,8 @@ use super::render::Patch;
 
 /// Side of the square marker patch (m), as in the paper.
 pub const MARKER_SIZE_M: f64 = 0.07;
+/// Samples per side of the grid over the marker's square that its rigid fit uses.
+const PLATE_SAMPLES: usize = 5;
 /// BodyPix id outside the back (background).
 pub const BACKGROUND: i8 = -1;
 
@@ -59,6 +62,38 @@ impl Body {
     /// The marker's pose on an already computed surface (saves re-evaluating the motion).
     pub fn marker_pose_on(&self, pose: &BodyPose) -> Isometry3<f64> {
         pose.frame_at(self.marker_uv[0], self.marker_uv[1])
+    }
+
+    /// True pose of the AR marker as the rigid 7 cm plate it is (camera frame): the rigid motion
+    /// that best carries the skin under it from the rest shape to time t (Kabsch over a 5×5
+    /// grid of its square), applied to its frame on the rest shape. On a back that moves
+    /// rigidly this is [`Body::marker_pose`]. On a twisting back the skin under the marker
+    /// shears (the shoulders turn more than the waist), which a plate cannot do: it turns with
+    /// the skin's mean rotation, the rotation part of the surface's deformation, and that is
+    /// what an AR detector reports of it. The surface frame instead keeps x on the u tangent:
+    /// at 10° of yaw the two differ by 0.96° about the normal (body_tests).
+    pub fn marker_plate_pose(&self, t: f64) -> Isometry3<f64> {
+        self.marker_plate_pose_on(&self.surface_at(t))
+    }
+
+    /// [`Body::marker_plate_pose`] on an already computed surface.
+    pub fn marker_plate_pose_on(&self, pose: &BodyPose) -> Isometry3<f64> {
+        let rest = self.surface_with(0.0, 0.0, 0.0);
+        let [u0, v0] = self.marker_uv;
+        let at_rest = rest.frame_at(u0, v0);
+        let mut sums = PairSums::new(rest.point(u0, v0).coords, pose.point(u0, v0).coords);
+        let step = MARKER_SIZE_M / (PLATE_SAMPLES - 1) as f64;
+        for i in 0..PLATE_SAMPLES {
+            for j in 0..PLATE_SAMPLES {
+                let u = u0 - 0.5 * MARKER_SIZE_M + step * i as f64;
+                let v = v0 - 0.5 * MARKER_SIZE_M + step * j as f64;
+                sums.add(&rest.point(u, v), &pose.point(u, v), 1.0);
+            }
+        }
+        // 25 points spread over a curved 7 cm square always determine the fit; the surface
+        // frame's motion stands in should they ever not.
+        let motion = rigid_from_sums(&sums).unwrap_or_else(|| pose.frame_at(u0, v0) * at_rest.inverse());
+        motion * at_rest
     }
 
     /// BodyPix part id at surface parameter (u, v): torso_back (13) on the back, else background.
