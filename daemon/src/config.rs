@@ -149,6 +149,9 @@ pub struct TrackerSection {
     pub segment_smoothness: Real,
     /// Low-pass share per frame of each band's bend (0.01..=1; 1 = none).
     pub segment_bend_smoothing: Real,
+    /// Weight of one outline pair (the back's edge) against one surface pair in the bands' fit
+    /// (0..=100; 0 = off).
+    pub segment_outline_weight: Real,
     /// After a few frames below the fitness gate, restart ICP from the last trusted pose.
     pub reacquire: bool,
 }
@@ -186,6 +189,8 @@ impl Default for TrackerSection {
             segment_iterations: t.segmented.iterations,
             segment_smoothness: 0.0,
             segment_bend_smoothing: 0.3,
+            // Measured in config/strokerd.toml.
+            segment_outline_weight: 10.0,
             reacquire: true,
         }
     }
@@ -618,6 +623,7 @@ impl FileConfig {
             iterations: t.segment_iterations,
             smoothness: t.segment_smoothness,
             bend_smoothing: t.segment_bend_smoothing,
+            outline_weight: t.segment_outline_weight,
             threshold_m: t.max_correspondence_m,
             max_points: t.max_points,
             ..SegmentedConfig::default()
@@ -630,6 +636,7 @@ impl FileConfig {
             visibility,
             support,
             segmented,
+            outline: rt_core::boundary::BoundaryConfig::default(),
         };
         tracker.validate()?;
         let i = &self.interlock;

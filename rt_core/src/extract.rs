@@ -190,6 +190,11 @@ impl Extractor {
         &self.intr
     }
 
+    /// The mask it applies.
+    pub fn config(&self) -> &ExtractConfig {
+        &self.cfg
+    }
+
     /// Checks that `frame`'s depth (and label) image has this extractor's size.
     pub fn check_frame(&self, frame: &DepthFrame) -> Result<(), Error> {
         let n = self.rays.len();

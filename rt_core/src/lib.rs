@@ -8,6 +8,7 @@
 //! depth frame → [`extract`] (deproject + mask) → [`voxel`] → P → [`normals`] →
 //! [`bpa`] (Ball-Pivoting mesh) → [`graph`] + [`dijkstra`] → [`path`] → [`hand_pose`].
 
+pub mod boundary;
 pub mod bpa;
 pub mod camera;
 pub mod clock;

@@ -7,6 +7,7 @@
 //! Every buffer is sized in [`Tracker::new`]; [`Tracker::step`] allocates nothing. Stage times
 //! come from the caller's clock (rt_core reads none).
 
+use crate::boundary::{BoundaryConfig, outline};
 use crate::camera::Intrinsics;
 use crate::clock::Clock;
 use crate::cloud::PointCloud;
@@ -42,6 +43,8 @@ pub struct TrackerConfig {
     /// Piecewise-rigid refinement along the spine after ICP (once [`Tracker::set_spine`] gave
     /// the axis): the back bends and twists, one T cannot fit both ends.
     pub segmented: SegmentedConfig,
+    /// What counts as the back's outline for the bands' outline term.
+    pub outline: BoundaryConfig,
 }
 
 impl Default for TrackerConfig {
@@ -58,6 +61,7 @@ impl Default for TrackerConfig {
             icp,
             support: SupportConfig::default(),
             segmented: SegmentedConfig { enabled: false, ..SegmentedConfig::default() },
+            outline: BoundaryConfig::default(),
         }
     }
 }
@@ -70,6 +74,7 @@ impl TrackerConfig {
         self.icp.validate()?;
         self.visibility.validate()?;
         self.support.validate()?;
+        self.outline.validate()?;
         self.segmented.validate()
     }
 }
@@ -104,6 +109,10 @@ pub struct TrackReport {
     pub time_visibility_ns: u64,
 }
 
+/// Outline pixels a frame may have before they are counted as dropped (a back's edge at
+/// 848×480 is ~2 000; label noise adds some).
+const OUTLINE_RAW_CAP: usize = 32_768;
+
 /// What one step carries into the next: the warm start and the bands' deformation. Saved and
 /// restored around a step, it lets a benchmark time the same frame's step repeatedly from the
 /// same state (the minimum of the repeats is the step's own work, without the machine's stalls).
@@ -126,6 +135,9 @@ pub struct Tracker {
     last: Isometry3<Real>,
     support: Option<ModelSupport>,
     segments: Option<SegmentedTracker>,
+    /// This frame's outline points, all and thinned to the bands' cap.
+    outline_raw: PointCloud,
+    outline: PointCloud,
 }
 
 impl Tracker {
@@ -154,6 +166,8 @@ impl Tracker {
             last: Isometry3::identity(),
             support: None,
             segments: None,
+            outline_raw: PointCloud::with_capacity(OUTLINE_RAW_CAP),
+            outline: PointCloud::with_capacity(cfg.segmented.outline_max_points),
         })
     }
 
@@ -212,6 +226,22 @@ impl Tracker {
         Ok(())
     }
 
+    /// Gives the bands the model's outline: the back's edge in the frame P was built from
+    /// (after [`Tracker::set_spine`], when `segmented.outline_weight` > 0; allocates: call at
+    /// start-up). Errors on a frame that does not fit the intrinsics.
+    pub fn set_outline(&mut self, model_frame: &DepthFrame) -> Result<(), Error> {
+        let (Some(seg), Some(ex)) = (self.segments.as_mut(), self.extractor.as_ref()) else { return Ok(()) };
+        if self.cfg.segmented.outline_weight <= 0.0 {
+            return Ok(());
+        }
+        let mut all = PointCloud::with_capacity(OUTLINE_RAW_CAP);
+        outline(ex, model_frame, &self.cfg.outline, &mut all)?;
+        if all.is_empty() {
+            return Err(Error::Empty { what: "outline of the model frame (no labelled edge)" });
+        }
+        seg.set_outline(all.points())
+    }
+
     /// The warm start the next frame will use (the last frame's T).
     pub fn warm_start(&self) -> Isometry3<Real> {
         self.last
@@ -241,6 +271,11 @@ impl Tracker {
             .as_mut()
             .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
         let extract = ex.step(frame, &mut self.raw)?;
+        self.outline.clear();
+        if self.cfg.segmented.outline_weight > 0.0 && self.segments.is_some() {
+            outline(ex, frame, &self.cfg.outline, &mut self.outline_raw)?;
+            thin_to_cap(self.outline_raw.points(), self.cfg.segmented.outline_max_points, &mut self.outline);
+        }
         let c1 = clock.now_ns();
         let mut rep = self.track_raw(clock)?;
         rep.extract = Some(extract);
@@ -304,7 +339,8 @@ impl Tracker {
         let segmented = match self.segments.as_mut() {
             Some(seg) if icp.q_points > 0 => {
                 let mut pose = SegmentedPose::default();
-                let rep = seg.step(self.q.points(), &icp.transform, &mut pose)?;
+                let rep =
+                    seg.step_outlined(self.q.points(), self.outline.points(), &icp.transform, &mut pose)?;
                 Some((pose, rep))
             }
             _ => None,

@@ -159,3 +159,34 @@ fn a_restored_state_repeats_the_step_exactly() {
     assert_ne!(on.icp, first.icp, "without a restore the step starts from the moved T");
     assert_eq!((allocs, restore_allocs), (0, 0));
 }
+
+/// With the bands and their outline term on (the daemon's default): the outline of every frame
+/// (a wall behind the back gives it an edge against the room) costs no allocation either.
+#[test]
+fn tracker_step_with_bands_and_outline_allocates_nothing() {
+    use rt_core::segmented::{Axis, SegmentedConfig};
+    let Scene { intr, p, normals, .. } = scene();
+    let n = (intr.width * intr.height) as usize;
+    let (mut depth, mut labels) = (vec![2000u16; n], vec![-1i8; n]);
+    let inside = |x: Real, y: Real| x.abs() <= 0.2 && y.abs() <= 0.25;
+    raycast(&intr, surface, inside, TORSO_BACK, &mut depth, &mut labels);
+    let cfg = TrackerConfig {
+        segmented: SegmentedConfig { enabled: true, outline_weight: 10.0, ..SegmentedConfig::default() },
+        ..TrackerConfig::default()
+    };
+    let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
+    tracker.set_spine(&Axis::new(Point::new(0.0, -0.25, 1.0), Vector::new(0.0, 1.0, 0.0)).unwrap()).unwrap();
+    let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+    tracker.set_outline(&frame).unwrap(); // start-up: allocates
+    tracker.step(&frame, &NoClock).unwrap(); // warm-up
+    let mut worst: Real = 1.0;
+    let ((), allocs) = alloc_counter::count_in(|| {
+        for _ in 0..200 {
+            let rep = tracker.step(&frame, &NoClock).unwrap();
+            worst = worst.min(rep.segmented.map_or(0.0, |(_, s)| s.fitness));
+        }
+    });
+    println!("200 frames with bands and outline: {allocs} allocations, worst band fitness {worst:.3}");
+    assert!(worst > 0.9, "tracked: {worst}");
+    assert_eq!(allocs, 0);
+}

@@ -63,6 +63,7 @@ pub fn build_stack(
     }
     let spine = Axis::of_path(&m.path).map_err(RunError::Tracker)?;
     tracker.set_spine(&spine).map_err(RunError::Tracker)?;
+    tracker.set_outline(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
     // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
     tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
     tracker.reset(nalgebra::Isometry3::identity());

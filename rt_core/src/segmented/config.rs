@@ -33,6 +33,14 @@ pub struct SegmentedConfig {
     /// the fit of a band (a sixth of the back, part of it hidden) jitters by tenths of a degree
     /// about its weakly observed axes.
     pub bend_smoothing: Real,
+    /// Weight of one outline pair (the back's edge in Q with the model's edge, point to point;
+    /// [`crate::boundary`]) relative to one surface pair (0..=100; 0 = no outline term). The
+    /// surface alone barely shows a band's turn about its normal or slide along itself.
+    pub outline_weight: Real,
+    /// Correspondence threshold of the outline pairs (m).
+    pub outline_threshold_m: Real,
+    /// Cap on the outline points of a frame (the worst-case bound of the outline term).
+    pub outline_max_points: usize,
 }
 
 impl Default for SegmentedConfig {
@@ -48,6 +56,9 @@ impl Default for SegmentedConfig {
             objective: Objective::PointToPoint,
             kernel: Kernel::None,
             bend_smoothing: 1.0,
+            outline_weight: 0.0,
+            outline_threshold_m: 0.03,
+            outline_max_points: 3_000,
         }
     }
 }
@@ -61,6 +72,9 @@ impl SegmentedConfig {
         check_range("segmented.min_points", self.min_points as f64, 3.0, 1e6, "3..=1000000")?;
         check_range("segmented.threshold_m", self.threshold_m, 1e-3, 0.2, "1e-3..=0.2 m")?;
         check_range("segmented.bend_smoothing", self.bend_smoothing, 0.01, 1.0, "0.01..=1")?;
+        check_range("segmented.outline_weight", self.outline_weight, 0.0, 100.0, "0..=100")?;
+        check_range("segmented.outline_threshold_m", self.outline_threshold_m, 1e-3, 0.2, "1e-3..=0.2 m")?;
+        check_range("segmented.outline_max_points", self.outline_max_points as f64, 1.0, 1e6, "1..=1000000")?;
         check_range("segmented.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")
     }
 }

@@ -34,7 +34,7 @@ use blend::blend;
 pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
-use refine::{Pass, associate, solve};
+use refine::{OutlinePairs, Pass, associate, solve};
 
 /// The deformation is carried into the next frame only when this share of Q paired …
 const CARRY_MIN_FITNESS: Real = 0.5;
@@ -60,6 +60,8 @@ pub struct SegmentedTracker {
     /// iterations only move a band part of the way along the smooth back; carried over, the
     /// bands converge over frames instead of restarting from the rigid fit every frame.
     deform: [Isometry3<Real>; MAX_SEGMENTS],
+    /// Index over the model's outline (None until [`SegmentedTracker::set_outline`]).
+    outline: Option<ModelIndex>,
 }
 
 /// P must be non-empty and finite.
@@ -128,7 +130,14 @@ impl SegmentedTracker {
         let axis = Axis::new(axis_origin, axis_dir)?;
         let layout = Layout::new(p, axis, cfg.segments)?;
         let normals = if plane { normals.to_vec() } else { Vec::new() };
-        Ok(Self { cfg: *cfg, index, layout, normals, deform: [Isometry3::identity(); MAX_SEGMENTS] })
+        Ok(Self {
+            cfg: *cfg,
+            index,
+            layout,
+            normals,
+            deform: [Isometry3::identity(); MAX_SEGMENTS],
+            outline: None,
+        })
     }
 
     /// The configuration in use.
@@ -158,6 +167,15 @@ impl SegmentedTracker {
         SegmentedPose::uniform(t, &self.layout.bands, &self.layout.axis)
     }
 
+    /// Gives the model's outline (P's frame: the edge points of the frame P was built from,
+    /// [`crate::boundary::outline`]) for the outline term (`cfg.outline_weight` > 0); builds its
+    /// index (allocates: call at start-up).
+    pub fn set_outline(&mut self, edges: &[Point]) -> Result<(), Error> {
+        let cfg = IndexConfig { max_distance_m: self.cfg.outline_threshold_m, ..IndexConfig::default() };
+        self.outline = Some(ModelIndex::build(&cfg, edges)?);
+        Ok(())
+    }
+
     /// Refines the global T (`global`, from ICP on the same Q) band by band into `out`.
     /// Disabled: `out` is the rigid pose and the report shows 0 iterations. On an error `out`
     /// holds the rigid pose at `global` (or is untouched when `q` or `global` is rejected).
@@ -167,6 +185,26 @@ impl SegmentedTracker {
         global: &Isometry3<Real>,
         out: &mut SegmentedPose,
     ) -> Result<SegmentedReport, Error> {
+        self.step_outlined(q, &[], global, out)
+    }
+
+    /// [`SegmentedTracker::step`] with this frame's outline points (`edges`, camera frame,
+    /// [`crate::boundary::outline`]), paired with the model's ([`SegmentedTracker::set_outline`])
+    /// when `cfg.outline_weight` > 0. At most `cfg.outline_max_points` of them.
+    pub fn step_outlined(
+        &mut self,
+        q: &[Point],
+        edges: &[Point],
+        global: &Isometry3<Real>,
+        out: &mut SegmentedPose,
+    ) -> Result<SegmentedReport, Error> {
+        if edges.len() > self.cfg.outline_max_points {
+            return Err(Error::Capacity {
+                what: "segmented outline points (segmented.outline_max_points)",
+                got: edges.len(),
+                capacity: self.cfg.outline_max_points,
+            });
+        }
         if q.len() > self.cfg.max_points {
             return Err(Error::Capacity {
                 what: "segmented target points (segmented.max_points)",
@@ -186,8 +224,17 @@ impl SegmentedTracker {
         let mut pass: Option<Pass> = None;
         let plane = self.cfg.objective == Objective::PointToPlane;
         let normals = plane.then_some((self.normals.as_slice(), &self.cfg.kernel));
+        let outline = match (&self.outline, self.cfg.outline_weight > 0.0 && !edges.is_empty()) {
+            (Some(index), true) => Some(OutlinePairs {
+                index,
+                points: edges,
+                weight: self.cfg.outline_weight,
+                tau2: self.cfg.outline_threshold_m * self.cfg.outline_threshold_m,
+            }),
+            _ => None,
+        };
         while self.cfg.enabled && iterations < self.cfg.iterations {
-            let ps = associate(&self.index, &self.layout, global, &cur, q, tau2, normals);
+            let ps = associate(&self.index, &self.layout, global, &cur, q, tau2, normals, outline.as_ref());
             sparse = solve(&self.layout, &ps, &cur, &self.cfg, &mut next);
             pass = Some(ps);
             iterations += 1;

@@ -45,6 +45,7 @@ fn inverse_parts(t: &Isometry3<Real>) -> (Matrix3<Real>, Vector) {
 /// sums with p's own hat weight w_j(p). One index query per q. With `normals` (P's, with the
 /// kernel on the residual), the pair enters band j's point-to-plane sums instead:
 /// residual (T_j p − q)·R_j n(p), weight w_j(p)·w(r) (Chen & Medioni, as [`crate::icp::plane`]).
+#[allow(clippy::too_many_arguments)]
 pub fn associate(
     index: &ModelIndex,
     layout: &Layout,
@@ -53,6 +54,7 @@ pub fn associate(
     q: &[Point],
     tau2: Real,
     normals: Option<(&[Vector], &Kernel)>,
+    outline: Option<&OutlinePairs>,
 ) -> Pass {
     let (axis, bands) = (&layout.axis, &layout.bands);
     let mut pass = Pass {
@@ -73,15 +75,19 @@ pub fn associate(
     let g = rg.transpose() * axis.dir;
     let g0 = axis.dir.dot(&(tg - axis.origin.coords));
     let inv: [(Matrix3<Real>, Vector); MAX_SEGMENTS] = std::array::from_fn(|k| inverse_parts(&t[k]));
+    // q in P's frame under the blended band transforms.
+    let to_model = |qi: &Point| {
+        let (k, f) = bands.hat(g.dot(&qi.coords) + g0);
+        let (ra, ta) = &inv[k];
+        let (rb, tb) = &inv[k + 1];
+        Point::from((1.0 - f) * (ra * qi.coords + ta) + f * (rb * qi.coords + tb))
+    };
     for qi in q {
         if !crate::cloud::is_finite(qi) {
             continue;
         }
         pass.finite += 1;
-        let (k, f) = bands.hat(g.dot(&qi.coords) + g0);
-        let (ra, ta) = &inv[k];
-        let (rb, tb) = &inv[k + 1];
-        let x = Point::from((1.0 - f) * (ra * qi.coords + ta) + f * (rb * qi.coords + tb));
+        let x = to_model(qi);
         let Some((i, p)) = index.nearest_with_point(&x) else { continue };
         let d2 = (p - x).norm_squared();
         if d2 > tau2 {
@@ -107,7 +113,47 @@ pub fn associate(
         pass.pairs[b] += 1;
         pass.sse[b] += d2;
     }
+    // The outline: each edge point of Q with the nearest edge point of P, point to point
+    // (its along-edge part is near zero for a nearest pair; across the edge it pins the band's
+    // slide and turn), kernel-weighted like the surface pairs; not counted in the fitness.
+    if let Some(o) = outline {
+        for e in o.points.iter().filter(|e| crate::cloud::is_finite(e)) {
+            let x = to_model(e);
+            let Some((_, p)) = o.index.nearest_with_point(&x) else { continue };
+            if (p - x).norm_squared() > o.tau2 {
+                continue;
+            }
+            let (j, g) = bands.hat(axis.coordinate(&p));
+            for (b, w) in [(j, 1.0 - g), (j + 1, g)] {
+                if w <= 0.0 {
+                    continue;
+                }
+                let y = Point::from(fwd[b] * p.coords + t[b].translation.vector);
+                match normals {
+                    Some((_, kernel)) => {
+                        let kw = weight(kernel, (y - e).norm());
+                        add_point_pair(&mut pass.plane[b], &y, e, &centres[b], o.weight * w * kw);
+                    }
+                    None => pass.sums[b].add(&p, e, o.weight * w),
+                }
+            }
+        }
+    }
     pass
+}
+
+/// The outline term's inputs for one frame: P's edge index, Q's edge points, the weight of a
+/// pair and the squared threshold.
+#[derive(Debug, Clone, Copy)]
+pub struct OutlinePairs<'a> {
+    /// Index over P's edge points (built at start-up).
+    pub index: &'a ModelIndex,
+    /// This frame's edge points.
+    pub points: &'a [Point],
+    /// Weight of one pair relative to a surface pair.
+    pub weight: Real,
+    /// Squared correspondence threshold (m²).
+    pub tau2: Real,
 }
 
 /// Adds the smoothness pseudo-pairs (a, T_nb a) of one boundary's anchors, weight `w` each.

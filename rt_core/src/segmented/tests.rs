@@ -365,3 +365,47 @@ fn a_given_index_tracks_as_its_own_build_and_a_wrong_threshold_is_refused() {
         r => panic!("{:?}", r.err()),
     }
 }
+
+/// A sheet flat across (z = 1 + 0.5 y², curved only along the spine) slid 1 cm sideways: the
+/// surface does not show the slide to point-to-plane bands at all, the outline does.
+#[test]
+fn the_outline_pins_a_slide_the_surface_cannot_show() {
+    let p: Vec<Point> = sheet(0.01).iter().map(|q| Point::new(q.x, q.y, 1.0 + 0.5 * q.y * q.y)).collect();
+    let n: Vec<Vector> = p.iter().map(|q| Vector::new(0.0, -q.y, 1.0).normalize()).collect();
+    let rim = |x: &&Point| (x.x.abs() - 0.2).abs() < 1e-9 || (x.y.abs() - 0.3).abs() < 1e-9;
+    let edges: Vec<Point> = p.iter().filter(rim).copied().collect();
+    let slide = Vector::new(0.01, 0.0, 0.0);
+    let q: Vec<Point> = p.iter().map(|x| x + slide).collect();
+    let q_edges: Vec<Point> = edges.iter().map(|x| x + slide).collect();
+    let c = SegmentedConfig {
+        objective: Objective::PointToPlane,
+        smoothness: 0.0,
+        outline_weight: 10.0,
+        ..cfg(q.len())
+    };
+    let (o, dir) = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
+    let mut with = SegmentedTracker::new(&c, &p, &n, o, dir, &IndexConfig::default()).unwrap();
+    with.set_outline(&edges).unwrap();
+    let mut without = SegmentedTracker::new(&c, &p, &n, o, dir, &IndexConfig::default()).unwrap();
+    let mut pose = SegmentedPose::default();
+    let t = Isometry3::identity();
+    let (mut x_with, mut x_without) = (0.0, 0.0);
+    for _ in 0..10 {
+        with.step_outlined(&q, &q_edges, &t, &mut pose).unwrap();
+        x_with = pose.transform_at(0.3).translation.vector.x;
+        without.step_outlined(&q, &q_edges, &t, &mut pose).unwrap();
+        x_without = pose.transform_at(0.3).translation.vector.x;
+    }
+    println!(
+        "1 cm slide: bands moved {:.2} mm with the outline, {:.2} mm without",
+        x_with * 1e3,
+        x_without * 1e3
+    );
+    assert!((x_with - 0.01).abs() < 0.002, "{x_with}");
+    assert!(x_without.abs() < 0.001, "{x_without}");
+    // More outline points than the cap: refused, nothing changed.
+    let many = vec![Point::origin(); c.outline_max_points + 1];
+    let before = with.deformation();
+    assert!(matches!(with.step_outlined(&q, &many, &t, &mut pose), Err(Error::Capacity { .. })));
+    assert_eq!(with.deformation(), before);
+}
