@@ -1,7 +1,8 @@
-//! The back's outline in a depth frame: masked pixels next to a pixel the segmenter labels as
-//! something else *behind or level with them* (the edge of the back against the room), as
-//! points. Occlusion edges are left out: a neighbour with no depth (the self-filter's cleared
-//! arm, a stereo shadow) or nearer than the back (an arm in front) is not where the back ends.
+//! The back's outline in a depth frame: masked pixels at the mask's outer extent next to a pixel
+//! the segmenter labels as something else *behind or level with them* (the edge of the back
+//! against the room), as points. Occlusion edges are left out: a neighbour with no depth (the
+//! self-filter's cleared arm, a stereo shadow) or nearer than the back (an arm in front) is not
+//! where the back ends, and neither is a hole the segmenter punched inside it.
 //!
 //! Why: the back is smooth and curved across, so from depth alone a band of it barely shows a
 //! turn about its own normal or a slide along itself (measured: the in-plane rotation of a
@@ -9,8 +10,9 @@
 //! D435's noise, and the marker's in-plane error grew to 3.7° at 13.5° of twist in C3, in both
 //! modes). The outline moves with the skin and pins exactly those motions.
 //!
-//! Cost: one pass over the frame's pixels with four neighbour tests for the masked ones;
-//! allocates nothing.
+//! Cost: one pass over the frame's pixels (the mask and each row's and column's extent), then
+//! four neighbour tests for the masked pixels of each row's extent; allocates nothing after
+//! [`Outliner::new`].
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
@@ -37,46 +39,113 @@ impl BoundaryConfig {
     }
 }
 
-/// Writes the outline points of `frame` (camera frame, m) into `out` (cleared first); returns
-/// how many did not fit. A frame without labels has no outline (the mask is then only a depth
-/// range and an ROI, whose edges are not the back's).
-pub fn outline(
-    ex: &Extractor,
-    frame: &DepthFrame,
-    cfg: &BoundaryConfig,
-    out: &mut PointCloud,
-) -> Result<usize, Error> {
-    ex.check_frame(frame)?;
-    out.clear();
-    let Some(labels) = frame.labels else { return Ok(0) };
-    let intr = ex.intrinsics();
-    let (w, h) = (intr.width, intr.height);
-    let set = ex.config().labels;
-    let scale = ex.config().depth_scale;
-    let mut dropped = 0;
-    for v in 0..h {
-        for u in 0..w {
-            let Some(z) = ex.masked_depth(frame, u, v) else { continue };
-            let room_behind = |du: i64, dv: i64| {
-                let (x, y) = (u as i64 + du, v as i64 + dv);
-                if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-                    return false;
+/// The outline finder: the mask and the row and column extents of one frame, sized once for the
+/// intrinsics ([`Outliner::new`]) so that [`Outliner::step`] allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Outliner {
+    cfg: BoundaryConfig,
+    width: usize,
+    height: usize,
+    /// Depth (m) of each masked pixel, 0 elsewhere.
+    masked: Vec<f32>,
+    /// First and last masked column of each row, first and last masked row of each column
+    /// (first > last: none).
+    rows: Vec<[u32; 2]>,
+    cols: Vec<[u32; 2]>,
+}
+
+/// Pixels from the mask's outer extent of a row or column that still count as its outline.
+const EXTENT_SLACK_PX: u32 = 2;
+
+impl Outliner {
+    /// Sizes the buffers for `width` × `height` frames.
+    pub fn new(cfg: &BoundaryConfig, width: u32, height: u32) -> Result<Self, Error> {
+        cfg.validate()?;
+        let (w, h) = (width as usize, height as usize);
+        Ok(Self {
+            cfg: *cfg,
+            width: w,
+            height: h,
+            masked: vec![0.0; w * h],
+            rows: vec![[u32::MAX, 0]; h],
+            cols: vec![[u32::MAX, 0]; w],
+        })
+    }
+
+    /// Writes the outline points of `frame` (camera frame, m) into `out` (cleared first);
+    /// returns how many did not fit. An outline pixel is masked, has a 4-neighbour that the
+    /// segmenter labels as something else with a depth not nearer than it by more than
+    /// `occluder_m` (the room, not an arm in front; not a cleared pixel), and lies within two
+    /// pixels of its row's or column's outermost masked pixel: a hole the segmenter punched
+    /// inside the back is not where the back ends. A frame without labels has no outline (its
+    /// mask is a depth range and an ROI, whose edges are not the back's).
+    pub fn step(&mut self, ex: &Extractor, frame: &DepthFrame, out: &mut PointCloud) -> Result<usize, Error> {
+        ex.check_frame(frame)?;
+        out.clear();
+        let intr = ex.intrinsics();
+        if (intr.width as usize, intr.height as usize) != (self.width, self.height) {
+            return Err(Error::InputSize {
+                what: "outline frame pixels",
+                got: (intr.width * intr.height) as usize,
+                expected: self.width * self.height,
+            });
+        }
+        let Some(labels) = frame.labels else { return Ok(0) };
+        let (w, h) = (self.width as u32, self.height as u32);
+        self.rows.fill([u32::MAX, 0]);
+        self.cols.fill([u32::MAX, 0]);
+        for v in 0..h {
+            for u in 0..w {
+                let z = ex.masked_depth(frame, u, v).unwrap_or(0.0);
+                self.masked[(v * w + u) as usize] = z;
+                if z > 0.0 {
+                    let (r, c) = (&mut self.rows[v as usize], &mut self.cols[u as usize]);
+                    *r = [r[0].min(u), r[1].max(u)];
+                    *c = [c[0].min(v), c[1].max(v)];
                 }
-                let j = y as usize * w as usize + x as usize;
-                let raw = frame.depth[j];
-                !set.contains(labels[j]) && raw != 0 && raw as f32 * scale >= z - cfg.occluder_m
-            };
-            if !(room_behind(-1, 0) || room_behind(1, 0) || room_behind(0, -1) || room_behind(0, 1)) {
-                continue;
-            }
-            let Some([rx, ry]) = ex.ray(u, v) else { continue };
-            let p = crate::Point::new((z * rx) as crate::Real, (z * ry) as crate::Real, z as crate::Real);
-            if out.push(p).is_err() {
-                dropped += 1;
             }
         }
+        let (set, scale, near) = (ex.config().labels, ex.config().depth_scale, self.cfg.occluder_m);
+        let mut dropped = 0;
+        for v in 0..h {
+            let [r0, r1] = self.rows[v as usize];
+            if r0 > r1 {
+                continue;
+            }
+            for u in r0..=r1 {
+                let z = self.masked[(v * w + u) as usize];
+                if z <= 0.0 {
+                    continue;
+                }
+                let [c0, c1] = self.cols[u as usize];
+                let outer = u <= r0 + EXTENT_SLACK_PX
+                    || u + EXTENT_SLACK_PX >= r1
+                    || v <= c0 + EXTENT_SLACK_PX
+                    || v + EXTENT_SLACK_PX >= c1;
+                if !outer {
+                    continue;
+                }
+                let room_behind = |du: i64, dv: i64| {
+                    let (x, y) = (u as i64 + du, v as i64 + dv);
+                    if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                        return false;
+                    }
+                    let j = (y * w as i64 + x) as usize;
+                    let raw = frame.depth[j];
+                    !set.contains(labels[j]) && raw != 0 && raw as f32 * scale >= z - near
+                };
+                if !(room_behind(-1, 0) || room_behind(1, 0) || room_behind(0, -1) || room_behind(0, 1)) {
+                    continue;
+                }
+                let Some([rx, ry]) = ex.ray(u, v) else { continue };
+                let p = crate::Point::new((z * rx) as crate::Real, (z * ry) as crate::Real, z as crate::Real);
+                if out.push(p).is_err() {
+                    dropped += 1;
+                }
+            }
+        }
+        Ok(dropped)
     }
-    Ok(dropped)
 }
 
 #[cfg(test)]
@@ -119,8 +188,8 @@ mod tests {
     fn run(depth: &[u16], labels: Option<&[i8]>) -> Vec<Point> {
         let ex = Extractor::new(&intr(), &ExtractConfig::default()).unwrap();
         let mut out = PointCloud::with_capacity(10_000);
-        let dropped =
-            outline(&ex, &DepthFrame { depth, labels }, &BoundaryConfig::default(), &mut out).unwrap();
+        let mut o = Outliner::new(&BoundaryConfig::default(), 80, 60).unwrap();
+        let dropped = o.step(&ex, &DepthFrame { depth, labels }, &mut out).unwrap();
         assert_eq!(dropped, 0);
         out.points().to_vec()
     }
@@ -166,11 +235,25 @@ mod tests {
         let ex = Extractor::new(&intr(), &ExtractConfig::default()).unwrap();
         let mut out = PointCloud::with_capacity(16);
         let bad = DepthFrame { depth: &depth[1..], labels: Some(&labels) };
-        assert!(matches!(
-            outline(&ex, &bad, &BoundaryConfig::default(), &mut out),
-            Err(Error::InputSize { .. })
-        ));
+        let mut o = Outliner::new(&BoundaryConfig::default(), 80, 60).unwrap();
+        assert!(matches!(o.step(&ex, &bad, &mut out), Err(Error::InputSize { .. })));
         let r: Real = BoundaryConfig { occluder_m: -1.0 }.validate().map_or(1.0, |_| 0.0);
         assert_eq!(r, 1.0, "a negative occluder margin is refused");
+    }
+
+    #[test]
+    fn a_hole_inside_the_back_is_not_its_outline() {
+        let (depth, mut labels) = frame();
+        let w = intr().width as usize;
+        // The segmenter's stray blob: 4×4 pixels of background label in the middle of the back,
+        // at the back's depth.
+        for v in 28..32 {
+            for u in 38..42 {
+                labels[v * w + u] = -1;
+            }
+        }
+        let pts = run(&depth, Some(&labels));
+        assert!(pts.len() > 2 * (30 + 22));
+        assert!(pts.iter().all(on_edge), "nothing around the hole");
     }
 }

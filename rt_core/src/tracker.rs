@@ -7,7 +7,7 @@
 //! Every buffer is sized in [`Tracker::new`]; [`Tracker::step`] allocates nothing. Stage times
 //! come from the caller's clock (rt_core reads none).
 
-use crate::boundary::{BoundaryConfig, outline};
+use crate::boundary::{BoundaryConfig, Outliner};
 use crate::camera::Intrinsics;
 use crate::clock::Clock;
 use crate::cloud::PointCloud;
@@ -138,6 +138,7 @@ pub struct Tracker {
     /// This frame's outline points, all and thinned to the bands' cap.
     outline_raw: PointCloud,
     outline: PointCloud,
+    outliner: Option<Outliner>,
 }
 
 impl Tracker {
@@ -168,6 +169,7 @@ impl Tracker {
             segments: None,
             outline_raw: PointCloud::with_capacity(OUTLINE_RAW_CAP),
             outline: PointCloud::with_capacity(cfg.segmented.outline_max_points),
+            outliner: intrinsics.map(|i| Outliner::new(&cfg.outline, i.width, i.height)).transpose()?,
         })
     }
 
@@ -230,12 +232,16 @@ impl Tracker {
     /// (after [`Tracker::set_spine`], when `segmented.outline_weight` > 0; allocates: call at
     /// start-up). Errors on a frame that does not fit the intrinsics.
     pub fn set_outline(&mut self, model_frame: &DepthFrame) -> Result<(), Error> {
-        let (Some(seg), Some(ex)) = (self.segments.as_mut(), self.extractor.as_ref()) else { return Ok(()) };
+        let (Some(seg), Some(ex), Some(o)) =
+            (self.segments.as_mut(), self.extractor.as_ref(), self.outliner.as_mut())
+        else {
+            return Ok(());
+        };
         if self.cfg.segmented.outline_weight <= 0.0 {
             return Ok(());
         }
         let mut all = PointCloud::with_capacity(OUTLINE_RAW_CAP);
-        outline(ex, model_frame, &self.cfg.outline, &mut all)?;
+        o.step(ex, model_frame, &mut all)?;
         if all.is_empty() {
             return Err(Error::Empty { what: "outline of the model frame (no labelled edge)" });
         }
@@ -272,8 +278,10 @@ impl Tracker {
             .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
         let extract = ex.step(frame, &mut self.raw)?;
         self.outline.clear();
-        if self.cfg.segmented.outline_weight > 0.0 && self.segments.is_some() {
-            outline(ex, frame, &self.cfg.outline, &mut self.outline_raw)?;
+        if let (true, Some(o)) =
+            (self.cfg.segmented.outline_weight > 0.0 && self.segments.is_some(), self.outliner.as_mut())
+        {
+            o.step(ex, frame, &mut self.outline_raw)?;
             thin_to_cap(self.outline_raw.points(), self.cfg.segmented.outline_max_points, &mut self.outline);
         }
         let c1 = clock.now_ns();
