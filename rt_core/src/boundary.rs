@@ -16,7 +16,7 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
-use crate::extract::{DepthFrame, Extractor};
+use crate::extract::{DepthFrame, Extractor, SELF_FILTERED};
 
 /// What counts as the outline.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,18 +24,24 @@ pub struct BoundaryConfig {
     /// A labelled-out neighbour nearer than the pixel by more than this (m) is an occluder in
     /// front, not the room behind: its edge is not the back's.
     pub occluder_m: f32,
+    /// No outline pixel within this many pixels of one the robot self-filter cleared
+    /// ([`crate::extract::SELF_FILTERED`]): the segmenter labels the robot as the body part
+    /// behind it, so the fringe of the arm the filter's margin left is in the mask, and where the
+    /// arm reaches past the back its edge against the room is the arm's.
+    pub cleared_window_px: u32,
 }
 
 impl Default for BoundaryConfig {
     fn default() -> Self {
-        Self { occluder_m: 0.02 }
+        Self { occluder_m: 0.02, cleared_window_px: 8 }
     }
 }
 
 impl BoundaryConfig {
     /// Checks every value, naming the key.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range("tracker.outline_occluder_m", self.occluder_m as f64, 0.0, 1.0, "0..=1 m")
+        check_range("tracker.outline_occluder_m", self.occluder_m as f64, 0.0, 1.0, "0..=1 m")?;
+        check_range("tracker.outline_cleared_window_px", self.cleared_window_px as f64, 0.0, 50.0, "0..=50")
     }
 }
 
@@ -52,6 +58,8 @@ pub struct Outliner {
     /// (first > last: none).
     rows: Vec<[u32; 2]>,
     cols: Vec<[u32; 2]>,
+    /// Summed-area table of the self-filtered pixels, (width + 1) × (height + 1).
+    holes: Vec<u32>,
 }
 
 /// Pixels from the mask's outer extent of a row or column that still count as its outline.
@@ -69,7 +77,17 @@ impl Outliner {
             masked: vec![0.0; w * h],
             rows: vec![[u32::MAX, 0]; h],
             cols: vec![[u32::MAX, 0]; w],
+            holes: vec![0; (w + 1) * (h + 1)],
         })
+    }
+
+    /// Self-filtered pixels in the window of half-width r about (u, v), clipped to the image.
+    fn holes_near(&self, u: u32, v: u32, r: u32) -> u32 {
+        let s = self.width + 1;
+        let (x0, y0) = (u.saturating_sub(r) as usize, v.saturating_sub(r) as usize);
+        let (x1, y1) = (((u + r + 1) as usize).min(self.width), ((v + r + 1) as usize).min(self.height));
+        let at = |x: usize, y: usize| self.holes[y * s + x];
+        (at(x1, y1) + at(x0, y0)).wrapping_sub(at(x0, y1)).wrapping_sub(at(x1, y0))
     }
 
     /// Writes the outline points of `frame` (camera frame, m) into `out` (cleared first);
@@ -94,8 +112,13 @@ impl Outliner {
         let (w, h) = (self.width as u32, self.height as u32);
         self.rows.fill([u32::MAX, 0]);
         self.cols.fill([u32::MAX, 0]);
+        let s = self.width + 1;
         for v in 0..h {
+            let mut run = 0;
             for u in 0..w {
+                run += u32::from(labels[(v * w + u) as usize] == SELF_FILTERED);
+                self.holes[(v as usize + 1) * s + u as usize + 1] =
+                    self.holes[v as usize * s + u as usize + 1] + run;
                 let z = ex.masked_depth(frame, u, v).unwrap_or(0.0);
                 self.masked[(v * w + u) as usize] = z;
                 if z > 0.0 {
@@ -135,6 +158,9 @@ impl Outliner {
                     !set.contains(labels[j]) && raw != 0 && raw as f32 * scale >= z - near
                 };
                 if !(room_behind(-1, 0) || room_behind(1, 0) || room_behind(0, -1) || room_behind(0, 1)) {
+                    continue;
+                }
+                if self.holes_near(u, v, self.cfg.cleared_window_px) > 0 {
                     continue;
                 }
                 let Some([rx, ry]) = ex.ray(u, v) else { continue };
@@ -237,8 +263,35 @@ mod tests {
         let bad = DepthFrame { depth: &depth[1..], labels: Some(&labels) };
         let mut o = Outliner::new(&BoundaryConfig::default(), 80, 60).unwrap();
         assert!(matches!(o.step(&ex, &bad, &mut out), Err(Error::InputSize { .. })));
-        let r: Real = BoundaryConfig { occluder_m: -1.0 }.validate().map_or(1.0, |_| 0.0);
+        let r: Real =
+            BoundaryConfig { occluder_m: -1.0, ..BoundaryConfig::default() }.validate().map_or(1.0, |_| 0.0);
         assert_eq!(r, 1.0, "a negative occluder margin is refused");
+    }
+
+    #[test]
+    fn the_arm_past_the_back_is_not_its_outline() {
+        let (mut depth, mut labels) = frame();
+        let w = intr().width as usize;
+        // The arm reaches from the right past the back's edge (x = 0.2 m is column 56), cleared
+        // by the self-filter (columns 60..70, rows 26..34) but for a 2-pixel fringe the segmenter
+        // labels as the back, at the arm's depth (0.9 m), against the wall.
+        for v in 24..36 {
+            for u in 56..72 {
+                let i = v * w + u;
+                let core = (26..34).contains(&v) && (60..70).contains(&u);
+                if core {
+                    depth[i] = 0;
+                    labels[i] = SELF_FILTERED;
+                } else if (58..72).contains(&u) {
+                    depth[i] = 900;
+                    labels[i] = TORSO_BACK;
+                }
+            }
+        }
+        let pts = run(&depth, Some(&labels));
+        // The back's own edge near the arm goes too: what is left is most of the ring.
+        assert!(pts.len() > 70, "{}", pts.len());
+        assert!(pts.iter().all(|p| (p.z - 1.0).abs() < 1e-3), "no point of the arm's fringe");
     }
 
     #[test]

@@ -12,6 +12,10 @@ use crate::error::{Error, check_range};
 /// BodyPix part id of the back (`torso_back`), the default mask.
 pub const TORSO_BACK: i8 = 13;
 
+/// Label the robot self-filter writes on the pixels it clears (never a BodyPix id, so never in
+/// a mask): the outline ([`crate::boundary`]) keeps away from where the arm was taken out.
+pub const SELF_FILTERED: i8 = -2;
+
 /// A set of BodyPix part ids (0..=23) as a bit mask: membership is one AND per pixel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LabelSet(u32);

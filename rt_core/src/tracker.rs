@@ -96,7 +96,7 @@ pub struct TrackReport {
     pub time_segmented_ns: u64,
     /// The alignment and its health.
     pub icp: IcpReport,
-    /// Extraction time (ns).
+    /// Extraction time (ns), the outline's included.
     pub time_extract_ns: u64,
     /// Voxel + thinning time (ns).
     pub time_voxel_ns: u64,

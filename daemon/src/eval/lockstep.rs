@@ -15,7 +15,7 @@ use crate::config::Config;
 use crate::control::ControlInputs;
 use crate::pipeline::TrackedFrame;
 use crate::pipeline::recovery::Recovery;
-use crate::pipeline::self_filter::clear_robot;
+use crate::pipeline::self_filter::clear_robot_marked;
 use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, sample_of, warm_start_for};
 use crate::robot::RobotBackend;
 use crate::run::RunError;
@@ -223,7 +223,14 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             let joints = robot.joints();
             let t0 = Instant::now();
             if let (Some(f), Some(p)) = (self_filter.as_ref(), poses.at(info.t_capture_ns)) {
-                clear_robot(&mut slot.depth, &intr, &p.joints, &p.world_from_cam, f);
+                clear_robot_marked(
+                    &mut slot.depth,
+                    Some(&mut slot.labels),
+                    &intr,
+                    &p.joints,
+                    &p.world_from_cam,
+                    f,
+                );
             }
             let filter_ns = t0.elapsed().as_nanos() as u64;
             tracker.reset(warm_start_for(

@@ -9,6 +9,7 @@
 use crate::robot::{ARM_RADII_M, arm_in_camera};
 use nalgebra::Isometry3;
 use rt_core::camera::Intrinsics;
+use rt_core::extract::SELF_FILTERED;
 use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::{Point, Real};
 
@@ -33,27 +34,53 @@ pub fn clear_robot(
     world_from_cam: &Isometry3<Real>,
     cfg: &SelfFilterConfig,
 ) -> usize {
+    clear_robot_marked(depth, None, intr, j, world_from_cam, cfg)
+}
+
+/// [`clear_robot`], also marking every covered pixel of `labels` (when given)
+/// [`SELF_FILTERED`]: the tracker's outline must know where the arm was taken out (the segmenter
+/// labels the arm as the back behind it, and the fringe the margin leaves is in the mask).
+pub fn clear_robot_marked(
+    depth: &mut [u16],
+    mut labels: Option<&mut [i8]>,
+    intr: &Intrinsics,
+    j: &HsrJoints,
+    world_from_cam: &Isometry3<Real>,
+    cfg: &SelfFilterConfig,
+) -> usize {
     let arm = arm_in_camera(j, world_from_cam, &cfg.ball_in_hand);
     let (s, w, p, ball) = (arm.shoulder, arm.wrist, arm.palm, arm.ball);
     let m = cfg.margin_px;
-    let mut cleared = stamp_sphere(depth, intr, &ball, cfg.ball_radius_m, m);
+    let mut cleared = 0;
+    let mut clear = |i: usize| {
+        if let Some(px) = depth.get_mut(i) {
+            cleared += usize::from(*px != 0);
+            *px = 0;
+        }
+        if let Some(l) = labels.as_deref_mut().and_then(|l| l.get_mut(i)) {
+            *l = SELF_FILTERED;
+        }
+    };
+    stamp_sphere(&mut clear, intr, &ball, cfg.ball_radius_m, m);
     for (a, b, r) in [(s, w, ARM_RADII_M[0]), (w, p, ARM_RADII_M[1]), (p, ball, ARM_RADII_M[1])] {
-        cleared += stamp_capsule(depth, intr, &a, &b, r, m);
+        stamp_capsule(&mut clear, intr, &a, &b, r, m);
     }
     cleared
 }
 
 /// A capsule as spheres every half radius along its axis (their union covers it).
 fn stamp_capsule(
-    depth: &mut [u16],
+    clear: &mut dyn FnMut(usize),
     intr: &Intrinsics,
     a: &Point,
     b: &Point,
     r: Real,
     margin_px: Real,
-) -> usize {
+) {
     let n = (((b - a).norm() / (0.5 * r)).ceil() as usize).clamp(1, 256);
-    (0..=n).map(|k| stamp_sphere(depth, intr, &(a + (b - a) * (k as Real / n as Real)), r, margin_px)).sum()
+    for k in 0..=n {
+        stamp_sphere(clear, intr, &(a + (b - a) * (k as Real / n as Real)), r, margin_px);
+    }
 }
 
 /// Nearest depth a shape is stamped at (m): the D435 measures nothing closer than ~0.28 m, so a
@@ -63,9 +90,9 @@ pub const MIN_STAMP_DEPTH_M: Real = 0.2;
 
 /// Clears the disc a sphere (centre `c`, radius `r`, camera frame) projects onto, grown by
 /// `margin_px`; nothing for a sphere reaching nearer than [`MIN_STAMP_DEPTH_M`].
-fn stamp_sphere(depth: &mut [u16], intr: &Intrinsics, c: &Point, r: Real, margin_px: Real) -> usize {
+fn stamp_sphere(clear: &mut dyn FnMut(usize), intr: &Intrinsics, c: &Point, r: Real, margin_px: Real) {
     if c.z - r < MIN_STAMP_DEPTH_M {
-        return 0;
+        return;
     }
     let (fx, fy) = (Real::from(intr.fx), Real::from(intr.fy));
     let (u, v) = (fx * c.x / c.z + Real::from(intr.ppx), fy * c.y / c.z + Real::from(intr.ppy));
@@ -74,18 +101,14 @@ fn stamp_sphere(depth: &mut [u16], intr: &Intrinsics, c: &Point, r: Real, margin
     let (w, h) = (intr.width as i64, intr.height as i64);
     let (x0, x1) = (((u - rp).floor() as i64).max(0), ((u + rp).ceil() as i64).min(w - 1));
     let (y0, y1) = (((v - rp).floor() as i64).max(0), ((v + rp).ceil() as i64).min(h - 1));
-    let mut n = 0;
     for y in y0..=y1 {
         for x in x0..=x1 {
             let (dx, dy) = (x as Real - u, y as Real - v);
             if dx * dx + dy * dy <= rp * rp {
-                let px = &mut depth[(y * w + x) as usize];
-                n += usize::from(*px != 0);
-                *px = 0;
+                clear((y * w + x) as usize);
             }
         }
     }
-    n
 }
 
 #[cfg(test)]
@@ -106,40 +129,40 @@ mod tests {
         }
     }
 
+    /// Clears what `stamp` covers in `d`; the pixels it newly cleared.
+    fn on_depth(d: &mut [u16], stamp: impl FnOnce(&mut dyn FnMut(usize))) -> usize {
+        let mut n = 0;
+        stamp(&mut |i: usize| {
+            n += usize::from(d[i] != 0);
+            d[i] = 0;
+        });
+        n
+    }
+
+    fn sphere(d: &mut [u16], c: Point, r: Real, m: Real) -> usize {
+        on_depth(d, |f| stamp_sphere(f, &intr(), &c, r, m))
+    }
+
     #[test]
     fn a_sphere_ahead_clears_its_disc_and_nothing_else() {
         let mut d = vec![1000u16; 64 * 48];
-        let n = stamp_sphere(&mut d, &intr(), &Point::new(0.0, 0.0, 1.0), 0.1, 0.0);
+        let n = sphere(&mut d, Point::new(0.0, 0.0, 1.0), 0.1, 0.0);
         // Silhouette radius 50·0.1/√(1 − 0.01) = 5.03 px: about π·5.03² ≈ 79 pixels.
         assert!((65..=95).contains(&n), "{n}");
         assert_eq!(d[24 * 64 + 32], 0);
         assert_eq!(d[0], 1000);
-        assert_eq!(stamp_sphere(&mut d, &intr(), &Point::new(0.0, 0.0, 1.0), 0.1, 0.0), 0, "already cleared");
-        assert_eq!(
-            stamp_sphere(&mut d, &intr(), &Point::new(0.0, 0.0, -1.0), 0.1, 0.0),
-            0,
-            "behind the camera"
-        );
-        assert_eq!(
-            stamp_sphere(&mut d, &intr(), &Point::new(0.0, 0.3, 0.25), 0.1, 0.0),
-            0,
-            "nearer than the D435 sees"
-        );
+        assert_eq!(sphere(&mut d, Point::new(0.0, 0.0, 1.0), 0.1, 0.0), 0, "already cleared");
+        assert_eq!(sphere(&mut d, Point::new(0.0, 0.0, -1.0), 0.1, 0.0), 0, "behind the camera");
+        assert_eq!(sphere(&mut d, Point::new(0.0, 0.3, 0.25), 0.1, 0.0), 0, "nearer than the D435 sees");
         // Far off the image: clamped, no panic.
-        assert_eq!(stamp_sphere(&mut d, &intr(), &Point::new(50.0, 0.0, 1.0), 0.1, 0.0), 0);
+        assert_eq!(sphere(&mut d, Point::new(50.0, 0.0, 1.0), 0.1, 0.0), 0);
     }
 
     #[test]
     fn a_capsule_clears_a_band() {
         let mut d = vec![1000u16; 64 * 48];
-        let n = stamp_capsule(
-            &mut d,
-            &intr(),
-            &Point::new(-0.3, 0.0, 1.0),
-            &Point::new(0.3, 0.0, 1.0),
-            0.05,
-            2.0,
-        );
+        let (a, b) = (Point::new(-0.3, 0.0, 1.0), Point::new(0.3, 0.0, 1.0));
+        let n = on_depth(&mut d, |f| stamp_capsule(f, &intr(), &a, &b, 0.05, 2.0));
         assert!(n > 30 * 5, "{n}");
         assert!((18..46).all(|x| d[24 * 64 + x] == 0));
         assert_eq!(d[5 * 64 + 32], 1000);

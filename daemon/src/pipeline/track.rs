@@ -2,7 +2,7 @@
 //! thread. Allocation-free after the tracker's construction.
 
 use super::recovery::{Recovery, WarmStart};
-use super::self_filter::{SelfFilterConfig, clear_robot};
+use super::self_filter::{SelfFilterConfig, clear_robot_marked};
 use super::{FramePool, SampleQueue, TrackedFrame};
 use crate::control::history::TimedRing;
 use crate::rt::periodic::{now_ns, thread_cpu_ns};
@@ -173,7 +173,8 @@ pub fn run_tracker(
             poses.push(p.t_ns, p);
         }
         if let (Some(f), Some(i), Some(p)) = (self_filter, intr.as_ref(), poses.at(info.t_capture_ns)) {
-            let cleared = clear_robot(&mut slot.depth, i, &p.joints, &p.world_from_cam, f);
+            let labels = if info.has_labels { Some(slot.labels.as_mut_slice()) } else { None };
+            let cleared = clear_robot_marked(&mut slot.depth, labels, i, &p.joints, &p.world_from_cam, f);
             counters.self_filtered.fetch_add(cleared as u64, Ordering::Relaxed);
         }
         tracker.reset(warm_start_for(recovery, &poses, t_prev_ns, info.t_capture_ns, &tracker.warm_start()));

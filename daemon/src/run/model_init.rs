@@ -3,7 +3,7 @@
 
 use crate::camera::{CameraBackend, FrameSlot};
 use crate::config::Config;
-use crate::pipeline::self_filter::{SelfFilterConfig, clear_robot};
+use crate::pipeline::self_filter::{SelfFilterConfig, clear_robot_marked};
 use nalgebra::Isometry3;
 use rt_core::cloud::PointCloud;
 use rt_core::extract::{DepthFrame, ExtractConfig, Extractor};
@@ -54,7 +54,14 @@ pub fn build_initial_model(
     let stage = |stage| move |source| ModelInitError::Stage { stage, source };
     let info = cam.next_frame(slot)?;
     if let Some((f, joints, world_from_cam)) = filter {
-        clear_robot(&mut slot.depth, &cam.intrinsics(), joints, world_from_cam, f);
+        clear_robot_marked(
+            &mut slot.depth,
+            Some(&mut slot.labels),
+            &cam.intrinsics(),
+            joints,
+            world_from_cam,
+            f,
+        );
     }
     let ecfg = ExtractConfig { depth_scale: cam.depth_scale(), ..cfg.extract };
     let mut ex = Extractor::new(&cam.intrinsics(), &ecfg).map_err(stage("extract"))?;
