@@ -177,10 +177,10 @@ impl Outliner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Point;
     use crate::camera::{Distortion, Intrinsics};
     use crate::extract::{ExtractConfig, TORSO_BACK};
     use crate::synthetic_depth::raycast;
-    use crate::{Point, Real};
 
     fn intr() -> Intrinsics {
         Intrinsics {
@@ -263,9 +263,11 @@ mod tests {
         let bad = DepthFrame { depth: &depth[1..], labels: Some(&labels) };
         let mut o = Outliner::new(&BoundaryConfig::default(), 80, 60).unwrap();
         assert!(matches!(o.step(&ex, &bad, &mut out), Err(Error::InputSize { .. })));
-        let r: Real =
-            BoundaryConfig { occluder_m: -1.0, ..BoundaryConfig::default() }.validate().map_or(1.0, |_| 0.0);
-        assert_eq!(r, 1.0, "a negative occluder margin is refused");
+        let negative = BoundaryConfig { occluder_m: -1.0, ..BoundaryConfig::default() };
+        assert!(matches!(
+            negative.validate(),
+            Err(Error::InvalidConfig { key: "tracker.outline_occluder_m", .. })
+        ));
     }
 
     #[test]

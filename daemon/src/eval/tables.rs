@@ -1,6 +1,7 @@
 //! The evaluation's tables as Markdown, in the paper's layout with the paper's own numbers
 //! beside ours (printed to stdout and written to `tables.md`).
 
+use super::metrics::Stats;
 use super::paper::{TABLE3, TABLE4, success_claim};
 use super::summary::{ConditionCell, SuccessCell, TimingCell};
 use std::fmt::Write as _;
@@ -117,21 +118,25 @@ pub fn orientation_table(cells: &[ConditionCell]) -> String {
             );
             last = Some(i);
         }
-        let o = &c.orientation;
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
-            c.condition.name(),
-            c.mode.name(),
-            msd(o[0].mean, o[0].sd, 2),
-            num(o[0].max, 2),
-            msd(o[1].mean, o[1].sd, 2),
-            num(o[1].max, 2),
-            msd(o[2].mean, o[2].sd, 2),
-            num(o[2].max, 2)
-        );
+        orientation_row(&mut s, c, &c.orientation);
     }
     s
+}
+
+/// One mode's row of a Table IV: per axis mean (SD) and max.
+fn orientation_row(s: &mut String, c: &ConditionCell, o: &[Stats; 3]) {
+    let _ = writeln!(
+        s,
+        "| {} | {} | {} | {} | {} | {} | {} | {} |",
+        c.condition.name(),
+        c.mode.name(),
+        msd(o[0].mean, o[0].sd, 2),
+        num(o[0].max, 2),
+        msd(o[1].mean, o[1].sd, 2),
+        num(o[1].max, 2),
+        msd(o[2].mean, o[2].sd, 2),
+        num(o[2].max, 2)
+    );
 }
 
 /// Table IV's error against the marker's surface frame instead of the rigid plate (ours only:
@@ -146,19 +151,7 @@ pub fn surface_frame_table(cells: &[ConditionCell]) -> String {
     let _ = writeln!(s, "| cond. | mode | X mean (SD) | X max | Y mean (SD) | Y max | Z mean (SD) | Z max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for c in cells {
-        let o = &c.orientation_surface;
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
-            c.condition.name(),
-            c.mode.name(),
-            msd(o[0].mean, o[0].sd, 2),
-            num(o[0].max, 2),
-            msd(o[1].mean, o[1].sd, 2),
-            num(o[1].max, 2),
-            msd(o[2].mean, o[2].sd, 2),
-            num(o[2].max, 2)
-        );
+        orientation_row(&mut s, c, &c.orientation_surface);
     }
     s
 }
