@@ -38,6 +38,8 @@ pub struct Row {
     pub phase: String,
     pub trip_code: u16,
     pub tripped_now: bool,
+    /// The gates failing this cycle (bit `code − 1` per trip reason).
+    pub failing: u32,
     pub q: [f64; 8],
     pub v: [f64; 8],
     pub a: [f64; 8],
@@ -50,6 +52,7 @@ pub fn read_rows(p: &Path) -> Vec<Row> {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let (ci, cp, ct, cn, cq) = (col("cycle"), col("phase"), col("trip_code"), col("tripped_now"), col("q0"));
+    let cf = col("failing");
     lines
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
@@ -59,6 +62,7 @@ pub fn read_rows(p: &Path) -> Vec<Row> {
                 phase: f[cp].to_string(),
                 trip_code: f[ct].parse().unwrap(),
                 tripped_now: f[cn] == "1",
+                failing: f[cf].parse().unwrap(),
                 q: arr(0),
                 v: arr(8),
                 a: arr(16),

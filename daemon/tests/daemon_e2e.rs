@@ -51,8 +51,21 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
         "tripped at cycle {} (~{t_trip:.2} s) with reason code {}",
         rows[trip].cycle, rows[trip].trip_code
     );
-    // The object's points match nothing in the model: Eq. (2) fitness falls below the gate.
-    assert_eq!(rows[trip].trip_code, 1, "fitness_low");
+    // The object hides the back: the visibility-aware fitness falls below its gate in the first
+    // frame that shows it. The same frame may also pull the pose by more than the pose-jump gate
+    // allows (the object's edge is the back's outline now), and that gate comes first in the
+    // trip's priority order; either way the lost track is what stopped the stroke.
+    let (fitness_low, pose_jump) = (1u32 << 0, 1u32 << 3);
+    assert!(
+        rows[trip].failing & fitness_low != 0,
+        "fitness_low failing in the trip's cycle: {:?}",
+        rows[trip]
+    );
+    assert!(
+        rows[trip].trip_code == 1 || (rows[trip].trip_code == 4 && rows[trip].failing & pose_jump != 0),
+        "fitness_low or pose_jump: {:?}",
+        rows[trip]
+    );
     assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
     assert!(rows[trip].phase == "stopping" || rows[trip].phase == "idle", "{:?}", rows[trip]);
     assert_brakes_from(&rows, trip, DT);
