@@ -220,6 +220,8 @@ pub struct InterlockConfigSection {
     pub rearm_healthy_cycles: u64,
     /// Consecutive capped ICP frames that stop the robot.
     pub max_unconverged_frames: u32,
+    /// A capped frame counts only when its last ICP update moved the model more than this (m).
+    pub unconverged_step_m: f64,
     /// Which fitness `fitness_min` gates: "raw" (Eq. 2) or "visible" (visibility-aware).
     pub fitness_gate: String,
 }
@@ -238,6 +240,7 @@ impl Default for InterlockConfigSection {
             deadline_window: d.deadline_window,
             rearm_healthy_cycles: d.rearm_healthy_cycles,
             max_unconverged_frames: d.max_unconverged_frames,
+            unconverged_step_m: d.unconverged_step_m,
             // Ours: the visibility-aware fitness (rt_core's default is the paper's raw Eq. 2).
             fitness_gate: "visible".into(),
         }
@@ -656,6 +659,7 @@ impl FileConfig {
             deadline_window: i.deadline_window,
             rearm_healthy_cycles: i.rearm_healthy_cycles,
             max_unconverged_frames: i.max_unconverged_frames,
+            unconverged_step_m: i.unconverged_step_m,
             fitness_gate,
         };
         interlock.validate()?;

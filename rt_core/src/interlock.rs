@@ -205,7 +205,8 @@ impl Interlock {
         let Some(s) = s else { return };
         if self.newest.is_none_or(|n| s.seq > n.seq) {
             self.previous = self.newest.replace(s);
-            self.unconverged_run = if s.converged { 0 } else { self.unconverged_run.saturating_add(1) };
+            let settled = s.converged || s.last_step_m <= self.cfg.unconverged_step_m;
+            self.unconverged_run = if settled { 0 } else { self.unconverged_run.saturating_add(1) };
         }
     }
 

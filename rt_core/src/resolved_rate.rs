@@ -48,25 +48,64 @@ pub fn joint_velocities(
     posture: &HsrJoints,
     gains: &RateGains,
 ) -> Result<[Real; 8], Error> {
+    joint_velocities_with(cfg, q, target, axis, target_velocity, posture, gains, &[None; 8])
+}
+
+/// [`joint_velocities`] with some joints held at given velocities (`fixed[k]`, e.g. a joint
+/// capped before its limit): their motion is moved to the task side, q̇_f, and the free joints
+/// alone close what is left, J_free q̇_free = task − J_f q̇_f (the saturation step of Flacco,
+/// De Luca & Khatib's SNS, 2012). Capping a joint after the solve instead leaves its share of
+/// the motion undone: the ball stops short and a lift-off at the lower back never arrived.
+#[allow(clippy::too_many_arguments)]
+pub fn joint_velocities_with(
+    cfg: &IkConfig,
+    q: &HsrJoints,
+    target: &Point,
+    axis: &Vector,
+    target_velocity: &Vector,
+    posture: &HsrJoints,
+    gains: &RateGains,
+    fixed: &[Option<Real>; 8],
+) -> Result<[Real; 8], Error> {
     gains.validate()?;
     let finite = |v: &Vector| v.iter().all(|x| x.is_finite());
     if !(crate::cloud::is_finite(target) && finite(axis) && finite(target_velocity) && axis.norm() > 1e-9) {
         return Err(Error::NonFinite { what: "rate target" });
     }
+    if fixed.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what: "fixed joint velocity" });
+    }
     let axis = axis.normalize();
     let qv = to_vec(q);
     let e = residual(q, cfg, target, &axis);
     let jac = task_jacobian(&qv, q, cfg, target, &axis);
-    let w_inv = SMatrix::<Real, 8, 8>::from_diagonal(&SVector::from(cfg.weights.map(|w| 1.0 / w)));
+    let (mut w, mut q_fixed) = (cfg.weights.map(|w| 1.0 / w), SVector::<Real, 8>::zeros());
+    for (k, f) in fixed.iter().enumerate() {
+        if let Some(v) = f {
+            (w[k], q_fixed[k]) = (0.0, *v);
+        }
+    }
+    let w_inv = SMatrix::<Real, 8, 8>::from_diagonal(&SVector::from(w));
     let a = jac * w_inv * jac.transpose() + SMatrix::<Real, 6, 6>::identity() * (cfg.damping * cfg.damping);
     let chol = a.cholesky().ok_or(Error::NonFinite { what: "rate Jacobian" })?;
-    let mut task = e * gains.error;
+    let mut task = e * gains.error - jac * q_fixed;
     for i in 0..3 {
         task[i] += target_velocity[i];
     }
     let qdot_task = w_inv * jac.transpose() * chol.solve(&task);
     let null = SMatrix::<Real, 8, 8>::identity() - w_inv * jac.transpose() * chol.solve(&jac);
-    let qdot = qdot_task + null * ((to_vec(posture) - qv) * gains.posture);
+    let mut pull = (to_vec(posture) - qv) * gains.posture;
+    for (k, f) in fixed.iter().enumerate() {
+        if f.is_some() {
+            pull[k] = 0.0;
+        }
+    }
+    let mut qdot = qdot_task + null * pull;
+    for (k, f) in fixed.iter().enumerate() {
+        if let Some(v) = f {
+            qdot[k] = *v;
+        }
+    }
     if qdot.iter().any(|v| !v.is_finite()) {
         return Err(Error::NonFinite { what: "rate joint velocities" });
     }
@@ -127,6 +166,42 @@ mod tests {
         assert!(errs[199] < 1e-3, "follows the moving target: {}", errs[199]);
         let (_, a) = ball_pose(&q, &cfg.ball_in_hand);
         assert!(a.angle(&a0) < 0.01, "keeps the approach axis");
+    }
+
+    /// A joint held at a velocity (here the lift, stopped before its limit) keeps it, and the
+    /// free joints still move the ball as asked; the lift's share is not lost.
+    #[test]
+    fn a_held_joint_keeps_its_velocity_and_the_others_take_its_share() {
+        let cfg = IkConfig::default();
+        let gains = RateGains { error: 0.0, posture: 1.0 };
+        let q = stroke_pose();
+        let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
+        let vel = Vector::new(0.0, 0.0, -0.05); // straight down: the lift's own direction
+        let moved = |qdot: &[Real; 8]| {
+            let dt = 1e-4;
+            let mut w = q.whole_body();
+            for i in 0..8 {
+                w[i] += qdot[i] * dt;
+            }
+            (ball_pose(&q.with_whole_body(&w), &cfg.ball_in_hand).0 - p) / dt
+        };
+        let free = joint_velocities(&cfg, &q, &p, &a, &vel, &q, &gains).unwrap();
+        assert!(free[3] < -1e-3, "unheld, the lift goes down: {free:?}");
+        for hold in [0.0, -0.005] {
+            let mut fixed = [None; 8];
+            fixed[3] = Some(hold);
+            let held = joint_velocities_with(&cfg, &q, &p, &a, &vel, &q, &gains, &fixed).unwrap();
+            assert_eq!(held[3], hold);
+            let v = moved(&held);
+            assert!((v - vel).norm() < 0.05 * vel.norm(), "hold {hold}: ball moves at {v:?}, want {vel:?}");
+            // Capping after the solve instead leaves the ball short of it.
+            let mut capped = free;
+            capped[3] = hold;
+            assert!((moved(&capped) - vel).norm() > 2.0 * (v - vel).norm(), "hold {hold}");
+        }
+        let mut bad = [None; 8];
+        bad[1] = Some(Real::NAN);
+        assert!(joint_velocities_with(&cfg, &q, &p, &a, &vel, &q, &gains, &bad).is_err());
     }
 
     /// The null-space term moves the redundant joints toward the posture and leaves the ball.

@@ -27,6 +27,9 @@ pub struct TrackSample {
     pub rmse_m: Real,
     /// ICP stopped on its convergence criteria, not on the iteration cap.
     pub converged: bool,
+    /// How far ICP's last update moved the model (m, [`crate::icp::IcpReport::last_step_m`]):
+    /// a frame stopped at the cap by a sub-noise creep is not a registration that fails to settle.
+    pub last_step_m: Real,
     /// The tracker found every number it computed finite (it may still be wrong: checked again).
     pub finite: bool,
     /// The back's local transforms along the spine (piecewise-rigid refinement, P's frame →
@@ -46,6 +49,7 @@ impl TrackSample {
             fitness_visible: 1.0,
             rmse_m: 0.0,
             converged: true,
+            last_step_m: 0.0,
             finite: true,
             local: None,
         }

@@ -6,6 +6,8 @@
 //! a trip in this cycle already turns this cycle's command into the jerk-limited stop.
 //! Everything is sized in [`Controller::new`]; [`Controller::step`] allocates nothing.
 
+pub use super::braking::braking_speed;
+use super::braking::stop_distance;
 use super::config::ControlConfig;
 use super::history::JointHistory;
 use super::targets::{BallTarget, above, blend, in_box, on};
@@ -21,7 +23,7 @@ use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, first_limit_violatio
 use rt_core::interlock::{CycleInputs, Interlock, InterlockConfig, InterlockState, Verdict};
 use rt_core::path::PathSample;
 use rt_core::progress::{StrokeConfig, StrokeProgress, sample_at};
-use rt_core::resolved_rate::{RateGains, joint_velocities, scale_into};
+use rt_core::resolved_rate::{RateGains, joint_velocities_with, scale_into};
 use rt_core::track_sample::TrackSample;
 use rt_core::trajectory::TrackedPath;
 use rt_core::whole_body_ik::{Posture, ball_pose, solve, solve_tracking};
@@ -84,19 +86,6 @@ pub struct ControlOutput {
 
 /// How far inside its URDF range every commanded joint target stays (m or rad).
 pub const LIMIT_MARGIN: Real = 0.005;
-
-/// The highest speed from which a jerk-limited stop (acceleration ≤ `a`, jerk ≤ `j`, starting at
-/// zero acceleration) still ends within `room`: the stop covers v²/(2a) + v·a/(2j), so
-/// v = √(a⁴/(4j²) + 2a·room) − a²/(2j). The jerk-free √(2a·room) overshot: the lift ran 0.5 mm
-/// past its lower limit on lifting off the lower back (strokerd eval, pitch/lower #2, seed 3),
-/// which tripped joint_limit in 5 of 45 strokes. 0 for no room.
-pub fn braking_speed(a: Real, j: Real, room: Real) -> Real {
-    if room <= 0.0 || a <= 0.0 || j <= 0.0 {
-        return 0.0;
-    }
-    let h = a * a / (2.0 * j);
-    ((h * h + 2.0 * a * room).sqrt() - h).max(0.0)
-}
 
 /// Weight of the newest finite difference in the target's smoothed velocity (per cycle): 0.1 at
 /// 100 Hz is a 0.1 s time constant, a few camera frames.
@@ -471,8 +460,8 @@ impl Controller {
     /// joints drawn toward this cycle's IK solution `q_ik` (see [`rt_core::resolved_rate`]).
     /// The target's own velocity is its smoothed finite difference (it moves with the stroke's
     /// arc length and the back). Velocities are scaled down together to 90 % of the limits, so
-    /// the ball keeps its direction, and each is capped at what can still brake before its
-    /// joint's limit less [`LIMIT_MARGIN`] ([`braking_speed`]).
+    /// the ball keeps its direction, and each is capped before its joint's limit
+    /// ([`Self::limit_cap`]); a capped joint is held at its cap while the others take its share.
     fn command_rate(&mut self, t: &BallTarget, q_ik: &HsrJoints) -> MotionState {
         let raw = self.target_prev.map_or(Vector::zeros(), |p| (t.centre - p) / self.dt);
         self.target_velocity = match self.target_prev {
@@ -483,21 +472,41 @@ impl Controller {
         let cur = self.limiter.state();
         let here = from_array(&cur.position, &self.joints);
         let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
-        let Ok(mut v) =
-            joint_velocities(&self.cfg.ik, &here, &t.centre, &t.axis, &self.target_velocity, q_ik, &gains)
-        else {
-            self.motion_failed = true;
-            return self.stop();
-        };
-        scale_into(&mut v, &self.limits.velocity.map(|l| 0.9 * l));
-        for (k, vk) in v.iter_mut().enumerate() {
-            let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
-            let room = if *vk > 0.0 {
-                hi - LIMIT_MARGIN - cur.position[k]
-            } else {
-                cur.position[k] - lo - LIMIT_MARGIN
+        let limits = self.limits.velocity.map(|l| 0.9 * l);
+        // A joint whose cap binds is held at it and the rest solved again (each pass holds at
+        // least one more joint, so at most 9 solves of the 6×6 system, all on the stack).
+        let mut fixed = [None; 8];
+        let mut v = [0.0; 8];
+        for _ in 0..=8 {
+            let Ok(solved) = joint_velocities_with(
+                &self.cfg.ik,
+                &here,
+                &t.centre,
+                &t.axis,
+                &self.target_velocity,
+                q_ik,
+                &gains,
+                &fixed,
+            ) else {
+                self.motion_failed = true;
+                return self.stop();
             };
-            let cap = 0.9 * braking_speed(self.limits.acceleration[k], self.limits.jerk[k], room);
+            v = solved;
+            scale_into(&mut v, &limits);
+            let mut held = false;
+            for k in 0..8 {
+                let cap = self.limit_cap(k, &cur, v[k]);
+                if fixed[k].is_none() && v[k].abs() > cap {
+                    fixed[k] = Some(cap.copysign(v[k]));
+                    held = true;
+                }
+            }
+            if !held {
+                break;
+            }
+        }
+        for (k, vk) in v.iter_mut().enumerate() {
+            let cap = self.limit_cap(k, &cur, *vk);
             *vk = vk.clamp(-cap, cap);
         }
         match self.limiter.step_velocity(&v) {
@@ -507,6 +516,30 @@ impl Controller {
                 self.stop()
             }
         }
+    }
+
+    /// The largest |velocity| joint `k` may be commanded in the direction of `vk` from state
+    /// `cur`: what can still brake before its limit less [`LIMIT_MARGIN`] ([`braking_speed`]),
+    /// and zero where the stop from its present speed and acceleration (plus one more cycle at
+    /// them) would no longer end inside the room. The stream lags its target, so the first
+    /// alone let the lift reach its lower limit still moving at 3 cm/s (2 joint_limit trips
+    /// in 20 yaw/higher strokes); zero then makes ruckig brake this cycle, not the next.
+    fn limit_cap(&self, k: usize, cur: &MotionState, vk: Real) -> Real {
+        let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
+        let room = |dir: Real| {
+            if dir > 0.0 { hi - LIMIT_MARGIN - cur.position[k] } else { cur.position[k] - lo - LIMIT_MARGIN }
+        };
+        let (a, j) = (self.limits.acceleration[k], self.limits.jerk[k]);
+        let cap = 0.9 * braking_speed(a, j, room(vk));
+        let (v0, a0) = (cur.velocity[k], cur.acceleration[k]);
+        if v0 * vk > 0.0 {
+            let (speed, acc) = (v0.abs(), a0 * v0.signum());
+            let cycle = speed * self.dt + acc.max(0.0) * self.dt * self.dt / 2.0;
+            if stop_distance(speed + acc.max(0.0) * self.dt, acc, a, j) + cycle >= room(v0) {
+                return 0.0;
+            }
+        }
+        cap
     }
 
     /// A time-synchronised jerk-limited step of the retreat towards joint target `q` (home),

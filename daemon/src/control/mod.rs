@@ -1,6 +1,7 @@
 //! The control thread's logic: the stroke's phases, whole-body IK to the moving target, the
 //! interlock, and the jerk-limited command stream, one fixed-rate cycle at a time.
 
+pub mod braking;
 pub mod config;
 pub mod controller;
 pub mod history;

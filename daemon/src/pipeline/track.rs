@@ -61,6 +61,7 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             fitness_visible: rep.visibility.map_or(icp.fitness, |v| v.fitness),
             rmse_m: icp.inlier_rmse,
             converged: icp.converged,
+            last_step_m: icp.last_step_m,
             finite,
             local: rep.segmented.map(|(pose, _)| pose),
         },

@@ -220,7 +220,9 @@ mod tests {
         assert_eq!(w1.cycle, 1);
         assert!(w1.latency_ns >= 0 && (w1.latency_ns as u64) < period, "{w1:?}");
         assert_eq!(w1.scheduled_ns, w0.scheduled_ns + (1 + w1.skipped) * period);
-        assert_eq!(t.skipped_total(), w1.skipped);
+        // The total counts the first wait's skips too (a loaded machine can wake it a period
+        // late).
+        assert_eq!(t.skipped_total(), w0.skipped + w1.skipped);
         assert!(!t.deadline_missed(w1.woke_ns));
     }
 }

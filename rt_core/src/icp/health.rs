@@ -25,6 +25,13 @@ pub struct IcpReport {
     pub iterations: usize,
     /// True when a convergence criterion stopped the loop (not the cap, not a failure).
     pub converged: bool,
+    /// How far the last update moved the model (m): its centroid's displacement plus the
+    /// rotation times P's RMS radius, a bound on the RMS motion of the model's points. At the
+    /// iteration cap it tells a registration still creeping by a fraction of the sensor noise
+    /// (a twisting back that no rigid T fits exactly) from one that does not settle.
+    pub last_step_m: Real,
+    /// The last update's rotation (rad).
+    pub last_step_rad: Real,
     /// Smallest eigenvalue of the point-to-plane constraint matrix at T (dimensionless, per
     /// correspondence; rotations scaled by P's RMS radius): near 0 means a direction the
     /// geometry does not pin (a cylinder along its axis).

@@ -209,6 +209,7 @@ impl Icp {
         let mut pass = self.associate(q, &t);
         t_assoc += clock.now_ns().saturating_sub(c0);
         let (mut iterations, mut converged) = (0, false);
+        let (mut last_step_m, mut last_step_rad) = (0.0, 0.0);
         while iterations < self.cfg.max_iterations && pass.inliers >= self.cfg.min_correspondences {
             let c1 = clock.now_ns();
             let next = match self.cfg.objective {
@@ -220,6 +221,9 @@ impl Icp {
             iterations += 1;
             let (prev_fit, prev_rmse) = (fitness(&pass), rmse(&pass));
             let delta = next * t.inverse();
+            let c = t * self.centroid;
+            last_step_rad = delta.rotation.angle();
+            last_step_m = (delta * c - c).norm() + last_step_rad * self.rms_radius;
             t = next;
             let c2 = clock.now_ns();
             pass = self.associate(q, &t);
@@ -253,6 +257,8 @@ impl Icp {
             non_finite: q.len() - pass.finite,
             iterations,
             converged,
+            last_step_m,
+            last_step_rad,
             min_eigenvalue: min_eig,
             time_associate_ns: t_assoc,
             time_solve_ns: t_solve,

@@ -51,6 +51,13 @@ pub struct InterlockConfig {
     /// sliding along the smooth back, not a lost track — those other checks judge the result;
     /// a cap that persists is a registration that no longer settles. 1 = stop on the first.
     pub max_unconverged_frames: u32,
+    /// A capped frame counts towards `max_unconverged_frames` only when its last ICP update
+    /// still moved the model by more than this (m, [`crate::icp::IcpReport::last_step_m`]).
+    /// Default 0.002: under half the ~4.5 mm residual the D435 leaves at 1 m, so an update
+    /// below it cannot be told from the noise. On a twisting back the rigid stage stops at the
+    /// cap in runs of frames (the bands fit the twist) with last updates of 0.2–1.1 mm
+    /// (measured); a registration that does not settle moves by more.
+    pub unconverged_step_m: f64,
     /// Which fitness `fitness_min` applies to. Default [`FitnessGate::Raw`] (the paper's).
     pub fitness_gate: FitnessGate,
 }
@@ -71,6 +78,7 @@ impl Default for InterlockConfig {
             deadline_window: 100,
             rearm_healthy_cycles: 50,
             max_unconverged_frames: 3,
+            unconverged_step_m: 0.002,
             fitness_gate: FitnessGate::Raw,
         }
     }
@@ -113,6 +121,7 @@ impl InterlockConfig {
             1.0,
             100.0,
             "1..=100",
-        )
+        )?;
+        check_range("interlock.unconverged_step_m", self.unconverged_step_m, 0.0, 0.1, "0..=0.1")
     }
 }

@@ -109,7 +109,11 @@ fn every_flag_reason_trips_with_value_one() {
 #[test]
 fn icp_at_its_cap_trips_only_when_it_persists() {
     let mut h = Harness::armed();
-    let capped = |i: &mut CycleInputs| sample_mut(i).converged = false;
+    // At the cap with the last update still moving the model by 5 mm (> the 2 mm default).
+    let capped = |i: &mut CycleInputs| {
+        let s = sample_mut(i);
+        (s.converged, s.last_step_m) = (false, 0.005);
+    };
     assert!(h.step(capped).may_move);
     assert!(h.step(capped).may_move);
     assert!(h.step(|_| {}).may_move, "a converged frame ends the run");
@@ -125,6 +129,29 @@ fn icp_at_its_cap_trips_only_when_it_persists() {
     let t = h.step(capped).trip.expect("1 = stop on the first capped frame");
     assert_eq!((t.value, t.limit), (1.0, 1.0));
     assert!(Interlock::new(&InterlockConfig { max_unconverged_frames: 0, ..strict }).is_err());
+    assert!(Interlock::new(&InterlockConfig { unconverged_step_m: -0.001, ..strict }).is_err());
+    assert!(Interlock::new(&InterlockConfig { unconverged_step_m: f64::NAN, ..strict }).is_err());
+}
+
+#[test]
+fn icp_at_its_cap_creeping_below_the_step_limit_is_settled() {
+    // A twisting back: the rigid stage stops at the cap frame after frame with last updates of a
+    // fraction of a millimetre (measured 0.2-1.1 mm) while the fit is good: never a trip.
+    let mut h = Harness::armed();
+    let creeping = |i: &mut CycleInputs| {
+        let s = sample_mut(i);
+        (s.converged, s.last_step_m) = (false, 0.0015);
+    };
+    for k in 0..20 {
+        let v = h.step(creeping);
+        assert!(v.may_move && v.trip.is_none(), "frame {k}: {v:?}");
+    }
+    // The limit is inclusive and configurable: a stricter one counts the same frames.
+    let mut h =
+        Harness::armed_with(InterlockConfig { unconverged_step_m: 0.001, ..InterlockConfig::default() });
+    assert!(h.step(creeping).may_move && h.step(creeping).may_move);
+    let t = h.step(creeping).trip.expect("1.5 mm > 1 mm: the third capped frame trips");
+    assert_eq!(t.reason, TripReason::IcpNotConverged);
 }
 
 #[test]
