@@ -29,11 +29,7 @@ pub const MAX_MARGIN_PX: u32 = 30;
 pub struct SupportConfig {
     /// Drop Q points outside the model's support before ICP.
     pub enabled: bool,
-    /// Growth of the model frame's mask (pixels): tolerance for the back's own edge moving, and
-    /// for the warm-start T's own error. The test is made at that T, so a tight mask drops the
-    /// very points that would show T is off: at 3 px the tracked lower back slid 3-5 cm
-    /// sideways on a twisting back (in-plane turn growing while the arm hid part of it), at 10
-    /// px 2.5-3 cm (strokerd eval yaw/higher, 4 seeds).
+    /// Growth of the model frame's mask (pixels): tolerance for the back's own edge moving.
     pub margin_px: u32,
     /// Largest difference (m) between q's depth in the model frame and the model frame's depth
     /// at that pixel: what the warm-start T leaves of the back's motion and bending.
@@ -42,7 +38,7 @@ pub struct SupportConfig {
 
 impl Default for SupportConfig {
     fn default() -> Self {
-        Self { enabled: false, margin_px: 10, depth_margin_m: 0.05 }
+        Self { enabled: false, margin_px: 3, depth_margin_m: 0.05 }
     }
 }
 
