@@ -526,20 +526,19 @@ impl Controller {
     /// in 20 yaw/higher strokes); zero then makes ruckig brake this cycle, not the next.
     fn limit_cap(&self, k: usize, cur: &MotionState, vk: Real) -> Real {
         let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
-        let room = |dir: Real| {
-            if dir > 0.0 { hi - LIMIT_MARGIN - cur.position[k] } else { cur.position[k] - lo - LIMIT_MARGIN }
-        };
+        let room =
+            if vk > 0.0 { hi - LIMIT_MARGIN - cur.position[k] } else { cur.position[k] - lo - LIMIT_MARGIN };
         let (a, j) = (self.limits.acceleration[k], self.limits.jerk[k]);
-        let cap = 0.9 * braking_speed(a, j, room(vk));
         let (v0, a0) = (cur.velocity[k], cur.acceleration[k]);
+        // Moving the way `vk` asks (the same room): would the stop from here still fit?
         if v0 * vk > 0.0 {
             let (speed, acc) = (v0.abs(), a0 * v0.signum());
             let cycle = speed * self.dt + acc.max(0.0) * self.dt * self.dt / 2.0;
-            if stop_distance(speed + acc.max(0.0) * self.dt, acc, a, j) + cycle >= room(v0) {
+            if stop_distance(speed + acc.max(0.0) * self.dt, acc, a, j) + cycle >= room {
                 return 0.0;
             }
         }
-        cap
+        0.9 * braking_speed(a, j, room)
     }
 
     /// A time-synchronised jerk-limited step of the retreat towards joint target `q` (home),
