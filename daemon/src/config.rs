@@ -138,6 +138,9 @@ pub struct TrackerSection {
     pub model_support_margin_px: u32,
     /// Largest depth difference from the model frame at that pixel (m, 0.005..=0.5).
     pub model_support_depth_m: Real,
+    /// Map q into the model frame for that test by the bands' carried transforms (true) or the
+    /// one rigid T (false); only with `segmented`.
+    pub model_support_banded: bool,
     /// Piecewise-rigid refinement along the spine after ICP (the stroke path moves with the
     /// local transforms).
     pub segmented: bool,
@@ -182,6 +185,7 @@ impl Default for TrackerSection {
             model_support: true,
             model_support_margin_px: t.support.margin_px,
             model_support_depth_m: t.support.depth_margin_m,
+            model_support_banded: t.support.banded,
             segmented: true,
             // Six bands untied (measured in config/strokerd.toml): a twist is a shear, and rigid
             // bands tied at their boundaries cannot bend with it.
@@ -253,11 +257,14 @@ impl Default for InterlockConfigSection {
 pub struct StrokeMotionSection {
     /// Speed of the ball along the path (m/s), 0.01..=0.10.
     pub speed_m_s: Real,
+    /// Ramp up from rest and down into G (s), 0..=5.
+    pub ramp_s: Real,
 }
 
 impl Default for StrokeMotionSection {
     fn default() -> Self {
-        Self { speed_m_s: StrokeConfig::default().speed_m_s }
+        let d = StrokeConfig::default();
+        Self { speed_m_s: d.speed_m_s, ramp_s: d.ramp_s }
     }
 }
 
@@ -619,6 +626,7 @@ impl FileConfig {
             enabled: t.model_support,
             margin_px: t.model_support_margin_px,
             depth_margin_m: t.model_support_depth_m,
+            banded: t.model_support_banded,
         };
         let segmented = SegmentedConfig {
             enabled: t.segmented,
@@ -663,7 +671,7 @@ impl FileConfig {
             fitness_gate,
         };
         interlock.validate()?;
-        let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s };
+        let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s, ramp_s: self.stroke.ramp_s };
         stroke.validate()?;
         self.sim.to_config()?;
         let control = crate::control::config::validate(&self.control, &self.robot)?;

@@ -1,9 +1,16 @@
 //! Stroke progress: where along the (tracked) path the ball should be now.
 //!
 //! The parameter is the arc length s ∈ [0, L] of the base path, which the rigid trajectory update
-//! preserves, so s keeps its meaning while the back moves. s advances at a constant speed; the
-//! jerk-limited ramp to and from it is the motion stage's job (ruckig), pausing on a trip the
-//! daemon's. [`sample_at`] turns s into a target pose in O(1).
+//! preserves, so s keeps its meaning while the back moves. s advances at a constant speed after a
+//! smooth ramp up from rest and before a ramp down into G ([`speed_fraction`]); pausing on a trip
+//! is the daemon's. [`sample_at`] turns s into a target pose in O(1).
+//!
+//! Why ramp here and not leave it to the jerk-limited stream: the stream limits each joint on
+//! its own, and the base accelerates at a tenth of the arm's rate. A stroke starting at full
+//! speed turns the ball's velocity from the descent's into the path's at once; the arm did its
+//! share, the base lagged by a second, and the ball pressed 3.5 cm into the back (13.8 N) in
+//! the first 8 cm of the stroke (pitch/lower, seed 15839). A ramp in s keeps the ball's own
+//! acceleration within what the slowest joint can give.
 
 use crate::error::{Error, check_range};
 use crate::hand_pose::ContactPose;
@@ -19,19 +26,41 @@ pub struct StrokeConfig {
     /// studies find gentle stroking pleasant at 1–10 cm/s, the range that C-tactile afferents
     /// respond to best (Löken et al. 2009); faster or slower feels less pleasant.
     pub speed_m_s: Real,
+    /// Time (s) of the smooth ramp from rest to that speed at the start of the stroke (and of
+    /// its resumption), and of the ramp down into G. 0 = a constant speed from the first cycle.
+    pub ramp_s: Real,
 }
 
 impl Default for StrokeConfig {
     fn default() -> Self {
-        Self { speed_m_s: 0.05 }
+        Self { speed_m_s: 0.05, ramp_s: 2.0 }
     }
 }
 
 impl StrokeConfig {
-    /// Checks the speed, naming the key.
+    /// Checks the speed and the ramp, naming the key.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range("stroke.speed_m_s", self.speed_m_s, 0.01, 0.10, "0.01..=0.10 m/s")
+        check_range("stroke.speed_m_s", self.speed_m_s, 0.01, 0.10, "0.01..=0.10 m/s")?;
+        check_range("stroke.ramp_s", self.ramp_s, 0.0, 5.0, "0..=5 s")
     }
+}
+
+/// Below this share of the stroke speed the ramp down does not go, so that s reaches L.
+pub const MIN_SPEED_FRACTION: Real = 0.05;
+
+/// The share of the stroke speed at `elapsed` seconds since the stroke (re)started and `left`
+/// metres before G, for a ramp of `ramp_s`: smoothstep 3u² − 2u³ of u = elapsed / ramp_s on the
+/// way up (peak acceleration 1.5·v / ramp_s, zero at both ends), and on the way down the speed
+/// of a constant deceleration v / ramp_s that stops at G, √(left / (v·ramp_s / 2)), floored at
+/// [`MIN_SPEED_FRACTION`] (the ramp up starts from 0: time moves it on).
+pub fn speed_fraction(elapsed: Real, left: Real, speed: Real, ramp_s: Real) -> Real {
+    if ramp_s <= 0.0 {
+        return 1.0;
+    }
+    let u = (elapsed / ramp_s).clamp(0.0, 1.0);
+    let up = u * u * (3.0 - 2.0 * u);
+    let down = (left.max(0.0) / (0.5 * speed * ramp_s)).sqrt().min(1.0);
+    up.min(down.max(MIN_SPEED_FRACTION))
 }
 
 /// Result of one [`StrokeProgress::advance`].
@@ -47,16 +76,26 @@ pub struct Advance {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StrokeProgress {
     speed_m_s: Real,
+    ramp_s: Real,
     s_m: Real,
     length_m: Real,
     paused: bool,
+    /// Time s has run since the stroke started or last resumed (s).
+    running_s: Real,
 }
 
 impl StrokeProgress {
     /// Validates the config; the length is 0 (finished) until [`reset`](Self::reset).
     pub fn new(cfg: &StrokeConfig) -> Result<Self, Error> {
         cfg.validate()?;
-        Ok(Self { speed_m_s: cfg.speed_m_s, s_m: 0.0, length_m: 0.0, paused: false })
+        Ok(Self {
+            speed_m_s: cfg.speed_m_s,
+            ramp_s: cfg.ramp_s,
+            s_m: 0.0,
+            length_m: 0.0,
+            paused: false,
+            running_s: 0.0,
+        })
     }
 
     /// Starts a stroke of length L (m) from s = 0, running.
@@ -67,11 +106,11 @@ impl StrokeProgress {
         if length_m < 0.0 {
             return Err(Error::OutOfRange { what: "stroke length (m)", value: length_m, allowed: "≥ 0 m" });
         }
-        *self = Self { s_m: 0.0, length_m, paused: false, ..*self };
+        *self = Self { s_m: 0.0, length_m, paused: false, running_s: 0.0, ..*self };
         Ok(())
     }
 
-    /// Moves s forward by speed·dt (not while paused), saturating at L.
+    /// Moves s forward by speed·[`speed_fraction`]·dt (not while paused), saturating at L.
     pub fn advance(&mut self, dt_s: Real) -> Result<Advance, Error> {
         if !dt_s.is_finite() {
             return Err(Error::NonFinite { what: "stroke time step" });
@@ -80,7 +119,9 @@ impl StrokeProgress {
             return Err(Error::OutOfRange { what: "stroke time step (s)", value: dt_s, allowed: "≥ 0 s" });
         }
         if !self.paused {
-            self.s_m = (self.s_m + self.speed_m_s * dt_s).min(self.length_m);
+            self.running_s += dt_s;
+            let f = speed_fraction(self.running_s, self.length_m - self.s_m, self.speed_m_s, self.ramp_s);
+            self.s_m = (self.s_m + self.speed_m_s * f * dt_s).min(self.length_m);
         }
         Ok(Advance { s_m: self.s_m, finished: self.finished() })
     }
@@ -90,8 +131,12 @@ impl StrokeProgress {
         self.paused = true;
     }
 
-    /// Lets s advance again.
+    /// Lets s advance again, ramping up from rest (the ball starts from rest after a
+    /// descent).
     pub fn resume(&mut self) {
+        if self.paused {
+            self.running_s = 0.0;
+        }
         self.paused = false;
     }
 

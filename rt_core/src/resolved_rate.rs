@@ -67,6 +67,58 @@ pub fn joint_velocities_with(
     gains: &RateGains,
     fixed: &[Option<Real>; 8],
 ) -> Result<[Real; 8], Error> {
+    let p = rate_parts(cfg, q, target, axis, target_velocity, posture, gains, fixed)?;
+    Ok(std::array::from_fn(|k| p.task[k] + p.posture[k]))
+}
+
+/// The two parts of the rate law's joint velocities: what moves the ball (the fixed joints'
+/// velocities included) and the null-space pull toward the posture, which does not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateParts {
+    /// J⁺ [ṗ* + k·e; k·(a × a*)] (free joints) and the held velocities (fixed joints).
+    pub task: [Real; 8],
+    /// N·k_n·(q_n − q) (zero on the fixed joints).
+    pub posture: [Real; 8],
+}
+
+impl RateParts {
+    /// task + α·posture with the largest α in [0, 1] that keeps every joint within `limit`; when
+    /// the task alone does not fit, the task scaled down uniformly (α = 0). The posture is what
+    /// gives way first: scaling their sum would slow the ball for the sake of a posture the
+    /// null space can reach later (measured: the lift saturated pulling toward the IK posture
+    /// while the arm undid it, and the ball lagged 4-6 cm behind the stroke).
+    pub fn combine(&self, limit: &[Real; 8]) -> [Real; 8] {
+        let mut alpha: Real = 1.0;
+        for ((&t, &p), l) in self.task.iter().zip(&self.posture).zip(limit) {
+            let l = l.max(1e-12);
+            if (t + p).abs() <= l {
+                continue;
+            }
+            if t.abs() >= l {
+                alpha = 0.0;
+                break;
+            }
+            // |t + α p| = l on the side p pushes toward.
+            alpha = alpha.min(((l.copysign(p) - t) / p).clamp(0.0, 1.0));
+        }
+        let mut v: [Real; 8] = std::array::from_fn(|k| self.task[k] + alpha * self.posture[k]);
+        scale_into(&mut v, limit);
+        v
+    }
+}
+
+/// [`joint_velocities_with`], its task and posture parts apart ([`RateParts::combine`]).
+#[allow(clippy::too_many_arguments)]
+pub fn rate_parts(
+    cfg: &IkConfig,
+    q: &HsrJoints,
+    target: &Point,
+    axis: &Vector,
+    target_velocity: &Vector,
+    posture: &HsrJoints,
+    gains: &RateGains,
+    fixed: &[Option<Real>; 8],
+) -> Result<RateParts, Error> {
     gains.validate()?;
     let finite = |v: &Vector| v.iter().all(|x| x.is_finite());
     if !(crate::cloud::is_finite(target) && finite(axis) && finite(target_velocity) && axis.norm() > 1e-9) {
@@ -100,16 +152,17 @@ pub fn joint_velocities_with(
             pull[k] = 0.0;
         }
     }
-    let mut qdot = qdot_task + null * pull;
+    let mut task = qdot_task;
+    let mut pull = null * pull;
     for (k, f) in fixed.iter().enumerate() {
         if let Some(v) = f {
-            qdot[k] = *v;
+            (task[k], pull[k]) = (*v, 0.0);
         }
     }
-    if qdot.iter().any(|v| !v.is_finite()) {
+    if task.iter().chain(pull.iter()).any(|v| !v.is_finite()) {
         return Err(Error::NonFinite { what: "rate joint velocities" });
     }
-    Ok(qdot.into())
+    Ok(RateParts { task: task.into(), posture: pull.into() })
 }
 
 /// Scales `qdot` down uniformly until every joint is within `limit` (per joint, > 0): the ball
@@ -245,5 +298,26 @@ mod tests {
         );
         let mut slow = [0.01; 8];
         assert_eq!(scale_into(&mut slow, &[0.1; 8]), 1.0);
+    }
+
+    /// The posture gives way before the task: a saturating sum keeps the whole task part and as
+    /// much posture as fits; a task that alone exceeds a limit is scaled uniformly, no posture.
+    #[test]
+    fn the_posture_yields_before_the_task_is_slowed() {
+        let limit = [0.1; 8];
+        let fits = RateParts { task: [0.05; 8], posture: [0.01; 8] };
+        assert!(fits.combine(&limit).iter().all(|v| (v - 0.06).abs() < 1e-12));
+        // Joint 3's sum 0.05 + 0.1 exceeds 0.1: α = 0.5 keeps it at the limit; joint 4 pulls the
+        // other way and is not what binds.
+        let mut task = [0.0; 8];
+        let mut posture = [0.0; 8];
+        (task[3], posture[3], task[4], posture[4]) = (0.05, 0.1, 0.02, -0.5);
+        let v = RateParts { task, posture }.combine(&limit);
+        // Joint 4: 0.02 − 0.5 α must fit too: α ≤ 0.24, the tighter one.
+        assert!((v[4] + 0.1).abs() < 1e-12 && (v[3] - (0.05 + 0.1 * 0.24)).abs() < 1e-12, "{v:?}");
+        // The task alone too fast: scaled down, the posture dropped.
+        task[3] = 0.2;
+        let v = RateParts { task, posture }.combine(&limit);
+        assert!((v[3] - 0.1).abs() < 1e-12 && (v[4] - 0.01).abs() < 1e-12, "{v:?}");
     }
 }

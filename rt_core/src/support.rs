@@ -34,11 +34,15 @@ pub struct SupportConfig {
     /// Largest difference (m) between q's depth in the model frame and the model frame's depth
     /// at that pixel: what the warm-start T leaves of the back's motion and bending.
     pub depth_margin_m: Real,
+    /// With the piecewise-rigid refinement on, map q into the model frame by the bands'
+    /// carried transforms rather than the one rigid T: on a twisting back the rigid T is off at
+    /// the ends, and a tight mask there drops the very points that would show the bands the turn.
+    pub banded: bool,
 }
 
 impl Default for SupportConfig {
     fn default() -> Self {
-        Self { enabled: false, margin_px: 3, depth_margin_m: 0.05 }
+        Self { enabled: false, margin_px: 3, depth_margin_m: 0.05, banded: true }
     }
 }
 
@@ -90,7 +94,13 @@ impl ModelSupport {
     /// and holes of the model frame have no depth to compare with: the pixel test alone).
     #[inline]
     pub fn contains(&self, model_from_cam: &Isometry3<Real>, q: &Point) -> bool {
-        let p = model_from_cam * q;
+        self.contains_model_point(&(model_from_cam * q))
+    }
+
+    /// [`ModelSupport::contains`] for a point already in the model frame (the piecewise-rigid
+    /// map of [`crate::segmented::band_map`] puts it there).
+    #[inline]
+    pub fn contains_model_point(&self, p: &Point) -> bool {
         if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
             return false;
         }
@@ -134,11 +144,21 @@ pub fn keep_supported(
     cam_from_model: &Isometry3<Real>,
 ) -> usize {
     let inv = cam_from_model.inverse();
+    keep_supported_mapped(cloud, support, |q| inv * q)
+}
+
+/// [`keep_supported`] with each q taken into the model frame by `to_model` (the bands' blended
+/// inverse on a bending back, [`crate::segmented::band_map::BandMap`]).
+pub fn keep_supported_mapped(
+    cloud: &mut PointCloud,
+    support: &ModelSupport,
+    to_model: impl Fn(&Point) -> Point,
+) -> usize {
     let n = cloud.len();
     let pts = cloud.points_mut();
     let mut kept = 0;
     for i in 0..n {
-        if support.contains(&inv, &pts[i]) {
+        if support.contains_model_point(&to_model(&pts[i])) {
             pts[kept] = pts[i];
             kept += 1;
         }
@@ -216,6 +236,44 @@ mod tests {
         let mut c = PointCloud::with_capacity(2);
         c.push(at(50.0)).expect("room");
         assert_eq!(keep_supported(&mut c, &s, &t), 0);
+    }
+
+    /// On a bending back the bands' carried transforms, not the one rigid T, say where q was
+    /// in the model frame: a lower band moved 20 px right keeps its points, which the rigid
+    /// test at T drops as never seen; the upper band, not moved, is judged as before.
+    #[test]
+    fn the_banded_map_keeps_the_points_of_a_band_that_moved() {
+        use crate::Vector;
+        use crate::nn_index::IndexConfig;
+        use crate::segmented::{MAX_SEGMENTS, SegmentedConfig, SegmentedTracker};
+        let (depth, labels) = frame_with(|x, _| x >= 40);
+        let ex = extractor();
+        let f = DepthFrame { depth: &depth, labels: Some(&labels) };
+        let s = ModelSupport::from_frame(&ex, &f, &margin(0)).expect("support");
+        // P: the seen part of the plane z = 1, spine axis along +y (image rows), two bands.
+        let px = |u: f64, v: f64| Point::new((u - 32.0) / 60.0, (v - 24.0) / 60.0, 1.0);
+        let p: Vec<Point> = (0..40 * 48).map(|i| px((i % 40) as f64, (i / 40) as f64)).collect();
+        let cfg = SegmentedConfig { segments: 2, ..SegmentedConfig::default() };
+        let o = px(20.0, 0.0);
+        let mut seg =
+            SegmentedTracker::new(&cfg, &p, &[], o, Vector::y(), &IndexConfig::default()).expect("bands");
+        let mut d = [Isometry3::identity(); MAX_SEGMENTS];
+        d[1] = Isometry3::translation(20.0 / 60.0, 0.0, 0.0);
+        seg.set_deformation(&d);
+        let map = seg.start_map(&Isometry3::identity());
+        // The last row lies past the lower band's centre (all its weight on band 1): a point seen
+        // at column 50 there came from column 30. The first row is all band 0's.
+        let lower = px(50.0, 47.0);
+        let upper = px(50.0, 0.0);
+        for (q, banded, rigid) in [(lower, true, false), (upper, false, false), (px(30.0, 0.0), true, true)] {
+            assert_eq!(s.contains_model_point(&map.to_model(&q)), banded, "{q:?} banded");
+            assert_eq!(s.contains(&Isometry3::identity(), &q), rigid, "{q:?} rigid");
+        }
+        let mut c = PointCloud::with_capacity(2);
+        c.push(lower).expect("room");
+        c.push(upper).expect("room");
+        assert_eq!(keep_supported_mapped(&mut c, &s, |q| map.to_model(q)), 1);
+        assert_eq!(c.points(), &[lower]);
     }
 
     #[test]

@@ -17,7 +17,7 @@ use crate::icp::{Icp, IcpConfig, IcpReport};
 use crate::segmented::{
     Axis, MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker,
 };
-use crate::support::{ModelSupport, SupportConfig, keep_supported};
+use crate::support::{ModelSupport, SupportConfig, keep_supported, keep_supported_mapped};
 use crate::thinning::thin_to_cap;
 use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
 use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
@@ -334,7 +334,13 @@ impl Tracker {
         };
         let thinned = thin_to_cap(self.down.points(), self.cfg.max_points, &mut self.q);
         let unsupported = match (&self.support, self.cfg.support.enabled) {
-            (Some(s), true) => keep_supported(&mut self.q, s, &self.last),
+            (Some(s), true) => match self.segments.as_ref() {
+                Some(seg) if self.cfg.support.banded && seg.config().enabled => {
+                    let map = seg.start_map(&self.last);
+                    keep_supported_mapped(&mut self.q, s, |q| map.to_model(q))
+                }
+                _ => keep_supported(&mut self.q, s, &self.last),
+            },
             _ => 0,
         };
         let c2 = clock.now_ns();

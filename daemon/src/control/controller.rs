@@ -23,7 +23,7 @@ use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, first_limit_violatio
 use rt_core::interlock::{CycleInputs, Interlock, InterlockConfig, InterlockState, Verdict};
 use rt_core::path::PathSample;
 use rt_core::progress::{StrokeConfig, StrokeProgress, sample_at};
-use rt_core::resolved_rate::{RateGains, joint_velocities_with, scale_into};
+use rt_core::resolved_rate::{RateGains, rate_parts, scale_into};
 use rt_core::track_sample::TrackSample;
 use rt_core::trajectory::TrackedPath;
 use rt_core::whole_body_ik::{Posture, ball_pose, solve, solve_tracking};
@@ -438,6 +438,12 @@ impl Controller {
         matches!(self.phase, Phase::Approach | Phase::Descend | Phase::Follow | Phase::LiftOff)
     }
 
+    /// Descending onto, following or lifting off the back: where the ball's path matters more
+    /// than how fast the robot gets into posture.
+    fn on_the_back(&self) -> bool {
+        matches!(self.phase, Phase::Descend | Phase::Follow | Phase::LiftOff)
+    }
+
     /// The contact pose at the current arc length on the tracked path.
     fn pose_at_s(&self) -> Option<ContactPose> {
         sample_at(&self.tracked, self.progress.s_m()).ok().map(|(p, _)| p)
@@ -471,40 +477,11 @@ impl Controller {
         self.target_prev = Some(t.centre);
         let cur = self.limiter.state();
         let here = from_array(&cur.position, &self.joints);
-        let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
-        let limits = self.limits.velocity.map(|l| 0.9 * l);
-        // A joint whose cap binds is held at it and the rest solved again (each pass holds at
-        // least one more joint, so at most 9 solves of the 6×6 system, all on the stack).
         let mut fixed = [None; 8];
-        let mut v = [0.0; 8];
-        for _ in 0..=8 {
-            let Ok(solved) = joint_velocities_with(
-                &self.cfg.ik,
-                &here,
-                &t.centre,
-                &t.axis,
-                &self.target_velocity,
-                q_ik,
-                &gains,
-                &fixed,
-            ) else {
-                self.motion_failed = true;
-                return self.stop();
-            };
-            v = solved;
-            scale_into(&mut v, &limits);
-            let mut held = false;
-            for k in 0..8 {
-                let cap = self.limit_cap(k, &cur, v[k]);
-                if fixed[k].is_none() && v[k].abs() > cap {
-                    fixed[k] = Some(cap.copysign(v[k]));
-                    held = true;
-                }
-            }
-            if !held {
-                break;
-            }
-        }
+        let Some(mut v) = self.solve_capped(&cur, &here, t, q_ik, &mut fixed) else {
+            self.motion_failed = true;
+            return self.stop();
+        };
         for (k, vk) in v.iter_mut().enumerate() {
             let cap = self.limit_cap(k, &cur, *vk);
             *vk = vk.clamp(-cap, cap);
@@ -516,6 +493,56 @@ impl Controller {
                 self.stop()
             }
         }
+    }
+
+    /// The rate law's joint velocities, scaled into 90 % of the limits, with every joint whose
+    /// cap ([`Self::limit_cap`]) binds held at it and the rest solved again (each pass holds at
+    /// least one more joint, so at most 9 solves of the 6×6 system, all on the stack). `fixed`
+    /// comes in with the joints already held and goes out with the capped ones added. None: the
+    /// solve failed.
+    fn solve_capped(
+        &self,
+        cur: &MotionState,
+        here: &HsrJoints,
+        t: &BallTarget,
+        q_ik: &HsrJoints,
+        fixed: &mut [Option<Real>; 8],
+    ) -> Option<[Real; 8]> {
+        let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
+        let limits = self.limits.velocity.map(|l| 0.9 * l);
+        let mut v = [0.0; 8];
+        for _ in 0..=8 {
+            let parts = rate_parts(
+                &self.cfg.ik,
+                here,
+                &t.centre,
+                &t.axis,
+                &self.target_velocity,
+                q_ik,
+                &gains,
+                fixed,
+            )
+            .ok()?;
+            v = if self.on_the_back() {
+                parts.combine(&limits)
+            } else {
+                let mut v = std::array::from_fn(|k| parts.task[k] + parts.posture[k]);
+                scale_into(&mut v, &limits);
+                v
+            };
+            let mut held = false;
+            for k in 0..8 {
+                let cap = self.limit_cap(k, cur, v[k]);
+                if fixed[k].is_none() && v[k].abs() > cap {
+                    fixed[k] = Some(cap.copysign(v[k]));
+                    held = true;
+                }
+            }
+            if !held {
+                break;
+            }
+        }
+        Some(v)
     }
 
     /// The largest |velocity| joint `k` may be commanded in the direction of `vk` from state

@@ -19,23 +19,21 @@ use rt_core::{Point, Real, Vector};
 
 const CYCLE_NS: u64 = 10_000_000;
 
-/// A 0.2 m vertical stroke (downwards) in front of a reachable arm pose, approach axis along +x.
-fn reachable_model(cfg: &super::ControlConfig) -> WorldModel {
+/// A 0.2 m stroke along `dir` (unit, in the x-z plane; straight down in most tests) from 0.1 m
+/// above the ball of a reachable arm pose, the approach axis +x made perpendicular to it.
+fn reachable_model_along(cfg: &super::ControlConfig, dir: Vector) -> WorldModel {
     let mid = HsrJoints { arm_lift: 0.35, arm_flex: -1.4, wrist_flex: -0.17, ..cfg.home };
     let (c, _) = ball_pose(&mid, &cfg.ik.ball_in_hand);
-    let axis = Vector::x();
-    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-        -Vector::z(),
-        axis.cross(&-Vector::z()),
-        axis,
-    ]));
+    // The approach axis: +x, made perpendicular to the stroke.
+    let axis = (Vector::x() - dir * dir.x).normalize();
+    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[dir, axis.cross(&dir), axis]));
     let n = 41;
     let step = 0.005;
     let mut path = Vec::new();
     let mut poses = Vec::new();
     for i in 0..n {
         let s = i as Real * step;
-        let centre = Point::new(c.x, c.y, c.z + 0.1 - s);
+        let centre = Point::new(c.x, c.y, c.z + 0.1) + dir * s;
         path.push(PathSample { position: centre + axis * 0.04, normal: -axis, arc_length: s });
         poses.push(ContactPose { centre, rotation: rot, contact: centre + axis * 0.05, arc_length: s });
     }
@@ -79,18 +77,21 @@ fn bowing(t: Real) -> Isometry3<Real> {
 
 impl Rig {
     fn new(control: ControlSection, back: fn(Real) -> Isometry3<Real>) -> Self {
+        Self::with_stroke(control, &StrokeConfig::default(), back, -Vector::z())
+    }
+
+    /// A rig with its own stroke timing and the stroke along `dir` ([`reachable_model_along`]).
+    fn with_stroke(
+        control: ControlSection,
+        stroke: &StrokeConfig,
+        back: fn(Real) -> Isometry3<Real>,
+        dir: Vector,
+    ) -> Self {
         let cfg = validate(&control, &RobotSection::default()).unwrap();
         let limits = JointLimits::default();
-        let model = reachable_model(&cfg);
-        let ctl = Controller::new(
-            &cfg,
-            &InterlockConfig::default(),
-            &StrokeConfig::default(),
-            &limits,
-            model,
-            &cfg.home,
-        )
-        .unwrap();
+        let model = reachable_model_along(&cfg, dir);
+        let ctl =
+            Controller::new(&cfg, &InterlockConfig::default(), stroke, &limits, model, &cfg.home).unwrap();
         Self {
             ctl,
             joints: cfg.home,
@@ -219,7 +220,7 @@ fn a_stroke_on_a_still_back_completes_within_limits() {
         "still back: {} follow cycles, worst commanded-ball distance from the target {worst:.4} m",
         follow.len()
     );
-    assert!(worst < 0.04, "{worst}");
+    assert!(worst < 0.01, "{worst}");
     rig.assert_within_limits();
 }
 
@@ -234,7 +235,7 @@ fn a_bowing_back_is_followed() {
         .map(|r| r.tracking_error_m)
         .fold(0.0, Real::max);
     println!("bowing back (0.45 deg/s): worst commanded-ball distance from the moving target {worst:.4} m");
-    assert!(worst < 0.04, "{worst}");
+    assert!(worst < 0.01, "{worst}");
     rig.assert_within_limits();
 }
 
@@ -397,4 +398,29 @@ fn the_speed_cap_before_a_limit_accounts_for_the_jerk_limit() {
     }
     assert_eq!(braking_speed(0.1, 0.4, 0.0), 0.0);
     assert_eq!(braking_speed(0.1, 0.4, -0.01), 0.0);
+}
+
+/// Worst distance (m) of the commanded ball from its moving target over the Follow cycles.
+fn worst_follow_error(rig: &Rig) -> Real {
+    rig.records.iter().filter(|r| r.phase == Phase::Follow).map(|r| r.tracking_error_m).fold(0.0, Real::max)
+}
+
+#[test]
+fn the_stroke_ramps_up_so_the_ball_keeps_to_its_target() {
+    // Down and toward the robot, as on a bowed back: the descent ends moving +x, the stroke
+    // moves −x, and the base (a tenth of the arm's acceleration) must turn round. Full speed
+    // from the first cycle against the default ramp.
+    let dir = Vector::new(-0.6, 0.0, -0.8);
+    let worst_with = |ramp_s: Real| {
+        let stroke = StrokeConfig { ramp_s, ..StrokeConfig::default() };
+        let mut rig = Rig::with_stroke(auto(), &stroke, still, dir);
+        assert!(rig.run_until(6000, |r| r.phase == Phase::Done), "ramp {ramp_s}");
+        rig.assert_within_limits();
+        let last = rig.records.last().unwrap();
+        assert!((last.s_m - 0.2).abs() < 1e-9, "the whole stroke: {last:?}");
+        worst_follow_error(&rig)
+    };
+    let (abrupt, ramped) = (worst_with(0.0), worst_with(StrokeConfig::default().ramp_s));
+    println!("worst commanded-ball distance from the target: no ramp {abrupt:.4} m, ramped {ramped:.4} m");
+    assert!(ramped < 0.5 * abrupt && ramped < 0.01, "{ramped} vs {abrupt}");
 }

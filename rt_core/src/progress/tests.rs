@@ -14,19 +14,24 @@ fn tracked() -> TrackedPath {
 #[test]
 fn speed_is_limited_to_the_pleasant_range() {
     for bad in [0.005, 0.2, Real::NAN, -0.05] {
-        match StrokeProgress::new(&StrokeConfig { speed_m_s: bad }) {
+        match StrokeProgress::new(&StrokeConfig { speed_m_s: bad, ..StrokeConfig::default() }) {
             Err(Error::InvalidConfig { key, .. }) => assert_eq!(key, "stroke.speed_m_s"),
             other => panic!("{bad}: {other:?}"),
         }
     }
     for ok in [0.01, 0.05, 0.10] {
-        assert!(StrokeProgress::new(&StrokeConfig { speed_m_s: ok }).is_ok());
+        assert!(StrokeProgress::new(&StrokeConfig { speed_m_s: ok, ..StrokeConfig::default() }).is_ok());
     }
+}
+
+/// The default speed without the ramp: s = v·t exactly.
+fn constant() -> StrokeConfig {
+    StrokeConfig { ramp_s: 0.0, ..StrokeConfig::default() }
 }
 
 #[test]
 fn advance_saturates_and_finishes() {
-    let mut p = StrokeProgress::new(&StrokeConfig::default()).unwrap();
+    let mut p = StrokeProgress::new(&constant()).unwrap();
     assert!(p.finished(), "no stroke before reset");
     p.reset(0.1).unwrap();
     assert_eq!(p.advance(1.0).unwrap(), Advance { s_m: 0.05, finished: false });
@@ -39,7 +44,7 @@ fn advance_saturates_and_finishes() {
 
 #[test]
 fn bad_time_steps_are_rejected_and_change_nothing() {
-    let mut p = StrokeProgress::new(&StrokeConfig::default()).unwrap();
+    let mut p = StrokeProgress::new(&constant()).unwrap();
     p.reset(1.0).unwrap();
     p.advance(0.5).unwrap();
     assert!(matches!(p.advance(-0.01), Err(Error::OutOfRange { .. })));
@@ -51,7 +56,7 @@ fn bad_time_steps_are_rejected_and_change_nothing() {
 
 #[test]
 fn pause_holds_and_resume_continues() {
-    let mut p = StrokeProgress::new(&StrokeConfig { speed_m_s: 0.1 }).unwrap();
+    let mut p = StrokeProgress::new(&StrokeConfig { speed_m_s: 0.1, ramp_s: 0.0 }).unwrap();
     p.reset(1.0).unwrap();
     p.advance(1.0).unwrap();
     p.pause();
@@ -59,6 +64,51 @@ fn pause_holds_and_resume_continues() {
     assert_eq!(p.advance(5.0).unwrap().s_m, 0.1);
     p.resume();
     assert!((p.advance(1.0).unwrap().s_m - 0.2).abs() < 1e-15);
+}
+
+#[test]
+fn the_speed_ramps_up_from_rest_and_down_into_g() {
+    let cfg = StrokeConfig { speed_m_s: 0.05, ramp_s: 2.0 };
+    assert!(StrokeProgress::new(&StrokeConfig { ramp_s: 5.5, ..cfg }).is_err());
+    assert!(StrokeProgress::new(&StrokeConfig { ramp_s: Real::NAN, ..cfg }).is_err());
+    let mut p = StrokeProgress::new(&cfg).unwrap();
+    p.reset(0.3).unwrap();
+    let dt = 0.01;
+    let mut speeds = Vec::new();
+    let mut t = 0.0;
+    while !p.finished() && t < 60.0 {
+        let s0 = p.s_m();
+        p.advance(dt).unwrap();
+        speeds.push((t, p.s_m(), (p.s_m() - s0) / dt));
+        t += dt;
+    }
+    assert!(p.finished(), "reaches G");
+    // Starts near rest, reaches the set speed after the ramp, never exceeds it, and arrives at G
+    // slowly; the speed changes by at most 1.5·v/ramp per second (+ rounding) on the way up and
+    // v/ramp (the constant deceleration) on the way down.
+    let (v, a_up) = (0.05, 1.5 * 0.05 / 2.0);
+    assert!(speeds[0].2 < 0.01 * v, "{:?}", speeds[0]);
+    assert!(speeds.iter().all(|x| x.2 <= v * (1.0 + 1e-12)));
+    assert!(speeds.iter().any(|x| (x.2 - v).abs() < 1e-12), "the set speed is reached");
+    let last = speeds.last().unwrap().2;
+    assert!(last <= 0.2 * v, "arrives slowly: {last}");
+    // (The last step ends at G: it stops from the floor speed, 0.125 mm short of G.)
+    for w in speeds[..speeds.len() - 1].windows(2) {
+        assert!((w[1].2 - w[0].2).abs() <= a_up * dt * 1.01 + 1e-9, "{w:?}");
+    }
+    // The stroke takes about L/v + ramp: the ramps cost one ramp time in all.
+    assert!((t - (0.3 / v + 2.0)).abs() < 0.3, "{t}");
+    // After a pause the stroke resumes from rest; a resume while running changes nothing.
+    p.reset(0.3).unwrap();
+    p.advance(3.0).unwrap();
+    p.resume();
+    let s0 = p.s_m();
+    assert!((p.advance(dt).unwrap().s_m - s0 - v * dt).abs() < 1e-12, "still at speed");
+    p.pause();
+    p.resume();
+    let s0 = p.s_m();
+    assert!(p.advance(dt).unwrap().s_m - s0 < 0.01 * v * dt, "from rest again");
+    assert_eq!(speed_fraction(0.5, 1.0, v, 0.0), 1.0, "no ramp");
 }
 
 #[test]

@@ -15,6 +15,7 @@
 //! frame: nothing is allocated after [`SegmentedTracker::new`] (the per-band state is fixed-size
 //! arrays on the stack).
 
+pub mod band_map;
 pub mod bands;
 pub mod blend;
 pub mod config;
@@ -160,6 +161,13 @@ impl SegmentedTracker {
     /// benchmark repeats one frame's step from the same state.
     pub fn set_deformation(&mut self, deform: &[Isometry3<Real>; MAX_SEGMENTS]) {
         self.deform = *deform;
+    }
+
+    /// The map of Q into P's frame the next frame's bands start from (the carried deformation
+    /// on `global`, the warm-start T): what the model-support test should use on a bending back.
+    pub fn start_map(&self, global: &Isometry3<Real>) -> band_map::BandMap {
+        let start: [Isometry3<Real>; MAX_SEGMENTS] = std::array::from_fn(|k| global * self.deform[k]);
+        band_map::BandMap::new(&self.layout, global, &start)
     }
 
     /// Every band at `t`, with this tracker's bands and axis (the rigid fallback).

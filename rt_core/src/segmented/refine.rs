@@ -3,6 +3,7 @@
 //! pseudo-pairs at the band boundaries, and each band's solve (closed form, or one Gauss-Newton
 //! step); bands with too few pairs take the blend of their nearest solved neighbours.
 
+use super::band_map::BandMap;
 use super::bands::MAX_SEGMENTS;
 use super::blend::blend;
 use super::config::SegmentedConfig;
@@ -29,13 +30,6 @@ pub struct Pass {
     pub sse: [Real; MAX_SEGMENTS],
     /// Finite points of Q.
     pub finite: usize,
-}
-
-/// Rotation matrix and translation of T⁻¹: a matrix product per point costs half a quaternion
-/// rotation.
-fn inverse_parts(t: &Isometry3<Real>) -> (Matrix3<Real>, Vector) {
-    let inv = t.inverse();
-    (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector)
 }
 
 /// Correspondences of the piecewise-rigid model (Eq. (1)'s nearest-within-τ pairs, per band):
@@ -70,18 +64,9 @@ pub fn associate(
     let fwd: [Matrix3<Real>; MAX_SEGMENTS] =
         std::array::from_fn(|k| t[k].rotation.to_rotation_matrix().into_inner());
     let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
-    // s(global⁻¹q) = d·(R⁻¹q + t⁻¹ − o) = g·q + g0: one dot product per point.
-    let (rg, tg) = inverse_parts(global);
-    let g = rg.transpose() * axis.dir;
-    let g0 = axis.dir.dot(&(tg - axis.origin.coords));
-    let inv: [(Matrix3<Real>, Vector); MAX_SEGMENTS] = std::array::from_fn(|k| inverse_parts(&t[k]));
     // q in P's frame under the blended band transforms.
-    let to_model = |qi: &Point| {
-        let (k, f) = bands.hat(g.dot(&qi.coords) + g0);
-        let (ra, ta) = &inv[k];
-        let (rb, tb) = &inv[k + 1];
-        Point::from((1.0 - f) * (ra * qi.coords + ta) + f * (rb * qi.coords + tb))
-    };
+    let map = BandMap::new(layout, global, t);
+    let to_model = |qi: &Point| map.to_model(qi);
     for qi in q {
         if !crate::cloud::is_finite(qi) {
             continue;
