@@ -84,9 +84,9 @@ pub struct RateParts {
 impl RateParts {
     /// task + α·posture with the largest α in [0, 1] that keeps every joint within `limit`; when
     /// the task alone does not fit, the task scaled down uniformly (α = 0). The posture is what
-    /// gives way first: scaling their sum would slow the ball for the sake of a posture the
-    /// null space can reach later (measured: the lift saturated pulling toward the IK posture
-    /// while the arm undid it, and the ball lagged 4-6 cm behind the stroke).
+    /// gives way first: scaling their sum slows the ball on its path for the sake of a posture
+    /// the null space can still reach later. (Measured only together with the banded model
+    /// support: 43 of 48 strokes within 3 cm against 41 of 48, runs 0-5 of the 9 patterns.)
     pub fn combine(&self, limit: &[Real; 8]) -> [Real; 8] {
         let mut alpha: Real = 1.0;
         for ((&t, &p), l) in self.task.iter().zip(&self.posture).zip(limit) {
