@@ -67,8 +67,7 @@ pub fn joint_velocities_with(
     gains: &RateGains,
     fixed: &[Option<Real>; 8],
 ) -> Result<[Real; 8], Error> {
-    let p = rate_parts(cfg, q, target, axis, target_velocity, posture, gains, fixed)?;
-    Ok(std::array::from_fn(|k| p.task[k] + p.posture[k]))
+    Ok(rate_parts(cfg, q, target, axis, target_velocity, posture, gains, fixed)?.sum())
 }
 
 /// The two parts of the rate law's joint velocities: what moves the ball (the fixed joints'
@@ -82,6 +81,11 @@ pub struct RateParts {
 }
 
 impl RateParts {
+    /// task + posture: the rate law's joint velocities.
+    pub fn sum(&self) -> [Real; 8] {
+        std::array::from_fn(|k| self.task[k] + self.posture[k])
+    }
+
     /// task + α·posture with the largest α in [0, 1] that keeps every joint within `limit`; when
     /// the task alone does not fit, the task scaled down uniformly (α = 0). The posture is what
     /// gives way first: scaling their sum slows the ball on its path for the sake of a posture

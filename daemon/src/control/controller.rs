@@ -477,8 +477,7 @@ impl Controller {
         self.target_prev = Some(t.centre);
         let cur = self.limiter.state();
         let here = from_array(&cur.position, &self.joints);
-        let mut fixed = [None; 8];
-        let Some(mut v) = self.solve_capped(&cur, &here, t, q_ik, &mut fixed) else {
+        let Some(mut v) = self.solve_capped(&cur, &here, t, q_ik) else {
             self.motion_failed = true;
             return self.stop();
         };
@@ -497,8 +496,7 @@ impl Controller {
 
     /// The rate law's joint velocities, scaled into 90 % of the limits, with every joint whose
     /// cap ([`Self::limit_cap`]) binds held at it and the rest solved again (each pass holds at
-    /// least one more joint, so at most 9 solves of the 6×6 system, all on the stack). `fixed`
-    /// comes in with the joints already held and goes out with the capped ones added. None: the
+    /// least one more joint, so at most 9 solves of the 6×6 system, all on the stack). None: the
     /// solve failed.
     fn solve_capped(
         &self,
@@ -506,10 +504,10 @@ impl Controller {
         here: &HsrJoints,
         t: &BallTarget,
         q_ik: &HsrJoints,
-        fixed: &mut [Option<Real>; 8],
     ) -> Option<[Real; 8]> {
         let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
         let limits = self.limits.velocity.map(|l| 0.9 * l);
+        let mut fixed = [None; 8];
         let mut v = [0.0; 8];
         for _ in 0..=8 {
             let parts = rate_parts(
@@ -520,13 +518,13 @@ impl Controller {
                 &self.target_velocity,
                 q_ik,
                 &gains,
-                fixed,
+                &fixed,
             )
             .ok()?;
             v = if self.on_the_back() {
                 parts.combine(&limits)
             } else {
-                let mut v = std::array::from_fn(|k| parts.task[k] + parts.posture[k]);
+                let mut v = parts.sum();
                 scale_into(&mut v, &limits);
                 v
             };

@@ -66,13 +66,12 @@ pub fn associate(
     let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
     // q in P's frame under the blended band transforms.
     let map = BandMap::new(layout, global, t);
-    let to_model = |qi: &Point| map.to_model(qi);
     for qi in q {
         if !crate::cloud::is_finite(qi) {
             continue;
         }
         pass.finite += 1;
-        let x = to_model(qi);
+        let x = map.to_model(qi);
         let Some((i, p)) = index.nearest_with_point(&x) else { continue };
         let d2 = (p - x).norm_squared();
         if d2 > tau2 {
@@ -103,7 +102,7 @@ pub fn associate(
     // slide and turn), kernel-weighted like the surface pairs; not counted in the fitness.
     if let Some(o) = outline {
         for e in o.points.iter().filter(|e| crate::cloud::is_finite(e)) {
-            let x = to_model(e);
+            let x = map.to_model(e);
             let Some((_, p)) = o.index.nearest_with_point(&x) else { continue };
             if (p - x).norm_squared() > o.tau2 {
                 continue;
