@@ -8,7 +8,7 @@
 //! latency after its capture (the threaded daemon's measured capture → sample latency is 18 ms
 //! median at 30 fps; the default 40 ms is a frame period plus that).
 
-use super::metrics::orientation_error_deg;
+use super::metrics::{estimated_plate_motion, orientation_error_deg};
 use super::scenario::TrialSpec;
 use crate::camera::{CameraBackend, FrameSlot};
 use crate::config::Config;
@@ -23,11 +23,11 @@ use crate::run::sim_setup::build_at;
 use crate::run::stack::{Stack, build_stack};
 use crate::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
 use nalgebra::Isometry3;
+use rt_core::Real;
 use rt_core::extract::DepthFrame;
 use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::progress::sample_at;
 use rt_core::tracker::Tracker;
-use rt_core::{Point, Real};
 use std::time::Instant;
 
 /// Simulated time of t = 0 on the trial's clock (ns): any fixed value; 1 s keeps every
@@ -175,13 +175,14 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
     let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
     let intr = camera.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
-    let Stack { init, mut tracker, mut controller, truth, self_filter, spine, .. } =
+    let Stack { init, mut tracker, mut controller, truth, self_filter, .. } =
         build_stack(cfg, &mut camera, &world, &mut slot)?;
     let t_model_s = world.sim_time_s(init.t_capture_ns);
     let marker0 = world.body.marker_plate_pose(t_model_s);
     let surface0 = world.body.marker_pose(t_model_s);
-    // Where the marker lies along the spine: with local transforms it is scored with its own.
-    let marker_s = spine.coordinate(&Point::from(marker0.translation.vector));
+    // The skin under the marker in P's frame: with local transforms the tracker's estimate of
+    // the plate is the rigid fit of its own deformation over it, the way the truth is taken.
+    let plate0 = world.body.marker_plate_points(&world.body.surface_at(t_model_s));
     let period_ns = cfg.control.period_ns();
     let latency_ns = (opts.latency_s * 1e9) as u64;
     let end_s = if spec.strokes() { opts.max_s } else { opts.track_only_s };
@@ -253,8 +254,10 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             let cam = world.cam_from_cam0(&joints);
             let marker_now = cam * world.body.marker_plate_pose_on(&surface);
             let surface_now = cam * world.body.marker_pose_on(&surface);
-            let t_marker =
-                tracked.sample.local.map_or(tracked.sample.transform, |l| l.transform_at(marker_s));
+            let t_marker = tracked
+                .sample
+                .local
+                .map_or(tracked.sample.transform, |l| estimated_plate_motion(&l, &plate0));
             res.frames.push(FrameRow {
                 t_s,
                 phase,

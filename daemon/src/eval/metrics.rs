@@ -2,7 +2,10 @@
 //! Table IV) and the summary statistics of a series.
 
 use nalgebra::Isometry3;
-use rt_core::Real;
+use rt_core::segmented::SegmentedPose;
+use rt_core::{Point, Real};
+
+use crate::camera::sim::plate_motion;
 
 /// |Orientation error| (deg) about the true marker's X, Y and Z axes: the marker moved by the
 /// tracker's T (P's frame → the current camera frame) against where the simulator put it.
@@ -16,6 +19,17 @@ pub fn orientation_error_deg(
     let est = t_est.rotation * marker_at_model.rotation;
     let v = (marker_now.rotation.inverse() * est).scaled_axis();
     [v.x.to_degrees().abs(), v.y.to_degrees().abs(), v.z.to_degrees().abs()]
+}
+
+/// The tracker's estimate of how the marker plate moved, from P's frame: the rigid fit of its
+/// local transforms applied to the skin under the plate (`plate0`, P's frame). A twist's
+/// gradient along the spine shears that skin, and the plate turns with the shear's rotation
+/// part, which the blended transform at the plate's centre alone leaves out; the truth
+/// ([`crate::camera::sim::Body::marker_plate_pose`]) is fitted over the same points. The blended
+/// transform at the centre stands in if the points ever do not determine a fit.
+pub fn estimated_plate_motion<const N: usize>(local: &SegmentedPose, plate0: &[Point; N]) -> Isometry3<Real> {
+    let moved = plate0.map(|p| local.transform_point(&p));
+    plate_motion(plate0, &moved).unwrap_or_else(|| local.transform_at(local.axis_coordinate(&plate0[0])))
 }
 
 /// Mean, standard deviation (population), minimum and maximum of a series, NaN when empty.
@@ -86,6 +100,48 @@ mod tests {
         let e = orientation_error_deg(&t_est, &m0, &truth);
         assert!((e[0] - 2.0).abs() < 1e-9 && e[1] < 1e-9 && e[2] < 1e-9, "{e:?}");
         assert_eq!(orientation_error_deg(&Isometry3::identity(), &m0, &truth), [0.0; 3]);
+    }
+
+    /// A back twisting about its spine (the y axis here) by ψ(s) = g·s: the skin of a plate
+    /// 0.1 m in front of the axis shears, and the plate turns about its normal by about ½·r·g
+    /// on top of the twist. Bands twisted by g·c_k blend into exactly that field (rotations about
+    /// one axis line slerp linearly), so the plate's estimate must equal the rigid fit of the
+    /// true motion, and the blended transform at the centre misses the shear's turn.
+    #[test]
+    fn the_plate_estimate_turns_with_the_twist_gradient() {
+        use rt_core::segmented::{Axis, bands::Bands};
+        let g: Real = 0.5; // rad per metre along the spine
+        let axis = Axis::new(Point::origin(), Vector3::y()).unwrap();
+        let bands = Bands::new(4, -0.3, 0.3).unwrap();
+        let twist = |s: Real| {
+            Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&Vector3::y_axis(), g * s),
+            )
+        };
+        let ts: Vec<_> = (0..4).map(|k| twist(bands.centre(k))).collect();
+        let local = SegmentedPose::from_transforms(&ts, &bands, &axis).unwrap();
+        // The plate: a 7 cm square on the plane z = 0.1 (normal +z), centred at s = 0.05.
+        let plate0: [Point; 25] = std::array::from_fn(|k| {
+            let (i, j) = ((k / 5) as Real, (k % 5) as Real);
+            Point::new(-0.035 + 0.0175 * i, 0.015 + 0.0175 * j, 0.1)
+        });
+        let truth = plate_motion(&plate0, &plate0.map(|p| twist(p.y) * p)).unwrap();
+        let est = estimated_plate_motion(&local, &plate0);
+        assert!(est.rotation.angle_to(&truth.rotation) < 1e-9, "{est:?} vs {truth:?}");
+        assert!((est.translation.vector - truth.translation.vector).norm() < 1e-9);
+        // The turn about the normal (z) the centre's transform leaves out: ≈ ½ r g = 1.43°.
+        let centre = local.transform_at(local.axis_coordinate(&Point::new(0.0, 0.05, 0.1)));
+        let about_z = (centre.rotation.inverse() * est.rotation).scaled_axis().z.to_degrees().abs();
+        assert!((about_z - (0.5 * 0.1 * g).to_degrees()).abs() < 0.1, "{about_z}");
+        // A rigid pose is its own plate motion.
+        let t = twist(0.2) * Translation3::new(0.01, -0.02, 0.03);
+        let rigid = SegmentedPose::uniform(&t, &bands, &axis);
+        let e = estimated_plate_motion(&rigid, &plate0);
+        assert!(
+            e.rotation.angle_to(&t.rotation) < 1e-9
+                && (e.translation.vector - t.translation.vector).norm() < 1e-9
+        );
     }
 
     #[test]

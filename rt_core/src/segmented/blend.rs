@@ -68,6 +68,17 @@ impl SegmentedPose {
         }
     }
 
+    /// Bands carrying `transforms` (one per band, upper back first), e.g. a deformation built by
+    /// hand to check what is computed from it; None when the count is not the bands'.
+    pub fn from_transforms(transforms: &[Isometry3<Real>], bands: &Bands, axis: &Axis) -> Option<Self> {
+        if transforms.len() != bands.count {
+            return None;
+        }
+        let mut pose = Self::uniform(&Isometry3::identity(), bands, axis);
+        pose.transforms[..bands.count].copy_from_slice(transforms);
+        Some(pose)
+    }
+
     /// Replaces band k's transform (k < [`SegmentedPose::len`]).
     pub(crate) fn set(&mut self, k: usize, t: Isometry3<Real>) {
         self.transforms[k] = t;

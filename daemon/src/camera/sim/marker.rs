@@ -14,6 +14,8 @@ use super::render::Patch;
 pub const MARKER_SIZE_M: f64 = 0.07;
 /// Samples per side of the grid over the marker's square that its rigid fit uses.
 const PLATE_SAMPLES: usize = 5;
+/// Points [`Body::marker_plate_points`] gives: the centre and the grid.
+pub const PLATE_POINTS: usize = 1 + PLATE_SAMPLES * PLATE_SAMPLES;
 /// BodyPix id outside the back (background).
 pub const BACKGROUND: i8 = -1;
 
@@ -28,6 +30,18 @@ impl BodyPose<'_> {
         let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
         Isometry3::from_parts(Translation3::from(s.p.coords), UnitQuaternion::from_rotation_matrix(&r))
     }
+}
+
+/// The rigid motion that best carries `from[i]` to `to[i]` (Kabsch, equal weights, centred on
+/// the first pair); None when the points do not determine it. 25 points spread over a curved
+/// 7 cm square always do; the caller says what stands in should they ever not.
+pub fn plate_motion(from: &[Point], to: &[Point]) -> Option<Isometry3<f64>> {
+    let (p0, q0) = (from.first()?, to.first()?);
+    let mut sums = PairSums::new(p0.coords, q0.coords);
+    for (p, q) in from.iter().zip(to).skip(1) {
+        sums.add(p, q, 1.0);
+    }
+    rigid_from_sums(&sums)
 }
 
 /// BodyPix part id of the back at (u, v): torso_back (13) on it, background outside.
@@ -81,19 +95,24 @@ impl Body {
         let rest = self.surface_with(0.0, 0.0, 0.0);
         let [u0, v0] = self.marker_uv;
         let at_rest = rest.frame_at(u0, v0);
-        let mut sums = PairSums::new(rest.point(u0, v0).coords, pose.point(u0, v0).coords);
-        let step = MARKER_SIZE_M / (PLATE_SAMPLES - 1) as f64;
-        for i in 0..PLATE_SAMPLES {
-            for j in 0..PLATE_SAMPLES {
-                let u = u0 - 0.5 * MARKER_SIZE_M + step * i as f64;
-                let v = v0 - 0.5 * MARKER_SIZE_M + step * j as f64;
-                sums.add(&rest.point(u, v), &pose.point(u, v), 1.0);
-            }
-        }
-        // 25 points spread over a curved 7 cm square always determine the fit; the surface
-        // frame's motion stands in should they ever not.
-        let motion = rigid_from_sums(&sums).unwrap_or_else(|| pose.frame_at(u0, v0) * at_rest.inverse());
+        let motion = plate_motion(&self.marker_plate_points(&rest), &self.marker_plate_points(pose))
+            .unwrap_or_else(|| pose.frame_at(u0, v0) * at_rest.inverse());
         motion * at_rest
+    }
+
+    /// The skin under the marker on `pose`: the plate's centre, then a 5×5 grid over its square
+    /// (camera frame). What the plate's rigid fit is taken over, for the truth here and for the
+    /// tracker's estimate of the plate in the evaluation.
+    pub fn marker_plate_points(&self, pose: &BodyPose) -> [Point; PLATE_POINTS] {
+        let [u0, v0] = self.marker_uv;
+        let step = MARKER_SIZE_M / (PLATE_SAMPLES - 1) as f64;
+        std::array::from_fn(|k| {
+            if k == 0 {
+                return pose.point(u0, v0);
+            }
+            let (i, j) = ((k - 1) / PLATE_SAMPLES, (k - 1) % PLATE_SAMPLES);
+            pose.point(u0 - 0.5 * MARKER_SIZE_M + step * i as f64, v0 - 0.5 * MARKER_SIZE_M + step * j as f64)
+        })
     }
 
     /// BodyPix part id at surface parameter (u, v): torso_back (13) on the back, else background.
