@@ -113,19 +113,20 @@ impl Outliner {
         self.rows.fill([u32::MAX, 0]);
         self.cols.fill([u32::MAX, 0]);
         let s = self.width + 1;
-        for v in 0..h {
+        for v in 0..h as usize {
+            let row = v * self.width..(v + 1) * self.width;
+            let (above, here) = self.holes[v * s..(v + 2) * s].split_at_mut(s);
             let mut run = 0;
-            for u in 0..w {
-                run += u32::from(labels[(v * w + u) as usize] == SELF_FILTERED);
-                self.holes[(v as usize + 1) * s + u as usize + 1] =
-                    self.holes[v as usize * s + u as usize + 1] + run;
-                let z = ex.masked_depth(frame, u, v).unwrap_or(0.0);
-                self.masked[(v * w + u) as usize] = z;
-                if z > 0.0 {
-                    let (r, c) = (&mut self.rows[v as usize], &mut self.cols[u as usize]);
-                    *r = [r[0].min(u), r[1].max(u)];
-                    *c = [c[0].min(v), c[1].max(v)];
-                }
+            for ((hole, &up), &l) in here[1..].iter_mut().zip(&above[1..]).zip(&labels[row.clone()]) {
+                run += u32::from(l == SELF_FILTERED);
+                *hole = up + run;
+            }
+            let masked = &mut self.masked[row];
+            ex.masked_row(frame, v as u32, masked);
+            for (u, _) in masked.iter().enumerate().filter(|(_, z)| **z > 0.0) {
+                let (r, c) = (&mut self.rows[v], &mut self.cols[u]);
+                *r = [r[0].min(u as u32), r[1].max(u as u32)];
+                *c = [c[0].min(v as u32), c[1].max(v as u32)];
             }
         }
         let (set, scale, near) = (ex.config().labels, ex.config().depth_scale, self.cfg.occluder_m);

@@ -234,6 +234,29 @@ impl Extractor {
         }
     }
 
+    /// [`Extractor::masked_depth`] of every pixel of row `v` into `out` (0 where not kept;
+    /// `out` longer than the row is left alone beyond it, a row outside the image is all 0):
+    /// one pass per row for the stages that need the whole mask, without the per-pixel index
+    /// and bounds arithmetic.
+    pub fn masked_row(&self, frame: &DepthFrame, v: u32, out: &mut [f32]) {
+        let w = self.intr.width as usize;
+        let n = w.min(out.len());
+        let out = &mut out[..n];
+        out.fill(0.0);
+        let start = v as usize * w;
+        let Some(depth) = frame.depth.get(start..start + w) else { return };
+        let labels = frame.labels.and_then(|l| l.get(start..start + w));
+        if frame.labels.is_some() && labels.is_none() {
+            return;
+        }
+        let roi = self.roi();
+        for (u, (o, &raw)) in out.iter_mut().zip(depth).enumerate() {
+            if let Pixel::Kept(z) = self.classify(&roi, labels.map(|l| l[u]), raw, u as u32, v) {
+                *o = z;
+            }
+        }
+    }
+
     /// The undistorted ray (x/z, y/z) of pixel (`u`, `v`) from the table (None outside the
     /// image): the point seen there at depth z is z·(x, y, 1), as [`Extractor::step`] computes it.
     #[inline]
@@ -410,6 +433,23 @@ mod tests {
         assert_eq!(ex.ray(0, 6), None);
         let short = DepthFrame { depth: &depth[..40], labels: None };
         assert_eq!(ex.masked_depth(&short, 2, 5), None, "outside a short frame: None, no panic");
+    }
+
+    #[test]
+    fn a_masked_row_is_masked_depth_pixel_by_pixel() {
+        let (ex, depth, labels) = mixed_frame();
+        let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+        let mut row = [7.0f32; 9];
+        for v in 0..7 {
+            ex.masked_row(&frame, v, &mut row);
+            for u in 0..8 {
+                assert_eq!(row[u as usize], ex.masked_depth(&frame, u, v).unwrap_or(0.0), "({u}, {v})");
+            }
+            assert_eq!(row[8], 7.0, "beyond the row: left alone");
+        }
+        let short = DepthFrame { depth: &depth, labels: Some(&labels[..40]) };
+        ex.masked_row(&short, 5, &mut row);
+        assert!(row[..8].iter().all(|&z| z == 0.0), "labels too short for the row: none kept, no panic");
     }
 
     #[test]
