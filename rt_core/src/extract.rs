@@ -304,8 +304,15 @@ impl Extractor {
         let roi = self.roi();
         let mut rep =
             ExtractReport { pixels: n, label_mask_applied: frame.labels.is_some(), ..Default::default() };
-        for (i, (&raw, ray)) in frame.depth.iter().zip(&self.rays).enumerate() {
-            let (u, v) = ((i % w) as u32, (i / w) as u32);
+        let (mut col, mut row) = (0u32, 0u32);
+        // (u, v) counted along: a division and a remainder per pixel cost more than the mask test.
+        let pixels = frame.depth.iter().zip(&self.rays).enumerate();
+        for (i, (&raw, ray)) in pixels {
+            let (u, v) = (col, row);
+            col += 1;
+            if col == w as u32 {
+                (col, row) = (0, row + 1);
+            }
             let z = match self.classify(&roi, frame.labels.map(|l| l[i]), raw, u, v) {
                 Pixel::Kept(z) => z,
                 Pixel::OutsideRoi => {
