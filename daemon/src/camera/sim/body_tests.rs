@@ -219,6 +219,55 @@ fn contact_on_a_moving_curved_back_finds_the_analytic_point() {
 }
 
 #[test]
+fn a_ball_far_in_front_of_a_curved_back_touches_nothing() {
+    // A retreating arm 30-60 cm in front of a bowed, twisted back: the projection can settle on
+    // the back's flank, where the normal turns sideways and the ball lies "behind" it (a 20 N
+    // spurious force tripped a stroke's retreat, the ball 60 cm from that point).
+    let cfg =
+        BodyConfig { motion: WaistMotion::table1(Axes::Both, SpeedLevel::Higher), ..BodyConfig::default() };
+    let body = Body::new(&cfg);
+    let spring = SpringModel::default();
+    let mut checked = 0;
+    for t in [0.0, 15.0, 30.0] {
+        let pose = body.surface_at(t);
+        for i in 0..=10 {
+            for j in 0..=10 {
+                for z in [0.45, 0.55, 0.65] {
+                    let c = Point::new(-0.3 + 0.06 * i as f64, -0.3 + 0.06 * j as f64, z);
+                    let hit = contact(&pose, &c, 0.05, 0.0, &spring);
+                    assert_eq!(hit.force_n, 0.0, "t {t}: ball at {c:?}: {hit:?}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 3 * 121 * 3);
+    // The case seen: pitch+yaw/middle seed 118786 at 29.19 s, the ball retreating.
+    use crate::eval::scenario::{Pattern, TrialKind, TrialSpec, trial_config};
+    let spec = TrialSpec {
+        kind: TrialKind::Success(Pattern { axes: Axes::Both, level: SpeedLevel::Middle }),
+        mode: crate::eval::scenario::Mode::Strokerd,
+        run: 15,
+        seed: 118786,
+    };
+    let text = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml"));
+    let cfg = trial_config(&crate::config::Config::from_toml(text, "sim.toml").unwrap(), &spec);
+    let world = crate::run::sim_setup::build_at(&cfg, 0, false).unwrap().world;
+    // Along the ball's retreat from 29.10 s to 29.22 s (positions logged), 1 ms apart.
+    let (a, b) = (Point::new(-0.05403, -0.036547, 0.604996), Point::new(-0.055479, -0.036468, 0.590609));
+    let mut touched = Vec::new();
+    for k in 0..=120 {
+        let f = k as f64 / 120.0;
+        let ball = a + (b - a) * f;
+        let hit = contact(&world.body.surface_at(29.10 + 0.12 * f), &ball, world.ball_radius_m, 0.0, &spring);
+        if hit.force_n > 0.0 {
+            touched.push((k, hit.force_n, (ball - hit.nearest).norm()));
+        }
+    }
+    assert!(touched.is_empty(), "force on a ball this far from the back (k, N, m): {touched:?}");
+}
+
+#[test]
 fn the_body_renders_through_the_patch_interface() {
     use crate::camera::FrameSlot;
     use crate::camera::sim::render::{DepthRenderer, Patch, RenderConfig};

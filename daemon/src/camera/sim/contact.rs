@@ -85,9 +85,13 @@ pub fn contact(
     // Beside the patch the nearest point is on its rim, and the distance along the rim's normal
     // says nothing: a ball far below a bowed back's lower edge lies behind that normal's plane
     // (a spurious "penetration" of 9 cm, 27 N, was seen 68 cm away). The rim is touched only
-    // within a radius of it.
+    // within a radius of it. Nor does the normal distance mean anything from a point more than
+    // a diameter away: from a ball 60 cm in front of a twisted back the projection can stop on
+    // the back's flank a hair inside the rim, whose normal turns sideways (20 N tripped a
+    // retreat); a pressing ball's centre is within its radius of the surface point under it.
+    let gap = (centre - s.p).norm();
     let penetration_m =
-        if at_edge { (centre - s.p).norm() - radius } else { (centre - s.p).dot(&n) - radius };
+        if at_edge || gap > 2.0 * radius { gap - radius } else { (centre - s.p).dot(&n) - radius };
     let force_n = if penetration_m < 0.0 {
         (-spring.stiffness_n_m * penetration_m - spring.damping_n_s_m * penetration_rate_m_s).max(0.0)
     } else {
