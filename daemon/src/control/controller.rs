@@ -161,6 +161,8 @@ pub struct Controller {
     nominal: HsrJoints,
     target_prev: Option<Point>,
     target_velocity: Vector,
+    /// This cycle's [`CycleRecord::rate_held`].
+    rate_held: u16,
     history: JointHistory,
     last_state: Option<JointState>,
     joints: HsrJoints,
@@ -211,6 +213,7 @@ impl Controller {
             nominal: *start,
             target_prev: None,
             target_velocity: Vector::zeros(),
+            rate_held: 0,
             history: JointHistory::default(),
             last_state: None,
             joints: *start,
@@ -285,6 +288,7 @@ impl Controller {
         }
 
         // Target and IK for this cycle.
+        self.rate_held = 0;
         let mut ik_infeasible = false;
         let mut workspace_limit = false;
         let mut ik_error = 0.0;
@@ -397,6 +401,7 @@ impl Controller {
             contact_force_n: force,
             ik_error_m: ik_error,
             tracking_error_m: tracking_error,
+            rate_held: self.rate_held,
             ..*rec
         };
         self.cycle += 1;
@@ -495,11 +500,12 @@ impl Controller {
     }
 
     /// The rate law's joint velocities, scaled into 90 % of the limits, with every joint whose
-    /// cap ([`Self::limit_cap`]) binds held at it and the rest solved again (each pass holds at
-    /// least one more joint, so at most 9 solves of the 6×6 system, all on the stack). None: the
-    /// solve failed.
+    /// cap ([`Self::limit_cap`]) binds held at it and, on the back, every joint asked for more
+    /// than its acceleration reaches in `rate_accel_horizon_s` held at that reach; the rest are
+    /// solved again (each pass holds at least one more joint, so at most 9 solves of the 6×6
+    /// system, all on the stack). None: the solve failed.
     fn solve_capped(
-        &self,
+        &mut self,
         cur: &MotionState,
         here: &HsrJoints,
         t: &BallTarget,
@@ -529,11 +535,29 @@ impl Controller {
                 v
             };
             let mut held = false;
+            let horizon = if self.on_the_back() { self.cfg.rate_accel_horizon_s } else { 0.0 };
             for k in 0..8 {
+                if fixed[k].is_some() {
+                    continue;
+                }
                 let cap = self.limit_cap(k, cur, v[k]);
-                if fixed[k].is_none() && v[k].abs() > cap {
+                if v[k].abs() > cap {
                     fixed[k] = Some(cap.copysign(v[k]));
+                    self.rate_held |= 1 << k;
                     held = true;
+                    continue;
+                }
+                // Within reach of the present velocity: held at the bound, the others solved
+                // again to take the share it cannot.
+                if horizon > 0.0 {
+                    let reach = self.limits.acceleration[k] * horizon;
+                    let v0 = cur.velocity[k];
+                    let bounded = v[k].clamp(v0 - reach, v0 + reach);
+                    if bounded != v[k] {
+                        fixed[k] = Some(bounded.clamp(-cap, cap));
+                        self.rate_held |= 1 << (8 + k);
+                        held = true;
+                    }
                 }
             }
             if !held {

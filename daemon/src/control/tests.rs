@@ -424,3 +424,64 @@ fn the_stroke_ramps_up_so_the_ball_keeps_to_its_target() {
     println!("worst commanded-ball distance from the target: no ramp {abrupt:.4} m, ramped {ramped:.4} m");
     assert!(ramped < 0.5 * abrupt && ramped < 0.01, "{ramped} vs {abrupt}");
 }
+
+/// Table I's fastest yaw, 1.06 deg/s, about a vertical axis through the person 0.15 m beyond
+/// the path: the path swings sideways and turns, which the base must help with.
+fn twisting(t: Real) -> Isometry3<Real> {
+    let pivot = Vector3::new(0.95, 0.0, 0.0);
+    let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), (1.06 * t).to_radians());
+    Translation3::from(pivot) * r * Translation3::from(-pivot)
+}
+
+/// [`twisting`] seen through a tracker's frame-to-frame jitter: ±2 mm and ±0.2° at a few Hz.
+fn twisting_jittery(t: Real) -> Isometry3<Real> {
+    let w = |f: Real| (std::f64::consts::TAU * f * t).sin();
+    let shake = Translation3::new(0.002 * w(3.1), 0.002 * w(4.7), 0.002 * w(5.3))
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), (0.2 * w(2.3)).to_radians());
+    shake * twisting(t)
+}
+
+#[test]
+fn the_acceleration_bound_holds_a_slow_joint_only_on_the_back() {
+    // A slanted stroke on a twisting back seen through a tracker's jitter: the rate law asks
+    // joints (the base at 0.05 m/s² first) for changes they cannot make in 0.3 s, holds them at
+    // their reach and solves the rest again. Off the back, and with the bound off, none is.
+    let dir = Vector::new(-0.6, 0.0, -0.8);
+    let run = |horizon: Real| {
+        let robot = RobotSection { rate_accel_horizon_s: horizon, ..RobotSection::default() };
+        let cfg = validate(&auto(), &robot).unwrap();
+        let mut rig = Rig::with_stroke(auto(), &StrokeConfig::default(), twisting_jittery, dir);
+        rig.ctl = Controller::new(
+            &cfg,
+            &InterlockConfig::default(),
+            &StrokeConfig::default(),
+            &rig.limits,
+            reachable_model_along(&cfg, dir),
+            &cfg.home,
+        )
+        .unwrap();
+        assert!(rig.run_until(6000, |r| r.phase == Phase::Done), "horizon {horizon}");
+        rig.assert_within_limits();
+        let last = rig.records.last().unwrap();
+        assert!((last.s_m - 0.2).abs() < 1e-9, "the whole stroke: {last:?}");
+        rig
+    };
+    let on_back = |p: Phase| matches!(p, Phase::Descend | Phase::Follow | Phase::LiftOff);
+    let bound_held = |rig: &Rig, on: bool| {
+        rig.records.iter().filter(|r| on_back(r.phase) == on && r.rate_held >> 8 != 0).count()
+    };
+    let (off, on) = (run(0.0), run(RobotSection::default().rate_accel_horizon_s));
+    let held_joints = on.records.iter().fold(0u16, |m, r| m | (r.rate_held >> 8));
+    println!(
+        "acceleration bound: held on {} of {} cycles on the back (joint mask {held_joints:#010b}); \
+         worst commanded-ball distance off {:.4} m, on {:.4} m",
+        bound_held(&on, true),
+        on.records.iter().filter(|r| on_back(r.phase)).count(),
+        worst_follow_error(&off),
+        worst_follow_error(&on)
+    );
+    assert!(bound_held(&on, true) > 0, "the jitter asks the base for more than it reaches");
+    assert_eq!(bound_held(&on, false), 0, "only on the back");
+    assert_eq!(bound_held(&off, true) + bound_held(&off, false), 0, "off means off");
+    assert!(worst_follow_error(&on) < 0.03);
+}

@@ -173,6 +173,10 @@ pub struct CycleRecord {
     pub ik_error_m: f64,
     /// Commanded ball centre's distance from the tracked target (m), for following accuracy.
     pub tracking_error_m: f64,
+    /// Joints the rate law held this cycle (bit k = joint k in [`DOF`] order): bits 0–7 at the
+    /// speed that can still brake before a joint limit, bits 8–15 at what the joint's
+    /// acceleration reaches (`robot.rate_accel_horizon_s`); the other joints took their share.
+    pub rate_held: u16,
 }
 
 /// What an operator (through the socket) asks the control thread to do.

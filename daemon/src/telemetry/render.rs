@@ -162,6 +162,7 @@ pub fn sample_json(r: &CycleRecord, fitness: f64) -> Value {
         "q_cmd": r.q_cmd.map(finite_or_null),
         "v_cmd": r.v_cmd.map(finite_or_null),
         "tracking_error_m": finite_or_null(r.tracking_error_m),
+        "rate_held": r.rate_held,
     })
 }
 
