@@ -482,10 +482,11 @@ impl Controller {
         self.target_prev = Some(t.centre);
         let cur = self.limiter.state();
         let here = from_array(&cur.position, &self.joints);
-        let Some(mut v) = self.solve_capped(&cur, &here, t, q_ik) else {
+        let Some((mut v, held)) = self.solve_capped(&cur, &here, t, q_ik) else {
             self.motion_failed = true;
             return self.stop();
         };
+        self.rate_held = held;
         for (k, vk) in v.iter_mut().enumerate() {
             let cap = self.limit_cap(k, &cur, *vk);
             *vk = vk.clamp(-cap, cap);
@@ -503,17 +504,21 @@ impl Controller {
     /// cap ([`Self::limit_cap`]) binds held at it and, on the back, every joint asked for more
     /// than its acceleration reaches in `rate_accel_horizon_s` held at that reach; the rest are
     /// solved again (each pass holds at least one more joint, so at most 9 solves of the 6×6
-    /// system, all on the stack). None: the solve failed.
+    /// system, all on the stack), and the [`CycleRecord::rate_held`] mask of the held ones.
+    /// None: the solve failed.
     fn solve_capped(
-        &mut self,
+        &self,
         cur: &MotionState,
         here: &HsrJoints,
         t: &BallTarget,
         q_ik: &HsrJoints,
-    ) -> Option<[Real; 8]> {
+    ) -> Option<([Real; 8], u16)> {
         let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
         let limits = self.limits.velocity.map(|l| 0.9 * l);
+        let on_the_back = self.on_the_back();
+        let horizon = if on_the_back { self.cfg.rate_accel_horizon_s } else { 0.0 };
         let mut fixed = [None; 8];
+        let mut mask = 0u16;
         let mut v = [0.0; 8];
         for _ in 0..=8 {
             let parts = rate_parts(
@@ -527,7 +532,7 @@ impl Controller {
                 &fixed,
             )
             .ok()?;
-            v = if self.on_the_back() {
+            v = if on_the_back {
                 parts.combine(&limits)
             } else {
                 let mut v = parts.sum();
@@ -535,36 +540,33 @@ impl Controller {
                 v
             };
             let mut held = false;
-            let horizon = if self.on_the_back() { self.cfg.rate_accel_horizon_s } else { 0.0 };
             for k in 0..8 {
                 if fixed[k].is_some() {
                     continue;
                 }
                 let cap = self.limit_cap(k, cur, v[k]);
-                if v[k].abs() > cap {
-                    fixed[k] = Some(cap.copysign(v[k]));
-                    self.rate_held |= 1 << k;
-                    held = true;
-                    continue;
-                }
-                // Within reach of the present velocity: held at the bound, the others solved
-                // again to take the share it cannot.
-                if horizon > 0.0 {
+                // At the limit cap first; else within what the joint's acceleration reaches
+                // over the horizon (never past the cap). The others are solved again to take
+                // the share it cannot.
+                let hold = if v[k].abs() > cap {
+                    Some((cap.copysign(v[k]), k))
+                } else if horizon > 0.0 {
                     let reach = self.limits.acceleration[k] * horizon;
-                    let v0 = cur.velocity[k];
-                    let bounded = v[k].clamp(v0 - reach, v0 + reach);
-                    if bounded != v[k] {
-                        fixed[k] = Some(bounded.clamp(-cap, cap));
-                        self.rate_held |= 1 << (8 + k);
-                        held = true;
-                    }
+                    within_reach(v[k], cur.velocity[k], reach).map(|b| (b.max(-cap).min(cap), 8 + k))
+                } else {
+                    None
+                };
+                if let Some((value, bit)) = hold {
+                    fixed[k] = Some(value);
+                    mask |= 1 << bit;
+                    held = true;
                 }
             }
             if !held {
                 break;
             }
         }
-        Some(v)
+        Some((v, mask))
     }
 
     /// The largest |velocity| joint `k` may be commanded in the direction of `vk` from state
@@ -740,6 +742,12 @@ impl Controller {
 }
 
 /// Ball centre and approach axis for joints `j`.
+/// `vk` brought within `reach` of the present velocity `v0`, or None when it already is.
+fn within_reach(vk: Real, v0: Real, reach: Real) -> Option<Real> {
+    let bounded = vk.max(v0 - reach).min(v0 + reach);
+    (bounded != vk).then_some(bounded)
+}
+
 fn ball_target_of(j: &HsrJoints, ball_in_hand: &[Real; 3]) -> BallTarget {
     let (centre, axis) = ball_pose(j, ball_in_hand);
     BallTarget { centre, axis }

@@ -87,7 +87,18 @@ impl Rig {
         back: fn(Real) -> Isometry3<Real>,
         dir: Vector,
     ) -> Self {
-        let cfg = validate(&control, &RobotSection::default()).unwrap();
+        Self::with_robot(control, &RobotSection::default(), stroke, back, dir)
+    }
+
+    /// [`Rig::with_stroke`] with its own `[robot]` section.
+    fn with_robot(
+        control: ControlSection,
+        robot: &RobotSection,
+        stroke: &StrokeConfig,
+        back: fn(Real) -> Isometry3<Real>,
+        dir: Vector,
+    ) -> Self {
+        let cfg = validate(&control, robot).unwrap();
         let limits = JointLimits::default();
         let model = reachable_model_along(&cfg, dir);
         let ctl =
@@ -449,17 +460,7 @@ fn the_acceleration_bound_holds_a_slow_joint_only_on_the_back() {
     let dir = Vector::new(-0.6, 0.0, -0.8);
     let run = |horizon: Real| {
         let robot = RobotSection { rate_accel_horizon_s: horizon, ..RobotSection::default() };
-        let cfg = validate(&auto(), &robot).unwrap();
-        let mut rig = Rig::with_stroke(auto(), &StrokeConfig::default(), twisting_jittery, dir);
-        rig.ctl = Controller::new(
-            &cfg,
-            &InterlockConfig::default(),
-            &StrokeConfig::default(),
-            &rig.limits,
-            reachable_model_along(&cfg, dir),
-            &cfg.home,
-        )
-        .unwrap();
+        let mut rig = Rig::with_robot(auto(), &robot, &StrokeConfig::default(), twisting_jittery, dir);
         assert!(rig.run_until(6000, |r| r.phase == Phase::Done), "horizon {horizon}");
         rig.assert_within_limits();
         let last = rig.records.last().unwrap();

@@ -26,7 +26,7 @@ mod body_tests;
 pub use body::BackShape;
 pub use contact::{Contact, SpringModel, contact};
 pub use labels::LabelNoiseConfig;
-pub use marker::{MARKER_SIZE_M, PLATE_POINTS, plate_motion};
+pub use marker::{MARKER_SIZE_M, plate_motion};
 pub use motion::{Axes, Breathing, MotionProfile, SpeedLevel, SuddenMove, WaistMotion};
 pub use noise::NoiseConfig;
 pub use occluder::Primitive;
