@@ -130,3 +130,29 @@ fn after_a_transient_the_tracker_recovers_and_motion_resumes_only_on_a_re_arm() 
         r.frames.iter().filter(|f| f.t_s > r.rearmed_s).map(|f| f.fitness_visible).collect();
     assert!(!after.is_empty() && after.iter().all(|&f| f >= 0.4), "healthy after the re-arm");
 }
+
+#[test]
+fn a_success_trial_ends_at_the_lift_off_unless_asked_to_run_through_the_retreat() {
+    let base = Config::load(&repo_file("config/sim.toml")).expect("config/sim.toml");
+    let pattern = strokerd::eval::scenario::Pattern::all()[0];
+    let spec = TrialSpec { kind: TrialKind::Success(pattern), mode: Mode::Strokerd, run: 0, seed: 1 };
+    let cfg = trial_config(&base, &spec);
+    let short = run_trial(&cfg, &spec, &TrialOptions::default()).expect("trial runs");
+    let long = TrialOptions { through_retreat: true, ..TrialOptions::default() };
+    let full = run_trial(&cfg, &spec, &long).expect("trial runs");
+    let seen = format!(
+        "short: completed {} trip {} {:.2} s; through the retreat: completed {} trip {} {:.2} s",
+        short.completed, short.trip_code, short.sim_s, full.completed, full.trip_code, full.sim_s
+    );
+    eprintln!("{seen}");
+    assert!(short.completed && full.completed && short.trip_code == 0 && full.trip_code == 0, "{seen}");
+    // The retreat home is a time-synchronised move of seconds, all of it after the last frame
+    // of the short run: the stroke itself is the same cycle for cycle (lockstep, same seed).
+    let retreat = |r: &strokerd::eval::lockstep::TrialResult| {
+        r.frames.iter().filter(|f| f.phase == strokerd::telemetry::record::Phase::Retreat).count()
+    };
+    assert_eq!(retreat(&short), 0, "{seen}");
+    assert!(retreat(&full) > 30 && full.sim_s > short.sim_s + 1.0, "{seen}");
+    assert_eq!((short.path_max_m, short.track_max_m), (full.path_max_m, full.track_max_m), "{seen}");
+    assert_eq!(short.frames.len(), full.frames.iter().filter(|f| f.t_s <= short.sim_s).count());
+}

@@ -117,6 +117,10 @@ enum Command {
         /// Worker threads.
         #[arg(long, default_value_t = 2)]
         jobs: usize,
+        /// Run the success-rate strokes on through the retreat home instead of ending them when
+        /// the lift-off at G completes (a trip in the retreat then fails the run).
+        #[arg(long)]
+        through_retreat: bool,
         /// Run only these patterns or conditions (repeatable): C1..C6, pitch/lower, yaw/higher, ...
         #[arg(long)]
         only: Vec<String>,
@@ -205,6 +209,7 @@ fn main() -> ExitCode {
             latency_s,
             jobs,
             only,
+            through_retreat,
         } => {
             use strokerd::eval::scenario::Mode;
             let modes = match mode.as_str() {
@@ -222,6 +227,7 @@ fn main() -> ExitCode {
                 max_s,
                 operator_rearm: false,
                 timing_reps: 0,
+                through_retreat,
             };
             let opts = strokerd::eval::EvalOptions {
                 runs,

@@ -9,7 +9,7 @@
 //! median at 30 fps; the default 40 ms is a frame period plus that).
 
 use super::metrics::{estimated_plate_motion, orientation_error_deg};
-use super::scenario::TrialSpec;
+use super::scenario::{TrialKind, TrialSpec};
 use crate::camera::{CameraBackend, FrameSlot};
 use crate::config::Config;
 use crate::control::ControlInputs;
@@ -50,11 +50,22 @@ pub struct TrialOptions {
     /// step that counts (benchmarks only: 0 in the evaluation). Identical work, so the least
     /// of them is the step's own cost and the spread is the machine's.
     pub timing_reps: usize,
+    /// Success-rate trials run on through the retreat home (to Done) instead of ending when the
+    /// lift-off at G completes. The retreat is outside the stroke the paper scores (a fifth of
+    /// a trial's time); this puts it, and any trip in it, back into the run.
+    pub through_retreat: bool,
 }
 
 impl Default for TrialOptions {
     fn default() -> Self {
-        Self { latency_s: 0.040, track_only_s: 30.0, max_s: 60.0, operator_rearm: false, timing_reps: 0 }
+        Self {
+            latency_s: 0.040,
+            track_only_s: 30.0,
+            max_s: 60.0,
+            operator_rearm: false,
+            timing_reps: 0,
+            through_retreat: false,
+        }
     }
 }
 
@@ -90,7 +101,8 @@ pub struct FrameRow {
 pub struct TrialResult {
     /// The trial.
     pub spec: TrialSpec,
-    /// The stroke reached Done (lift-off at G and the retreat home).
+    /// The stroke reached its end: the lift-off at G completed (success-rate trials), or also
+    /// the retreat home (Done; condition trials, or with `through_retreat`).
     pub completed: bool,
     /// Trip reason code (0 = never tripped).
     pub trip_code: u16,
@@ -126,6 +138,15 @@ impl TrialResult {
     /// the ball stayed within `tolerance_m` of the true path while following.
     pub fn success(&self, tolerance_m: Real) -> bool {
         self.completed && self.trip_code == 0 && self.path_max_m <= tolerance_m
+    }
+}
+
+/// The phase whose start ends a stroking trial: the retreat (lift-off at G done) for a
+/// success-rate trial unless `through_retreat`, else Done (home again).
+fn last_phase(spec: &TrialSpec, opts: &TrialOptions) -> Phase {
+    match spec.kind {
+        TrialKind::Success(_) if !opts.through_retreat => Phase::Retreat,
+        _ => Phase::Done,
     }
 }
 
@@ -186,6 +207,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
     let period_ns = cfg.control.period_ns();
     let latency_ns = (opts.latency_s * 1e9) as u64;
     let end_s = if spec.strokes() { opts.max_s } else { opts.track_only_s };
+    let last_phase = last_phase(spec, opts);
     let blank = CameraPose { t_ns: 0, world_from_cam: Isometry3::identity(), joints: HsrJoints::default() };
     let mut poses = PoseHistory::new(blank);
     poses.push(
@@ -330,8 +352,8 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             path_n += 1;
         }
         res.sim_s = world.sim_time_s(now);
-        res.completed |= phase == Phase::Done;
-        let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == Phase::Done;
+        res.completed |= phase == last_phase;
+        let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == last_phase;
         if (spec.strokes() && stopped) || res.sim_s >= end_s {
             break;
         }

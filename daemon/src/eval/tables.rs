@@ -21,7 +21,7 @@ pub fn success_table(cells: &[SuccessCell], tolerance_m: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "### Success rate (Table I patterns; success = reached G, never tripped, ball within {:.1} cm of the true path)\n",
+        "### Success rate (Table I patterns; success = reached G, never tripped, ball within {:.1} cm of the true path; a run ends when the lift-off at G completes)\n",
         tolerance_m * 100.0
     );
     let _ = writeln!(
