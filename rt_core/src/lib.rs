@@ -11,6 +11,7 @@
 pub mod boundary;
 pub mod bpa;
 pub mod camera;
+pub mod cell_reach;
 pub mod clock;
 pub mod cloud;
 pub mod dijkstra;

@@ -22,6 +22,7 @@
 //! wherever that count is zero (it is on voxel-downsampled backs at the default cell size).
 //! Building is a one-time model cost: one nearest and one radius query on a kd-tree per cell.
 
+use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
 use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
@@ -175,12 +176,20 @@ impl ModelIndex {
         let mut rep = IndexReport { cells, ..Default::default() };
         let half_diag = 0.5 * h * (3.0 as Real).sqrt();
         let mut kept: Vec<(Real, Candidate)> = Vec::with_capacity(1024);
+        // A point within τ + half the cell's diagonal of a cell's centre lies within that
+        // distance per axis, so its own cell is within `reach` cells of this one: the cells
+        // beyond reach of every point are skipped without a query (the query would find none).
+        let reach = ((tau + half_diag) / h).ceil() as usize + 1;
+        let near = cells_within_reach(points, &origin, h, dims, reach);
         // Cells in storage order: tile by tile, then within the tile (see `cell_slot`).
         for slot in 0..cells {
             let [ix, iy, iz] = slot_cell(slot, &dims);
             {
                 {
                     offsets.push(cands.len() as u32);
+                    if !near[(ix * dims[1] + iy) * dims[2] + iz] {
+                        continue;
+                    }
                     let cl = Point::new(
                         origin.x + ix as Real * h,
                         origin.y + iy as Real * h,
