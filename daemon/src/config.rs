@@ -155,6 +155,11 @@ pub struct TrackerSection {
     /// Weight of one outline pair (the back's edge) against one surface pair in the bands' fit
     /// (0..=100; 0 = off).
     pub segment_outline_weight: Real,
+    /// Weight of the tie holding neighbouring bands together sideways at the spine's depth, per
+    /// pair of the band (0..=10; 0 = off).
+    pub segment_spine_tie: Real,
+    /// Depth of the spine under the skin (m, 0.01..=0.3).
+    pub segment_spine_depth_m: Real,
     /// After a few frames below the fitness gate, restart ICP from the last trusted pose.
     pub reacquire: bool,
 }
@@ -195,6 +200,9 @@ impl Default for TrackerSection {
             segment_bend_smoothing: 0.3,
             // Measured in config/strokerd.toml.
             segment_outline_weight: 10.0,
+            // Off: measured in config/strokerd.toml (better orientation, not better strokes).
+            segment_spine_tie: 0.0,
+            segment_spine_depth_m: 0.10,
             reacquire: true,
         }
     }
@@ -635,6 +643,8 @@ impl FileConfig {
             smoothness: t.segment_smoothness,
             bend_smoothing: t.segment_bend_smoothing,
             outline_weight: t.segment_outline_weight,
+            spine_tie: t.segment_spine_tie,
+            spine_depth_m: t.segment_spine_depth_m,
             threshold_m: t.max_correspondence_m,
             max_points: t.max_points,
             ..SegmentedConfig::default()

@@ -64,7 +64,7 @@ fn step_allocates_nothing_and_its_time_is_printed() {
     );
     for objective in [Objective::PointToPoint, Objective::PointToPlane] {
         let kernel = Kernel::GemanMcClure { sigma: 0.01 };
-        let cfg = SegmentedConfig { objective, kernel, ..SegmentedConfig::default() };
+        let cfg = SegmentedConfig { objective, kernel, spine_tie: 0.1, ..SegmentedConfig::default() };
         let (o, d) = (Point::new(0.0, -0.3, 1.0), Vector::y());
         let mut seg = SegmentedTracker::new(&cfg, &p, &normals, o, d, &IndexConfig::default()).unwrap();
         let mut pose = SegmentedPose::default();

@@ -41,6 +41,13 @@ pub struct SegmentedConfig {
     pub outline_threshold_m: Real,
     /// Cap on the outline points of a frame (the worst-case bound of the outline term).
     pub outline_max_points: usize,
+    /// Weight of each spine tie ([`super::spine`]: neighbouring bands agree sideways on where
+    /// the spine lies) per pair of the band (0..=10; 0 = off; point to plane only). A band's
+    /// turn about the spine shows in depth, its slide along the skin barely: tied at the spine,
+    /// the slide goes with the turn.
+    pub spine_tie: Real,
+    /// Depth of the spine under the skin (m, 0.01..=0.3).
+    pub spine_depth_m: Real,
 }
 
 impl Default for SegmentedConfig {
@@ -59,6 +66,8 @@ impl Default for SegmentedConfig {
             outline_weight: 0.0,
             outline_threshold_m: 0.03,
             outline_max_points: 3_000,
+            spine_tie: 0.0,
+            spine_depth_m: 0.10,
         }
     }
 }
@@ -75,6 +84,8 @@ impl SegmentedConfig {
         check_range("segmented.outline_weight", self.outline_weight, 0.0, 100.0, "0..=100")?;
         check_range("segmented.outline_threshold_m", self.outline_threshold_m, 1e-3, 0.2, "1e-3..=0.2 m")?;
         check_range("segmented.outline_max_points", self.outline_max_points as f64, 1.0, 1e6, "1..=1000000")?;
+        check_range("segmented.spine_tie", self.spine_tie, 0.0, 10.0, "0..=10")?;
+        check_range("segmented.spine_depth_m", self.spine_depth_m, 0.01, 0.3, "0.01..=0.3 m")?;
         check_range("segmented.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")
     }
 }

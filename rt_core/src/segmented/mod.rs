@@ -10,8 +10,9 @@
 //! Worst case per frame, all config values: `iterations` (≤ 10) association passes ×
 //! `max_points` queries × (1 cell lookup + `max_candidates` distance evaluations of the
 //! refinement's own [`ModelIndex`]) — one query per q per pass, no search over bands — plus
-//! `iterations` × K (≤ 8) 3×3 SVDs and `iterations` × 2(K − 1) × 9 anchor pseudo-pairs. With the
-//! defaults (3 iterations, 6 000 points) that is 18 000 queries. Zero heap allocations per
+//! `iterations` × K (≤ 8) 3×3 SVDs, `iterations` × 2(K − 1) × 9 anchor pseudo-pairs and
+//! `iterations` × 2(K − 1) spine ties ([`spine`]). With the defaults (3 iterations, 6 000
+//! points) that is 18 000 queries. Zero heap allocations per
 //! frame: nothing is allocated after [`SegmentedTracker::new`] (the per-band state is fixed-size
 //! arrays on the stack).
 
@@ -21,6 +22,7 @@ pub mod blend;
 pub mod config;
 pub mod layout;
 pub mod refine;
+pub mod spine;
 #[cfg(test)]
 mod tests;
 
@@ -36,6 +38,7 @@ pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
 use refine::{OutlinePairs, Pass, associate, solve};
+use spine::{SpinePoint, spine_points};
 
 /// The deformation is carried into the next frame only when this share of Q paired …
 const CARRY_MIN_FITNESS: Real = 0.5;
@@ -63,6 +66,8 @@ pub struct SegmentedTracker {
     deform: [Isometry3<Real>; MAX_SEGMENTS],
     /// Index over the model's outline (None until [`SegmentedTracker::set_outline`]).
     outline: Option<ModelIndex>,
+    /// Each boundary's point on the spine ([`spine`]; none without normals).
+    spine: [Option<SpinePoint>; MAX_SEGMENTS],
 }
 
 /// P must be non-empty and finite.
@@ -131,7 +136,12 @@ impl SegmentedTracker {
         let axis = Axis::new(axis_origin, axis_dir)?;
         let layout = Layout::new(p, axis, cfg.segments)?;
         let normals = if plane { normals.to_vec() } else { Vec::new() };
+        let spine = match plane {
+            true => spine_points(p, &normals, &layout, cfg.spine_depth_m),
+            false => [None; MAX_SEGMENTS],
+        };
         Ok(Self {
+            spine,
             cfg: *cfg,
             index,
             layout,
@@ -243,7 +253,7 @@ impl SegmentedTracker {
         };
         while self.cfg.enabled && iterations < self.cfg.iterations {
             let ps = associate(&self.index, &self.layout, global, &cur, q, tau2, normals, outline.as_ref());
-            sparse = solve(&self.layout, &ps, &cur, &self.cfg, &mut next);
+            sparse = solve(&self.layout, &ps, &cur, &self.cfg, &self.spine, &mut next);
             pass = Some(ps);
             iterations += 1;
             let (rot, lin) = deviation(&self.layout, &cur, &next);

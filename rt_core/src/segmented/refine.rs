@@ -8,6 +8,7 @@ use super::bands::MAX_SEGMENTS;
 use super::blend::blend;
 use super::config::SegmentedConfig;
 use super::layout::{ANCHORS, Layout};
+use super::spine::{SpinePoint, add_spine_ties};
 use crate::icp::Objective;
 use crate::icp::kernel::{Kernel, weight};
 use crate::icp::plane::PlaneSums;
@@ -243,6 +244,7 @@ pub fn solve(
     pass: &Pass,
     prev: &[Isometry3<Real>; MAX_SEGMENTS],
     cfg: &SegmentedConfig,
+    spine: &[Option<SpinePoint>; MAX_SEGMENTS],
     out: &mut [Isometry3<Real>; MAX_SEGMENTS],
 ) -> usize {
     let (smoothness, min_points) = (cfg.smoothness, cfg.min_points);
@@ -269,6 +271,10 @@ pub fn solve(
             }
             let weight = TREND_PRIOR * layout.model_weight[k];
             add_trend_prior(&mut s, &prev[k], &trend(layout, prev, k), &layout.centroids[k], &c, weight);
+            if cfg.spine_tie > 0.0 {
+                let w = cfg.spine_tie * pass.pairs[k] as Real;
+                add_spine_ties(&mut s, k, prev, spine, n, &c, w);
+            }
             s.step(&prev[k], &c).filter(|t| plausible_step(&prev[k], t, &c))
         } else {
             let mut s = pass.sums[k];

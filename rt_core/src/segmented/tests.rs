@@ -301,13 +301,16 @@ fn non_finite_points_are_skipped_and_counted() {
 #[test]
 fn bad_config_and_axis_are_errors_naming_the_key() {
     let d = SegmentedConfig::default();
-    let cases: [(SegmentedConfig, &str); 6] = [
+    let cases: [(SegmentedConfig, &str); 9] = [
         (SegmentedConfig { segments: 1, ..d }, "segmented.segments"),
         (SegmentedConfig { segments: 9, ..d }, "segmented.segments"),
         (SegmentedConfig { iterations: 11, ..d }, "segmented.iterations"),
         (SegmentedConfig { smoothness: Real::NAN, ..d }, "segmented.smoothness"),
         (SegmentedConfig { min_points: 0, ..d }, "segmented.min_points"),
         (SegmentedConfig { threshold_m: 0.5, ..d }, "segmented.threshold_m"),
+        (SegmentedConfig { spine_tie: -0.1, ..d }, "segmented.spine_tie"),
+        (SegmentedConfig { spine_tie: Real::NAN, ..d }, "segmented.spine_tie"),
+        (SegmentedConfig { spine_depth_m: 0.5, ..d }, "segmented.spine_depth_m"),
     ];
     let p = sheet(0.02);
     let (o, dir) = (Point::new(0.0, -0.3, 1.0), Vector::y());
@@ -408,4 +411,78 @@ fn the_outline_pins_a_slide_the_surface_cannot_show() {
     let before = with.deformation();
     assert!(matches!(with.step_outlined(&q, &many, &t, &mut pose), Err(Error::Capacity { .. })));
     assert_eq!(with.deformation(), before);
+}
+
+/// The evaluation's off-path strokes (the tracked lower back 1–3 cm beside the true path on a
+/// twisting back): on a back nearly flat across, a band's slide along the skin is unobserved,
+/// so bands left to the data turn with the twist but wander sideways; tied at the spine's depth
+/// (here the twist axis, 10 cm behind the skin) each band's slide goes with its turn, and the
+/// turns themselves come out right. A rigid motion stays exact with the tie on.
+#[test]
+fn tied_at_the_spine_the_bands_slide_with_the_twist() {
+    let p = sheet(0.005);
+    let n = normals(&p);
+    let q: Vec<Point> = p.iter().map(|x| shear(x, 12.0)).collect();
+    let c = IcpConfig {
+        max_points: q.len(),
+        max_iterations: 200,
+        relative_fitness: 0.0,
+        relative_rmse: 0.0,
+        objective: crate::icp::Objective::PointToPlane,
+        ..Default::default()
+    };
+    let global = Icp::new(&c, &p, &n).unwrap().step(&q, &Isometry3::identity(), &NoClock).unwrap().transform;
+    let free = SegmentedConfig {
+        objective: crate::icp::Objective::PointToPlane,
+        kernel: crate::icp::Kernel::GemanMcClure { sigma: 0.01 },
+        segments: 6,
+        smoothness: 0.0,
+        ..cfg(q.len())
+    };
+    let tied = SegmentedConfig { spine_tie: 0.1, spine_depth_m: 0.1, ..free };
+    let axis = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
+    let track = |c: &SegmentedConfig, q: &[Point], global: &Isometry3<Real>| {
+        let mut seg = SegmentedTracker::new(c, &p, &n, axis.0, axis.1, &IndexConfig::default()).unwrap();
+        let mut pose = SegmentedPose::default();
+        for _ in 0..30 {
+            seg.step(q, global, &mut pose).unwrap();
+        }
+        pose
+    };
+    // Sideways error along the spine line, where the stroke runs, and each band's turn.
+    let spine_worst = |pose: &SegmentedPose| {
+        [-0.28, -0.15, 0.0, 0.15, 0.28]
+            .iter()
+            .map(|&y| {
+                let x = Point::new(0.0, y, 1.0);
+                (pose.transform_point(&x) - shear(&x, 12.0)).x.abs()
+            })
+            .fold(0.0, Real::max)
+    };
+    let turn_worst = |pose: &SegmentedPose| {
+        [-0.25, -0.15, -0.05, 0.05, 0.15, 0.25]
+            .iter()
+            .map(|&y| {
+                (pose.transform_at(y + 0.3).rotation.euler_angles().1.to_degrees() - 12.0 * (0.3 - y) / 0.6)
+                    .abs()
+            })
+            .fold(0.0, Real::max)
+    };
+    let (a, b) = (track(&free, &q, &global), track(&tied, &q, &global));
+    println!(
+        "shear 0→12° about a line 10 cm deep: sideways error on the spine free {:.1} mm, tied {:.1} mm; worst turn error free {:.2}°, tied {:.2}°",
+        spine_worst(&a) * 1e3,
+        spine_worst(&b) * 1e3,
+        turn_worst(&a),
+        turn_worst(&b)
+    );
+    assert!(spine_worst(&b) < 0.3 * spine_worst(&a), "{} {}", spine_worst(&b), spine_worst(&a));
+    assert!(turn_worst(&b) < 0.5 && turn_worst(&a) > 1.0, "{} {}", turn_worst(&b), turn_worst(&a));
+
+    let t = Isometry3::new(Vector::new(0.01, -0.02, 0.005), Vector::new(0.02, 0.03, -0.01));
+    let moved: Vec<Point> = p.iter().map(|x| t * x).collect();
+    let pose = track(&tied, &moved, &t);
+    for x in [Point::new(0.15, 0.25, 1.002), Point::new(-0.15, -0.25, 1.002), Point::new(0.0, 0.0, 1.0)] {
+        assert!((pose.transform_point(&x) - t * x).norm() < 1e-4, "{x:?}");
+    }
 }
