@@ -207,7 +207,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
     let period_ns = cfg.control.period_ns();
     let latency_ns = (opts.latency_s * 1e9) as u64;
     let end_s = if spec.strokes() { opts.max_s } else { opts.track_only_s };
-    let last_phase = last_phase(spec, opts);
+    let end_phase = last_phase(spec, opts);
     let blank = CameraPose { t_ns: 0, world_from_cam: Isometry3::identity(), joints: HsrJoints::default() };
     let mut poses = PoseHistory::new(blank);
     poses.push(
@@ -352,8 +352,8 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             path_n += 1;
         }
         res.sim_s = world.sim_time_s(now);
-        res.completed |= phase == last_phase;
-        let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == last_phase;
+        res.completed |= phase == end_phase;
+        let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == end_phase;
         if (spec.strokes() && stopped) || res.sim_s >= end_s {
             break;
         }

@@ -136,10 +136,8 @@ impl SegmentedTracker {
         let axis = Axis::new(axis_origin, axis_dir)?;
         let layout = Layout::new(p, axis, cfg.segments)?;
         let normals = if plane { normals.to_vec() } else { Vec::new() };
-        let spine = match plane {
-            true => spine_points(p, &normals, &layout, cfg.spine_depth_m),
-            false => [None; MAX_SEGMENTS],
-        };
+        let spine =
+            if plane { spine_points(p, &normals, &layout, cfg.spine_depth_m) } else { [None; MAX_SEGMENTS] };
         Ok(Self {
             spine,
             cfg: *cfg,

@@ -151,13 +151,8 @@ fn shear(p: &Point, max_deg: Real) -> Point {
     Point::from(r * (p.coords - c) + c)
 }
 
-/// What the evaluation showed (yaw/higher: the tracked path 4–5 cm off at the lower back): on a
-/// shear, point-to-plane bands carried over frames converge on the bend, and a foreign frame
-/// drops what was carried.
-#[test]
-fn point_to_plane_bands_carried_over_frames_follow_a_shear() {
-    let (p, n) = curved_back(0.005);
-    let q: Vec<Point> = p.iter().map(|x| shear(x, 12.0)).collect();
+/// The rigid point-to-plane fit of P (normals `n`) to `q`, run to convergence.
+fn rigid_plane_fit(p: &[Point], n: &[Vector], q: &[Point]) -> Isometry3<Real> {
     let c = IcpConfig {
         max_points: q.len(),
         max_iterations: 200,
@@ -166,14 +161,29 @@ fn point_to_plane_bands_carried_over_frames_follow_a_shear() {
         objective: crate::icp::Objective::PointToPlane,
         ..Default::default()
     };
-    let global = Icp::new(&c, &p, &n).unwrap().step(&q, &Isometry3::identity(), &NoClock).unwrap().transform;
-    let plane = SegmentedConfig {
+    Icp::new(&c, p, n).unwrap().step(q, &Isometry3::identity(), &NoClock).unwrap().transform
+}
+
+/// The daemon's refinement: six untied point-to-plane bands with its kernel.
+fn daemon_like(max_points: usize) -> SegmentedConfig {
+    SegmentedConfig {
         objective: crate::icp::Objective::PointToPlane,
         kernel: crate::icp::Kernel::GemanMcClure { sigma: 0.01 },
         segments: 6,
         smoothness: 0.0,
-        ..cfg(q.len())
-    };
+        ..cfg(max_points)
+    }
+}
+
+/// What the evaluation showed (yaw/higher: the tracked path 4–5 cm off at the lower back): on a
+/// shear, point-to-plane bands carried over frames converge on the bend, and a foreign frame
+/// drops what was carried.
+#[test]
+fn point_to_plane_bands_carried_over_frames_follow_a_shear() {
+    let (p, n) = curved_back(0.005);
+    let q: Vec<Point> = p.iter().map(|x| shear(x, 12.0)).collect();
+    let global = rigid_plane_fit(&p, &n, &q);
+    let plane = daemon_like(q.len());
     let axis = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
     let tracker = |c: &SegmentedConfig, p: &[Point]| {
         SegmentedTracker::new(c, p, &n, axis.0, axis.1, &IndexConfig::default()).unwrap()
@@ -423,22 +433,8 @@ fn tied_at_the_spine_the_bands_slide_with_the_twist() {
     let p = sheet(0.005);
     let n = normals(&p);
     let q: Vec<Point> = p.iter().map(|x| shear(x, 12.0)).collect();
-    let c = IcpConfig {
-        max_points: q.len(),
-        max_iterations: 200,
-        relative_fitness: 0.0,
-        relative_rmse: 0.0,
-        objective: crate::icp::Objective::PointToPlane,
-        ..Default::default()
-    };
-    let global = Icp::new(&c, &p, &n).unwrap().step(&q, &Isometry3::identity(), &NoClock).unwrap().transform;
-    let free = SegmentedConfig {
-        objective: crate::icp::Objective::PointToPlane,
-        kernel: crate::icp::Kernel::GemanMcClure { sigma: 0.01 },
-        segments: 6,
-        smoothness: 0.0,
-        ..cfg(q.len())
-    };
+    let global = rigid_plane_fit(&p, &n, &q);
+    let free = daemon_like(q.len());
     let tied = SegmentedConfig { spine_tie: 0.1, spine_depth_m: 0.1, ..free };
     let axis = (Point::new(0.0, -0.3, 1.0), Vector::new(0.0, 1.0, 0.0));
     let track = |c: &SegmentedConfig, q: &[Point], global: &Isometry3<Real>| {
