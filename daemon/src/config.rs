@@ -786,5 +786,7 @@ mod tests {
         assert_eq!(ok.unwrap().sim.to_config().unwrap().occluders.len(), 1);
         let e = Config::from_toml("[model.contact]\npress_depth_m = 0.06\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("model.contact.press_depth_m"), "{e}");
+        let e = Config::from_toml("[robot]\nrate_axis_weight = 0.0\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("robot.rate_axis_weight"), "{e}");
     }
 }

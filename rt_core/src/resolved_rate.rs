@@ -8,9 +8,14 @@
 //! error is measured where it matters, at the ball, and every joint's share of closing it comes
 //! from one weighted pseudo-inverse: a joint that lags shows up as ball error the others take up.
 //!
-//! q̇ = J⁺ [ṗ* + k·(p* − p); k·(a × a*)] + N·k_n·(q_n − q), with J⁺ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ the
-//! weighted damped pseudo-inverse and N = I − J⁺J its null-space projector (Siciliano & Slotine
-//! 1991): the redundant joints are drawn toward a posture q_n without disturbing the ball.
+//! q̇ = J⁺ [ṗ* + k·(p* − p); w_a·k·(a × a*)] + N·k_n·(q_n − q), with J⁺ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹
+//! the weighted damped pseudo-inverse of the row-weighted task Jacobian J = S·J₀,
+//! S = diag(1, 1, 1, w_a, w_a, w_a), and N = I − J⁺J its null-space projector (Siciliano &
+//! Slotine 1991): the redundant joints are drawn toward a posture q_n without disturbing the ball.
+//! The axis weight w_a (m/rad) decides the least-squares compromise when not all of the task can
+//! be had (joints held at their caps or acceleration reach, the wrist near its flex-0
+//! singularity): the ball's place is what the person feels and what a stroke is judged by, and
+//! a sphere touches the same way whatever the hand's tilt.
 //! Everything lives on the stack: no allocation.
 
 use crate::error::{Error, check_range};
@@ -26,13 +31,17 @@ pub struct RateGains {
     pub error: Real,
     /// Null-space gain k_n (1/s) toward the posture.
     pub posture: Real,
+    /// Weight w_a of the approach-axis rows against the position rows (m/rad): 1 makes 1 rad of
+    /// axis error cost as much as 1 m of ball error, 0.1 as much as 10 cm.
+    pub axis_weight: Real,
 }
 
 impl RateGains {
     /// Checks both gains, naming the key.
     pub fn validate(&self) -> Result<(), Error> {
         check_range("robot.rate_error_gain", self.error, 0.0, 50.0, "0..=50 1/s")?;
-        check_range("robot.rate_posture_gain", self.posture, 0.0, 50.0, "0..=50 1/s")
+        check_range("robot.rate_posture_gain", self.posture, 0.0, 50.0, "0..=50 1/s")?;
+        check_range("robot.rate_axis_weight", self.axis_weight, 0.01, 10.0, "0.01..=10 m/rad")
     }
 }
 
@@ -133,8 +142,7 @@ pub fn rate_parts(
     }
     let axis = axis.normalize();
     let qv = to_vec(q);
-    let e = residual(q, cfg, target, &axis);
-    let jac = task_jacobian(&qv, q, cfg, target, &axis);
+    let (e, jac) = weighted_task(cfg, q, &qv, target, &axis, gains.axis_weight);
     let (mut w, mut q_fixed) = (cfg.weights.map(|w| 1.0 / w), SVector::<Real, 8>::zeros());
     for (k, f) in fixed.iter().enumerate() {
         if let Some(v) = f {
@@ -169,6 +177,25 @@ pub fn rate_parts(
     Ok(RateParts { task: task.into(), posture: pull.into() })
 }
 
+/// The task residual [p* − p; a × a*] and its Jacobian with the axis rows scaled by `w_a`
+/// (S·e, S·J₀ of the module's rate law).
+fn weighted_task(
+    cfg: &IkConfig,
+    q: &HsrJoints,
+    qv: &SVector<Real, 8>,
+    target: &Point,
+    axis: &Vector,
+    w_a: Real,
+) -> (SVector<Real, 6>, SMatrix<Real, 6, 8>) {
+    let mut e = residual(q, cfg, target, axis);
+    let mut jac = task_jacobian(qv, q, cfg, target, axis);
+    for i in 3..6 {
+        e[i] *= w_a;
+        jac.row_mut(i).scale_mut(w_a);
+    }
+    (e, jac)
+}
+
 /// Scales `qdot` down uniformly until every joint is within `limit` (per joint, > 0): the ball
 /// keeps its direction of motion, only slower.
 pub fn scale_into(qdot: &mut [Real; 8], limit: &[Real; 8]) -> Real {
@@ -200,7 +227,7 @@ mod tests {
     #[test]
     fn converges_and_follows_a_moving_target() {
         let cfg = IkConfig::default();
-        let gains = RateGains { error: 5.0, posture: 1.0 };
+        let gains = RateGains { error: 5.0, posture: 1.0, axis_weight: 1.0 };
         let mut q = stroke_pose();
         let (p0, a0) = ball_pose(&q, &cfg.ball_in_hand);
         let vel = Vector::new(0.0, 0.0, -0.05);
@@ -230,7 +257,7 @@ mod tests {
     #[test]
     fn a_held_joint_keeps_its_velocity_and_the_others_take_its_share() {
         let cfg = IkConfig::default();
-        let gains = RateGains { error: 0.0, posture: 1.0 };
+        let gains = RateGains { error: 0.0, posture: 1.0, axis_weight: 1.0 };
         let q = stroke_pose();
         let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
         let vel = Vector::new(0.0, 0.0, -0.05); // straight down: the lift's own direction
@@ -268,7 +295,7 @@ mod tests {
         let q = stroke_pose();
         let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
         let posture = HsrJoints { arm_roll: 0.4, ..q };
-        let gains = RateGains { error: 0.0, posture: 1.0 };
+        let gains = RateGains { error: 0.0, posture: 1.0, axis_weight: 1.0 };
         let qdot = joint_velocities(&cfg, &q, &p, &a, &Vector::zeros(), &posture, &gains).unwrap();
         assert!(qdot.iter().any(|v| v.abs() > 1e-3), "something moves: {qdot:?}");
         let mut w = q.whole_body();
@@ -284,7 +311,7 @@ mod tests {
         let cfg = IkConfig::default();
         let q = stroke_pose();
         let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
-        let g = RateGains { error: 1.0, posture: 0.0 };
+        let g = RateGains { error: 1.0, posture: 0.0, axis_weight: 1.0 };
         let nan = Point::new(Real::NAN, 0.0, 0.0);
         assert!(matches!(
             joint_velocities(&cfg, &q, &nan, &a, &Vector::zeros(), &q, &g),
@@ -302,6 +329,51 @@ mod tests {
         );
         let mut slow = [0.01; 8];
         assert_eq!(scale_into(&mut slow, &[0.1; 8]), 1.0);
+    }
+
+    /// With joints held, the 5-D task cannot all be had; a light axis weight spends the free
+    /// joints on the ball's place (what the person feels), a heavy one on the palm's tilt. With
+    /// every joint free both do the whole task.
+    #[test]
+    fn a_light_axis_weight_keeps_the_ball_when_not_all_of_the_task_fits() {
+        let cfg = IkConfig::default();
+        let q = stroke_pose();
+        let (p, a) = ball_pose(&q, &cfg.ball_in_hand);
+        let target = p + Vector::new(0.01, 0.02, -0.01);
+        let perp = nalgebra::Unit::new_normalize(a.cross(&Vector::y()));
+        let tilted = nalgebra::Rotation3::from_axis_angle(&perp, 0.1) * a;
+        let mut held = [None; 8];
+        for k in [0, 1, 2, 3, 6, 7] {
+            held[k] = Some(0.0);
+        }
+        // How far the step's change of the position and axis errors misses what the rate law
+        // asks of them, ė = −k·e (per second).
+        let miss = |w_a: Real, fixed: &[Option<Real>; 8]| {
+            let g = RateGains { error: 1.0, posture: 0.0, axis_weight: w_a };
+            let qdot =
+                joint_velocities_with(&cfg, &q, &target, &tilted, &Vector::zeros(), &q, &g, fixed).unwrap();
+            let dt = 1e-4;
+            let mut w = q.whole_body();
+            for i in 0..8 {
+                w[i] += qdot[i] * dt;
+            }
+            let e0 = residual(&q, &cfg, &target, &tilted);
+            let e1 = residual(&q.with_whole_body(&w), &cfg, &target, &tilted);
+            let d = (e1 - e0) / dt + e0 * g.error;
+            (d.fixed_rows::<3>(0).norm(), d.fixed_rows::<3>(3).norm())
+        };
+        let (heavy_p, heavy_a) = miss(1.0, &held);
+        let (light_p, light_a) = miss(0.1, &held);
+        assert!(light_p < 0.8 * heavy_p, "the ball's error closes as asked: {light_p} vs {heavy_p}");
+        assert!(heavy_a < light_a, "the axis pays for it: {heavy_a} vs {light_a}");
+        // All free: the ball's error closes as asked at either weight; the light axis closes at
+        // 85 % of its rate (the damping λ weighs more against lighter rows).
+        for (w_a, axis_share) in [(1.0, 0.02), (0.1, 0.2)] {
+            let (fp, fa) = miss(w_a, &[None; 8]);
+            assert!(fp < 0.02 * 0.0245 && fa < axis_share * 0.1, "all free, w_a {w_a}: {fp} {fa}");
+        }
+        let bad = RateGains { error: 1.0, posture: 0.0, axis_weight: 0.0 };
+        assert!(matches!(bad.validate(), Err(Error::InvalidConfig { key: "robot.rate_axis_weight", .. })));
     }
 
     /// The posture gives way before the task: a saturating sum keeps the whole task part and as

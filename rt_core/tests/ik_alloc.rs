@@ -35,7 +35,7 @@ fn tracking_ik_and_the_rate_law_allocate_nothing() {
     let start = HsrJoints { arm_lift: 0.3, arm_flex: -1.2, wrist_flex: -0.4, ..Default::default() };
     let (p0, a) = ball_pose(&start, &cfg.ball_in_hand);
     let posture = Posture { nominal: start, gain: 0.05 };
-    let gains = RateGains { error: 0.5, posture: 0.3 };
+    let gains = RateGains { error: 0.5, posture: 0.3, axis_weight: 0.1 };
     let v = Vector::new(0.0, 0.0, -0.05);
     let (mut q_ik, mut q) = (start, start);
     let _ = solve_tracking(&cfg, &q_ik, &p0, &a, &posture).unwrap(); // warm-up

@@ -84,6 +84,9 @@ pub struct RobotSection {
     pub rate_error_gain: Real,
     /// Null-space gain of the resolved-rate law toward the IK posture (1/s).
     pub rate_posture_gain: Real,
+    /// How much the palm's approach axis counts in the rate law against the ball's place
+    /// (m/rad), when not both can be had: the person feels where the ball is, not its tilt.
+    pub rate_axis_weight: Real,
     /// On the back, each joint's rate stays within what its acceleration limit reaches in this
     /// time from its present velocity (s; 0 = off): the stream limits every joint on its own,
     /// so a slow joint (the base) would lag its share while the arm did its own at once.
@@ -110,6 +113,7 @@ impl Default for RobotSection {
             ik_posture_gain: 0.05,
             rate_error_gain: 0.5,
             rate_posture_gain: 0.3,
+            rate_axis_weight: 0.1,
             rate_accel_horizon_s: 0.3,
             workspace_min: [0.2, -0.6, 0.3],
             workspace_max: [1.5, 0.6, 1.5],
@@ -135,6 +139,8 @@ pub struct ControlConfig {
     pub rate_error_gain: Real,
     /// See `RobotSection::rate_posture_gain`.
     pub rate_posture_gain: Real,
+    /// See `RobotSection::rate_axis_weight`.
+    pub rate_axis_weight: Real,
     /// See `RobotSection::rate_accel_horizon_s`.
     pub rate_accel_horizon_s: Real,
     /// Workspace box.
@@ -200,8 +206,12 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
     }
     check_range("robot.joint_state_timeout_s", r.joint_state_timeout_s, 0.01, 2.0, "0.01..=2 s")?;
     check_range("robot.ik_posture_gain", r.ik_posture_gain, 0.0, 1.0, "0..=1")?;
-    rt_core::resolved_rate::RateGains { error: r.rate_error_gain, posture: r.rate_posture_gain }
-        .validate()?;
+    rt_core::resolved_rate::RateGains {
+        error: r.rate_error_gain,
+        posture: r.rate_posture_gain,
+        axis_weight: r.rate_axis_weight,
+    }
+    .validate()?;
     check_range("robot.rate_accel_horizon_s", r.rate_accel_horizon_s, 0.0, 5.0, "0..=5 s")?;
     let ik = IkConfig { ball_in_hand: r.ball_in_hand, weights: r.ik_weights, ..IkConfig::default() };
     ik.validate()?;
@@ -217,6 +227,7 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
         ik_posture_gain: r.ik_posture_gain,
         rate_error_gain: r.rate_error_gain,
         rate_posture_gain: r.rate_posture_gain,
+        rate_axis_weight: r.rate_axis_weight,
         rate_accel_horizon_s: r.rate_accel_horizon_s,
         workspace: (r.workspace_min, r.workspace_max),
         joint_state_timeout_s: r.joint_state_timeout_s,

@@ -513,7 +513,11 @@ impl Controller {
         t: &BallTarget,
         q_ik: &HsrJoints,
     ) -> Option<([Real; 8], u16)> {
-        let gains = RateGains { error: self.cfg.rate_error_gain, posture: self.cfg.rate_posture_gain };
+        let gains = RateGains {
+            error: self.cfg.rate_error_gain,
+            posture: self.cfg.rate_posture_gain,
+            axis_weight: self.cfg.rate_axis_weight,
+        };
         let limits = self.limits.velocity.map(|l| 0.9 * l);
         let on_the_back = self.on_the_back();
         let horizon = if on_the_back { self.cfg.rate_accel_horizon_s } else { 0.0 };
