@@ -7,9 +7,9 @@
 //! Everything is sized in [`Controller::new`]; [`Controller::step`] allocates nothing.
 
 pub use super::braking::braking_speed;
-use super::braking::stop_distance;
 use super::config::ControlConfig;
 use super::history::JointHistory;
+use super::limit_cap::{LimitBrake, limit_cap};
 use super::targets::{BallTarget, above, blend, in_box, on};
 use super::world_sample::to_world;
 use crate::motion::{JerkLimiter, JointLimits, MotionState, StepStatus};
@@ -163,6 +163,8 @@ pub struct Controller {
     target_velocity: Vector,
     /// This cycle's [`CycleRecord::rate_held`].
     rate_held: u16,
+    /// Joints latched braking before a limit ([`super::limit_cap`]).
+    limit_brake: LimitBrake,
     history: JointHistory,
     last_state: Option<JointState>,
     joints: HsrJoints,
@@ -214,6 +216,7 @@ impl Controller {
             target_prev: None,
             target_velocity: Vector::zeros(),
             rate_held: 0,
+            limit_brake: LimitBrake::default(),
             history: JointHistory::default(),
             last_state: None,
             joints: *start,
@@ -481,6 +484,7 @@ impl Controller {
         };
         self.target_prev = Some(t.centre);
         let cur = self.limiter.state();
+        self.limit_brake.update(&cur, &self.limits.acceleration, &self.limits.jerk, self.dt);
         let here = from_array(&cur.position, &self.joints);
         let Some((mut v, held)) = self.solve_capped(&cur, &here, t, q_ik) else {
             self.motion_failed = true;
@@ -574,26 +578,14 @@ impl Controller {
     }
 
     /// The largest |velocity| joint `k` may be commanded in the direction of `vk` from state
-    /// `cur`: what can still brake before its limit less [`LIMIT_MARGIN`] ([`braking_speed`]),
-    /// and zero where the stop from its present speed and acceleration (plus one more cycle at
-    /// them) would no longer end inside the room. The stream lags its target, so the first
-    /// alone let the lift reach its lower limit still moving at 3 cm/s (2 joint_limit trips
-    /// in 20 yaw/higher strokes); zero then makes ruckig brake this cycle, not the next.
+    /// `cur` ([`limit_cap`]): what can still brake before its limit less [`LIMIT_MARGIN`], and
+    /// zero while the joint is latched braking that way or its stop would no longer fit. The
+    /// stream lags its target, so the braking speed alone let the lift reach its lower limit
+    /// still moving at 3 cm/s (2 joint_limit trips in 20 yaw/higher strokes); zero makes ruckig
+    /// brake this cycle, not the next, and the latch keeps it braking.
     fn limit_cap(&self, k: usize, cur: &MotionState, vk: Real) -> Real {
-        let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
-        let room =
-            if vk > 0.0 { hi - LIMIT_MARGIN - cur.position[k] } else { cur.position[k] - lo - LIMIT_MARGIN };
         let (a, j) = (self.limits.acceleration[k], self.limits.jerk[k]);
-        let (v0, a0) = (cur.velocity[k], cur.acceleration[k]);
-        // Moving the way `vk` asks (the same room): would the stop from here still fit?
-        if v0 * vk > 0.0 {
-            let (speed, acc) = (v0.abs(), a0 * v0.signum());
-            let cycle = speed * self.dt + acc.max(0.0) * self.dt * self.dt / 2.0;
-            if stop_distance(speed + acc.max(0.0) * self.dt, acc, a, j) + cycle >= room {
-                return 0.0;
-            }
-        }
-        0.9 * braking_speed(a, j, room)
+        limit_cap(k, cur, vk, a, j, self.dt, &self.limit_brake)
     }
 
     /// A time-synchronised jerk-limited step of the retreat towards joint target `q` (home),

@@ -5,6 +5,7 @@ pub mod braking;
 pub mod config;
 pub mod controller;
 pub mod history;
+pub mod limit_cap;
 pub mod targets;
 pub mod world_sample;
 
