@@ -5,6 +5,7 @@ use nalgebra::Isometry3;
 use rt_core::Real;
 use rt_core::error::check_range;
 use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, XTION_MOUNT, origin};
+use rt_core::resolved_rate::RateGains;
 use rt_core::whole_body_ik::IkConfig;
 use serde::Deserialize;
 
@@ -135,12 +136,9 @@ pub struct ControlConfig {
     pub ik: IkConfig,
     /// See `RobotSection::ik_posture_gain`.
     pub ik_posture_gain: Real,
-    /// See `RobotSection::rate_error_gain`.
-    pub rate_error_gain: Real,
-    /// See `RobotSection::rate_posture_gain`.
-    pub rate_posture_gain: Real,
-    /// See `RobotSection::rate_axis_weight`.
-    pub rate_axis_weight: Real,
+    /// The rate law's gains and axis weight (`RobotSection::rate_error_gain`,
+    /// `rate_posture_gain`, `rate_axis_weight`), validated.
+    pub rate: RateGains,
     /// See `RobotSection::rate_accel_horizon_s`.
     pub rate_accel_horizon_s: Real,
     /// Workspace box.
@@ -206,12 +204,9 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
     }
     check_range("robot.joint_state_timeout_s", r.joint_state_timeout_s, 0.01, 2.0, "0.01..=2 s")?;
     check_range("robot.ik_posture_gain", r.ik_posture_gain, 0.0, 1.0, "0..=1")?;
-    rt_core::resolved_rate::RateGains {
-        error: r.rate_error_gain,
-        posture: r.rate_posture_gain,
-        axis_weight: r.rate_axis_weight,
-    }
-    .validate()?;
+    let rate =
+        RateGains { error: r.rate_error_gain, posture: r.rate_posture_gain, axis_weight: r.rate_axis_weight };
+    rate.validate()?;
     check_range("robot.rate_accel_horizon_s", r.rate_accel_horizon_s, 0.0, 5.0, "0..=5 s")?;
     let ik = IkConfig { ball_in_hand: r.ball_in_hand, weights: r.ik_weights, ..IkConfig::default() };
     ik.validate()?;
@@ -225,9 +220,7 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
         mount: origin(r.camera_mount_xyz, r.camera_mount_rpy),
         ik,
         ik_posture_gain: r.ik_posture_gain,
-        rate_error_gain: r.rate_error_gain,
-        rate_posture_gain: r.rate_posture_gain,
-        rate_axis_weight: r.rate_axis_weight,
+        rate,
         rate_accel_horizon_s: r.rate_accel_horizon_s,
         workspace: (r.workspace_min, r.workspace_max),
         joint_state_timeout_s: r.joint_state_timeout_s,

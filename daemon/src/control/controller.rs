@@ -23,7 +23,7 @@ use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, first_limit_violatio
 use rt_core::interlock::{CycleInputs, Interlock, InterlockConfig, InterlockState, Verdict};
 use rt_core::path::PathSample;
 use rt_core::progress::{StrokeConfig, StrokeProgress, sample_at};
-use rt_core::resolved_rate::{RateGains, rate_parts, scale_into};
+use rt_core::resolved_rate::{rate_parts, scale_into};
 use rt_core::track_sample::TrackSample;
 use rt_core::trajectory::TrackedPath;
 use rt_core::whole_body_ik::{Posture, ball_pose, solve, solve_tracking};
@@ -484,7 +484,7 @@ impl Controller {
         };
         self.target_prev = Some(t.centre);
         let cur = self.limiter.state();
-        self.limit_brake.update(&cur, &self.limits.acceleration, &self.limits.jerk, self.dt);
+        self.limit_brake.update(&cur, &self.limits, self.dt);
         let here = from_array(&cur.position, &self.joints);
         let Some((mut v, held)) = self.solve_capped(&cur, &here, t, q_ik) else {
             self.motion_failed = true;
@@ -517,11 +517,7 @@ impl Controller {
         t: &BallTarget,
         q_ik: &HsrJoints,
     ) -> Option<([Real; 8], u16)> {
-        let gains = RateGains {
-            error: self.cfg.rate_error_gain,
-            posture: self.cfg.rate_posture_gain,
-            axis_weight: self.cfg.rate_axis_weight,
-        };
+        let gains = self.cfg.rate;
         let limits = self.limits.velocity.map(|l| 0.9 * l);
         let on_the_back = self.on_the_back();
         let horizon = if on_the_back { self.cfg.rate_accel_horizon_s } else { 0.0 };
@@ -579,13 +575,13 @@ impl Controller {
 
     /// The largest |velocity| joint `k` may be commanded in the direction of `vk` from state
     /// `cur` ([`limit_cap`]): what can still brake before its limit less [`LIMIT_MARGIN`], and
-    /// zero while the joint is latched braking that way or its stop would no longer fit. The
-    /// stream lags its target, so the braking speed alone let the lift reach its lower limit
-    /// still moving at 3 cm/s (2 joint_limit trips in 20 yaw/higher strokes); zero makes ruckig
-    /// brake this cycle, not the next, and the latch keeps it braking.
+    /// zero while the joint is latched braking that way (the latch was updated from `cur` at the
+    /// top of [`Self::command_rate`]). The stream lags its target, so the braking speed alone
+    /// let the lift reach its lower limit still moving at 3 cm/s (2 joint_limit trips in 20
+    /// yaw/higher strokes); zero makes ruckig brake this cycle, not the next, and the latch
+    /// keeps it braking.
     fn limit_cap(&self, k: usize, cur: &MotionState, vk: Real) -> Real {
-        let (a, j) = (self.limits.acceleration[k], self.limits.jerk[k]);
-        limit_cap(k, cur, vk, a, j, self.dt, &self.limit_brake)
+        limit_cap(k, cur, vk, &self.limits, &self.limit_brake)
     }
 
     /// A time-synchronised jerk-limited step of the retreat towards joint target `q` (home),

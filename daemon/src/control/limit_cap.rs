@@ -15,7 +15,7 @@ use rt_core::hsr_kinematics::WHOLE_BODY_LIMITS;
 
 use super::braking::{braking_speed, stop_distance};
 use super::controller::LIMIT_MARGIN;
-use crate::motion::MotionState;
+use crate::motion::{JointLimits, MotionState};
 
 /// Room (m or rad) joint `k` at `position` has before its limit (less [`LIMIT_MARGIN`]) in the
 /// direction of `dir` (> 0: toward the upper limit).
@@ -46,13 +46,13 @@ impl LimitBrake {
     /// Latches every joint whose stop no longer fits ([`stop_fits`]) in the direction it moves;
     /// releases a latch once its joint no longer moves that way. Called once per cycle with the
     /// stream's present state, before any cap is asked for.
-    pub fn update(&mut self, cur: &MotionState, acceleration: &[Real; 8], jerk: &[Real; 8], dt: Real) {
+    pub fn update(&mut self, cur: &MotionState, limits: &JointLimits, dt: Real) {
         for k in 0..8 {
             let v0 = cur.velocity[k];
             if self.dir[k] != 0 && v0 * Real::from(self.dir[k]) <= 0.0 {
                 self.dir[k] = 0;
             }
-            if self.dir[k] == 0 && !stop_fits(k, cur, acceleration[k], jerk[k], dt) {
+            if self.dir[k] == 0 && !stop_fits(k, cur, limits.acceleration[k], limits.jerk[k], dt) {
                 self.dir[k] = if v0 > 0.0 { 1 } else { -1 };
             }
         }
@@ -66,31 +66,24 @@ impl LimitBrake {
 
 /// The largest |velocity| joint `k` may be commanded in the direction of `vk` from `cur`: what
 /// can still brake before its limit less [`LIMIT_MARGIN`] ([`braking_speed`]), and zero while
-/// it is latched braking that way or its stop from the present state would no longer fit.
-pub fn limit_cap(
-    k: usize,
-    cur: &MotionState,
-    vk: Real,
-    a: Real,
-    j: Real,
-    dt: Real,
-    brake: &LimitBrake,
-) -> Real {
-    let moving_that_way = cur.velocity[k] * vk > 0.0;
-    if brake.holds(k, vk) || (moving_that_way && !stop_fits(k, cur, a, j, dt)) {
+/// it is latched braking that way. `brake` must have been updated from `cur`
+/// ([`LimitBrake::update`]): that is where a stop that no longer fits is found.
+pub fn limit_cap(k: usize, cur: &MotionState, vk: Real, limits: &JointLimits, brake: &LimitBrake) -> Real {
+    if brake.holds(k, vk) {
         return 0.0;
     }
-    0.9 * braking_speed(a, j, room(k, cur.position[k], vk))
+    0.9 * braking_speed(limits.acceleration[k], limits.jerk[k], room(k, cur.position[k], vk))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::{JerkLimiter, JointLimits};
+    use crate::motion::JerkLimiter;
 
     /// wrist_flex streamed toward its lower limit at the rate law's request, each cycle capped:
     /// the lowest commanded position, from the state of the seed-15839 trip (−1.727 rad,
-    /// −0.175 rad/s, still speeding up at 0.6 rad/s²).
+    /// −0.175 rad/s, still speeding up at 0.6 rad/s²). Unlatched, the brake forgets every cycle:
+    /// that cycle's stop test alone, as the cap was before the latch.
     fn lowest_position(latch: bool) -> Real {
         let limits = JointLimits::default();
         let dt = 0.01;
@@ -102,12 +95,12 @@ mod tests {
         let mut lowest = Real::INFINITY;
         for _ in 0..300 {
             let cur = lim.state();
-            if latch {
-                brake.update(&cur, &limits.acceleration, &limits.jerk, dt);
+            if !latch {
+                brake = LimitBrake::default();
             }
-            let (a, j) = (limits.acceleration[6], limits.jerk[6]);
+            brake.update(&cur, &limits, dt);
             let mut v = [0.0; 8];
-            v[6] = (-0.36f64).max(-limit_cap(6, &cur, -0.36, a, j, dt, &brake));
+            v[6] = (-0.36f64).max(-limit_cap(6, &cur, -0.36, &limits, &brake));
             lowest = lowest.min(lim.step_velocity(&v).unwrap().state.position[6]);
         }
         lowest
@@ -125,18 +118,18 @@ mod tests {
     #[test]
     fn the_latch_holds_only_the_way_the_joint_was_moving_and_ends_when_it_stops() {
         let mut b = LimitBrake::default();
-        let (acc, jerk) = ([0.6; 8], [2.4; 8]);
+        let limits = JointLimits { acceleration: [0.6; 8], jerk: [2.4; 8], ..JointLimits::default() };
         let mut s = MotionState::default();
         (s.position[6], s.velocity[6], s.acceleration[6]) = (-1.85, -0.3, -0.6);
-        b.update(&s, &acc, &jerk, 0.01);
+        b.update(&s, &limits, 0.01);
         assert!(b.holds(6, -0.1) && !b.holds(6, 0.1) && !b.holds(5, -0.1));
         // Braking has made the stop fit again: still latched while it moves down.
         s.acceleration[6] = 0.6;
         s.velocity[6] = -0.05;
-        b.update(&s, &acc, &jerk, 0.01);
+        b.update(&s, &limits, 0.01);
         assert!(b.holds(6, -0.1));
         s.velocity[6] = 0.0;
-        b.update(&s, &acc, &jerk, 0.01);
+        b.update(&s, &limits, 0.01);
         assert!(!b.holds(6, -0.1), "released once it no longer moves down");
     }
 }
