@@ -160,6 +160,9 @@ pub struct TrackerSection {
     pub segment_spine_tie: Real,
     /// Depth of the spine under the skin (m, 0.01..=0.3).
     pub segment_spine_depth_m: Real,
+    /// Share of the way each reported bend moves toward the line fit of its own and its
+    /// neighbours' bends along the spine (0..=1; 0 = off).
+    pub segment_spatial_smoothing: Real,
     /// After a few frames below the fitness gate, restart ICP from the last trusted pose.
     pub reacquire: bool,
 }
@@ -203,6 +206,7 @@ impl Default for TrackerSection {
             // Off: measured in config/strokerd.toml (better orientation, not better strokes).
             segment_spine_tie: 0.0,
             segment_spine_depth_m: 0.10,
+            segment_spatial_smoothing: 0.0,
             reacquire: true,
         }
     }
@@ -645,6 +649,7 @@ impl FileConfig {
             outline_weight: t.segment_outline_weight,
             spine_tie: t.segment_spine_tie,
             spine_depth_m: t.segment_spine_depth_m,
+            spatial_smoothing: t.segment_spatial_smoothing,
             threshold_m: t.max_correspondence_m,
             max_points: t.max_points,
             ..SegmentedConfig::default()
@@ -788,5 +793,9 @@ mod tests {
         assert!(e.to_string().contains("model.contact.press_depth_m"), "{e}");
         let e = Config::from_toml("[robot]\nrate_axis_weight = 0.0\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("robot.rate_axis_weight"), "{e}");
+        let e = Config::from_toml("[tracker]\nsegment_spatial_smoothing = 1.5\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("segmented.spatial_smoothing"), "{e}");
+        let c = Config::from_toml("[tracker]\nsegment_spatial_smoothing = 0.5\n", "f.toml").unwrap();
+        assert_eq!(c.tracker.segmented.spatial_smoothing, 0.5);
     }
 }

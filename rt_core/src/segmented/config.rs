@@ -48,6 +48,10 @@ pub struct SegmentedConfig {
     pub spine_tie: Real,
     /// Depth of the spine under the skin (m, 0.01..=0.3).
     pub spine_depth_m: Real,
+    /// Share of the way each reported bend moves toward the straight-line fit of its own and
+    /// its neighbours' bends along the spine ([`super::spatial`]; 0..=1, 0 = off): the path and
+    /// the marker move with the difference between neighbours, where the bands' noise counts.
+    pub spatial_smoothing: Real,
 }
 
 impl Default for SegmentedConfig {
@@ -68,6 +72,7 @@ impl Default for SegmentedConfig {
             outline_max_points: 3_000,
             spine_tie: 0.0,
             spine_depth_m: 0.10,
+            spatial_smoothing: 0.0,
         }
     }
 }
@@ -86,6 +91,7 @@ impl SegmentedConfig {
         check_range("segmented.outline_max_points", self.outline_max_points as f64, 1.0, 1e6, "1..=1000000")?;
         check_range("segmented.spine_tie", self.spine_tie, 0.0, 10.0, "0..=10")?;
         check_range("segmented.spine_depth_m", self.spine_depth_m, 0.01, 0.3, "0.01..=0.3 m")?;
+        check_range("segmented.spatial_smoothing", self.spatial_smoothing, 0.0, 1.0, "0..=1")?;
         check_range("segmented.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")
     }
 }

@@ -4,15 +4,17 @@
 //! [`crate::icp`] cannot fit both ends. Here P is cut into K bands along the spine axis (the
 //! stroke path's start and direction, [`bands`]), each band gets its own rigid transform T_k,
 //! started at the global T and refined for a few iterations by hat-weighted point-to-point fits
-//! with a smoothness term tying neighbours at their shared boundary ([`refine`]); a path sample
-//! at axis coordinate s is moved with the blend of the two nearest bands ([`blend`]).
+//! with a smoothness term tying neighbours at their shared boundary ([`refine`]); each band's
+//! bend is then smoothed along the spine ([`spatial`]), and a path sample at axis coordinate s is
+//! moved with the blend of the two nearest bands ([`blend`]).
 //!
 //! Worst case per frame, all config values: `iterations` (≤ 10) association passes ×
 //! `max_points` queries × (1 cell lookup + `max_candidates` distance evaluations of the
 //! refinement's own [`ModelIndex`]) — one query per q per pass, no search over bands — plus
 //! `iterations` × K (≤ 8) 3×3 SVDs, `iterations` × 2(K − 1) × 9 anchor pseudo-pairs and
-//! `iterations` × 2(K − 1) spine ties ([`spine`]). With the defaults (3 iterations, 6 000
-//! points) that is 18 000 queries. Zero heap allocations per
+//! `iterations` × 2(K − 1) spine ties ([`spine`]), and once per frame K straight-line fits over
+//! at most 5 bands ([`spatial`]). With the defaults (3 iterations, 6 000 points) that is 18 000
+//! queries. Zero heap allocations per
 //! frame: nothing is allocated after [`SegmentedTracker::new`] (the per-band state is fixed-size
 //! arrays on the stack).
 
@@ -22,6 +24,7 @@ pub mod blend;
 pub mod config;
 pub mod layout;
 pub mod refine;
+pub mod spatial;
 pub mod spine;
 #[cfg(test)]
 mod tests;
@@ -38,6 +41,7 @@ pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
 use refine::{OutlinePairs, Pass, associate, solve};
+use spatial::smooth_bends;
 use spine::{SpinePoint, spine_points};
 
 /// The deformation is carried into the next frame only when this share of Q paired …
@@ -276,8 +280,18 @@ impl SegmentedTracker {
                 *d = inv * *t;
             }
         }
-        for (k, t) in cur.iter().enumerate().take(n) {
-            out.set(k, *t);
+        // What the path and the marker move with: the bends smoothed along the spine
+        // ([`spatial`]); the carried bends stay each band's own.
+        let pairs = pass.as_ref().map_or([0; MAX_SEGMENTS], |ps| ps.pairs);
+        let smoothed = smooth_bends(
+            &self.deform,
+            &self.layout.centroids,
+            &self.layout.bands,
+            &pairs,
+            self.cfg.spatial_smoothing,
+        );
+        for (k, d) in smoothed.iter().enumerate().take(n) {
+            out.set(k, if self.cfg.spatial_smoothing > 0.0 { global * *d } else { cur[k] });
         }
         let (rot, lin) = deviation(&self.layout, &[*global; MAX_SEGMENTS], &cur);
         let finite = q.iter().filter(|x| crate::cloud::is_finite(x)).count();

@@ -272,8 +272,7 @@ pub fn solve(
             let weight = TREND_PRIOR * layout.model_weight[k];
             add_trend_prior(&mut s, &prev[k], &trend(layout, prev, k), &layout.centroids[k], &c, weight);
             if cfg.spine_tie > 0.0 {
-                let w = cfg.spine_tie * pass.pairs[k] as Real;
-                add_spine_ties(&mut s, k, prev, spine, n, &c, w);
+                add_spine_ties(&mut s, k, prev, spine, n, &c, cfg.spine_tie, &pass.pairs);
             }
             s.step(&prev[k], &c).filter(|t| plausible_step(&prev[k], t, &c))
         } else {

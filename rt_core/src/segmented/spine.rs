@@ -69,8 +69,11 @@ pub fn spine_points(
 }
 
 /// Adds band k's ties to its neighbours: the spine point of each shared boundary, moved by the
-/// band's own transform, held sideways to where the neighbour's transform puts it, each with
-/// `weight` (the caller scales it with the band's pairs).
+/// band's own transform, held sideways to where the neighbour's transform puts it. Each tie
+/// weighs `tie` times the pairs of the weaker of its two bands: a tie is only as sure as its
+/// less observed end, so a band beside one the arm hides is not pulled toward the hidden one's
+/// guess, while the hidden one is still held by its better seen neighbours.
+#[allow(clippy::too_many_arguments)]
 pub fn add_spine_ties(
     sums: &mut PlaneSums,
     k: usize,
@@ -78,13 +81,15 @@ pub fn add_spine_ties(
     spine: &[Option<SpinePoint>; MAX_SEGMENTS],
     count: usize,
     c: &Point,
-    weight: Real,
+    tie: Real,
+    pairs: &[usize; MAX_SEGMENTS],
 ) {
     let left = k.checked_sub(1).map(|b| (b, b));
     let right = (k + 1 < count).then_some((k, k + 1));
     for (boundary, other) in [left, right].into_iter().flatten() {
         if let Some(s) = spine[boundary] {
             let y = prev[k] * s.point;
+            let weight = tie * pairs[k].min(pairs[other]) as Real;
             sums.add(&y, &(prev[k].rotation * s.lateral), &(prev[other] * s.point), c, weight);
         }
     }
