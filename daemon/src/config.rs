@@ -203,10 +203,10 @@ impl Default for TrackerSection {
             segment_bend_smoothing: 0.3,
             // Measured in config/strokerd.toml.
             segment_outline_weight: 10.0,
-            // Off: measured in config/strokerd.toml (better orientation, not better strokes).
-            segment_spine_tie: 0.0,
+            // With the spatial smoothing: measured in config/strokerd.toml.
+            segment_spine_tie: 0.3,
             segment_spine_depth_m: 0.10,
-            segment_spatial_smoothing: 0.0,
+            segment_spatial_smoothing: 1.0,
             reacquire: true,
         }
     }

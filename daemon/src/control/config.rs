@@ -113,7 +113,8 @@ impl Default for RobotSection {
             ik_weights: DEFAULT_IK_WEIGHTS,
             ik_posture_gain: 0.05,
             rate_error_gain: 0.5,
-            rate_posture_gain: 0.3,
+            // Measured in config/strokerd.toml.
+            rate_posture_gain: 0.05,
             rate_axis_weight: 0.1,
             rate_accel_horizon_s: 0.3,
             workspace_min: [0.2, -0.6, 0.3],
