@@ -281,17 +281,23 @@ impl SegmentedTracker {
             }
         }
         // What the path and the marker move with: the bends smoothed along the spine
-        // ([`spatial`]); the carried bends stay each band's own.
-        let pairs = pass.as_ref().map_or([0; MAX_SEGMENTS], |ps| ps.pairs);
-        let smoothed = smooth_bends(
-            &self.deform,
-            &self.layout.centroids,
-            &self.layout.bands,
-            &pairs,
-            self.cfg.spatial_smoothing,
-        );
-        for (k, d) in smoothed.iter().enumerate().take(n) {
-            out.set(k, if self.cfg.spatial_smoothing > 0.0 { global * *d } else { cur[k] });
+        // ([`spatial`]), or the bands as fitted; the carried bends stay each band's own.
+        if self.cfg.spatial_smoothing > 0.0 {
+            let pairs = pass.as_ref().map_or([0; MAX_SEGMENTS], |ps| ps.pairs);
+            let smoothed = smooth_bends(
+                &self.deform,
+                &self.layout.centroids,
+                &self.layout.bands,
+                &pairs,
+                self.cfg.spatial_smoothing,
+            );
+            for (k, d) in smoothed.iter().enumerate().take(n) {
+                out.set(k, global * *d);
+            }
+        } else {
+            for (k, t) in cur.iter().enumerate().take(n) {
+                out.set(k, *t);
+            }
         }
         let (rot, lin) = deviation(&self.layout, &[*global; MAX_SEGMENTS], &cur);
         let finite = q.iter().filter(|x| crate::cloud::is_finite(x)).count();

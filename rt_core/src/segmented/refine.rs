@@ -252,6 +252,9 @@ pub fn solve(
     let n = layout.bands.count;
     let total: usize = pass.pairs[..n].iter().sum();
     let lambda = smoothness * (total as Real / n as Real) / ANCHORS as Real;
+    // Each band's spine-tie weight, `spine_tie` per pair ([`add_spine_ties`] takes the weaker
+    // band's of each tie).
+    let ties: [Real; MAX_SEGMENTS] = std::array::from_fn(|k| cfg.spine_tie * pass.pairs[k] as Real);
     let mut solved = [false; MAX_SEGMENTS];
     for k in 0..n {
         out[k] = prev[k];
@@ -272,7 +275,7 @@ pub fn solve(
             let weight = TREND_PRIOR * layout.model_weight[k];
             add_trend_prior(&mut s, &prev[k], &trend(layout, prev, k), &layout.centroids[k], &c, weight);
             if cfg.spine_tie > 0.0 {
-                add_spine_ties(&mut s, k, prev, spine, n, &c, cfg.spine_tie, &pass.pairs);
+                add_spine_ties(&mut s, k, prev, spine, n, &c, &ties);
             }
             s.step(&prev[k], &c).filter(|t| plausible_step(&prev[k], t, &c))
         } else {

@@ -48,24 +48,45 @@ fn window(k: usize, n: usize) -> std::ops::Range<usize> {
     k.saturating_sub(REACH)..(k + REACH + 1).min(n)
 }
 
-/// Weighted least-squares line y(s) = a + b (s − s̄) through (s_j, y_j, w_j), evaluated at `at`.
-/// Falls back to the weighted mean when the positions do not spread (one weighted band).
-fn line_at<F: Fn(usize) -> Vector>(s: &[Real], w: &[Real], y: F, at: Real) -> Option<Vector> {
-    let sw: Real = w.iter().sum();
-    if sw <= 0.0 {
-        return None;
+/// The weighted least-squares line y(s) = ȳ + b (s − s̄) through the window's positions `s` and
+/// weights `w`, evaluated at `at`: the statistics of the positions, shared by every quantity
+/// fitted over the same window (the rotation vector and the displacement).
+struct LineFit<'a> {
+    s: &'a [Real],
+    w: &'a [Real],
+    sw: Real,
+    sbar: Real,
+    /// Σ w (s − s̄)²; None when the positions do not spread (one weighted band): the weighted
+    /// mean.
+    sxx: Option<Real>,
+    at: Real,
+}
+
+impl<'a> LineFit<'a> {
+    /// None when no weight is positive.
+    fn new(s: &'a [Real], w: &'a [Real], at: Real) -> Option<Self> {
+        let sw: Real = w.iter().sum();
+        if sw <= 0.0 {
+            return None;
+        }
+        let sbar = s.iter().zip(w).map(|(s, w)| s * w).sum::<Real>() / sw;
+        let sxx: Real = s.iter().zip(w).map(|(s, w)| w * (s - sbar) * (s - sbar)).sum();
+        // Spread below 1 % of the span squared: a line through one point.
+        let span = s.iter().cloned().fold(Real::NEG_INFINITY, Real::max)
+            - s.iter().cloned().fold(Real::INFINITY, Real::min);
+        let sxx = (sxx > 1e-4 * span * span * sw).then_some(sxx);
+        Some(Self { s, w, sw, sbar, sxx, at })
     }
-    let sbar = s.iter().zip(w).map(|(s, w)| s * w).sum::<Real>() / sw;
-    let ybar = (0..s.len()).fold(Vector::zeros(), |acc, j| acc + y(j) * w[j]) / sw;
-    let sxx: Real = s.iter().zip(w).map(|(s, w)| w * (s - sbar) * (s - sbar)).sum();
-    // Spread below 1 % of the span squared: a line through one point.
-    let span = s.iter().cloned().fold(Real::NEG_INFINITY, Real::max)
-        - s.iter().cloned().fold(Real::INFINITY, Real::min);
-    if sxx <= 1e-4 * span * span * sw {
-        return Some(ybar);
+
+    /// The fitted value at `at` of the quantity `y(j)` of window entry j.
+    fn value<F: Fn(usize) -> Vector>(&self, y: F) -> Vector {
+        let (s, w) = (self.s, self.w);
+        let ybar = (0..s.len()).fold(Vector::zeros(), |acc, j| acc + y(j) * w[j]) / self.sw;
+        let Some(sxx) = self.sxx else { return ybar };
+        let sxy =
+            (0..s.len()).fold(Vector::zeros(), |acc, j| acc + (y(j) - ybar) * (w[j] * (s[j] - self.sbar)));
+        ybar + sxy * ((self.at - self.sbar) / sxx)
     }
-    let sxy = (0..s.len()).fold(Vector::zeros(), |acc, j| acc + (y(j) - ybar) * (w[j] * (s[j] - sbar)));
-    Some(ybar + sxy * ((at - sbar) / sxx))
 }
 
 /// The bends `deform` (relative to the global T, at `centroids`), each replaced by the
@@ -94,10 +115,8 @@ pub fn smooth_bends(
             // Band j's bend seen at band k's centroid: its rotation, and where it moves c_k.
             b[i] = to_bend(&deform[j], &centroids[k]);
         }
-        let at = bands.centre(k);
-        let omega = line_at(&s[..m], &w[..m], |i| b[i].omega, at);
-        let disp = line_at(&s[..m], &w[..m], |i| b[i].disp, at);
-        if let (Some(omega), Some(disp)) = (omega, disp) {
+        if let Some(line) = LineFit::new(&s[..m], &w[..m], bands.centre(k)) {
+            let (omega, disp) = (line.value(|i| b[i].omega), line.value(|i| b[i].disp));
             let own = to_bend(&deform[k], &centroids[k]);
             let mixed = Bend {
                 omega: own.omega + (omega - own.omega) * share,

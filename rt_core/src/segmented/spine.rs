@@ -70,10 +70,10 @@ pub fn spine_points(
 
 /// Adds band k's ties to its neighbours: the spine point of each shared boundary, moved by the
 /// band's own transform, held sideways to where the neighbour's transform puts it. Each tie
-/// weighs `tie` times the pairs of the weaker of its two bands: a tie is only as sure as its
-/// less observed end, so a band beside one the arm hides is not pulled toward the hidden one's
-/// guess, while the hidden one is still held by its better seen neighbours.
-#[allow(clippy::too_many_arguments)]
+/// weighs the smaller of its two bands' `weights` (the tie weight times each band's pairs): a
+/// tie is only as sure as its less observed end, so a band beside one the arm hides is not
+/// pulled toward the hidden one's guess, while the hidden one is still held by its better seen
+/// neighbours.
 pub fn add_spine_ties(
     sums: &mut PlaneSums,
     k: usize,
@@ -81,15 +81,14 @@ pub fn add_spine_ties(
     spine: &[Option<SpinePoint>; MAX_SEGMENTS],
     count: usize,
     c: &Point,
-    tie: Real,
-    pairs: &[usize; MAX_SEGMENTS],
+    weights: &[Real; MAX_SEGMENTS],
 ) {
     let left = k.checked_sub(1).map(|b| (b, b));
     let right = (k + 1 < count).then_some((k, k + 1));
     for (boundary, other) in [left, right].into_iter().flatten() {
         if let Some(s) = spine[boundary] {
             let y = prev[k] * s.point;
-            let weight = tie * pairs[k].min(pairs[other]) as Real;
+            let weight = weights[k].min(weights[other]);
             sums.add(&y, &(prev[k].rotation * s.lateral), &(prev[other] * s.point), c, weight);
         }
     }
