@@ -296,53 +296,71 @@ impl Extractor {
     }
 
     /// Appends the masked points of `frame` to `out` (cleared first). Never allocates.
+    ///
+    /// Row by row over the ROI alone (the pixels outside it are counted, not visited), the
+    /// label test first: most of a frame is not the back, and a tight loop that only counts
+    /// rejected labels costs a fraction of the full per-pixel test. Same points in the same
+    /// order, same counts, as testing every pixel with [`Extractor::masked_depth`].
     pub fn step(&mut self, frame: &DepthFrame, out: &mut PointCloud) -> Result<ExtractReport, Error> {
         self.check_frame(frame)?;
         let n = self.rays.len();
         out.clear();
         let w = self.intr.width as usize;
         let roi = self.roi();
-        let mut rep =
-            ExtractReport { pixels: n, label_mask_applied: frame.labels.is_some(), ..Default::default() };
-        let (mut col, mut row) = (0u32, 0u32);
-        // (u, v) counted along: a division and a remainder per pixel cost more than the mask test.
-        let pixels = frame.depth.iter().zip(&self.rays).enumerate();
-        for (i, (&raw, ray)) in pixels {
-            let (u, v) = (col, row);
-            col += 1;
-            if col == w as u32 {
-                (col, row) = (0, row + 1);
-            }
-            let z = match self.classify(&roi, frame.labels.map(|l| l[i]), raw, u, v) {
-                Pixel::Kept(z) => z,
-                Pixel::OutsideRoi => {
-                    rep.outside_roi += 1;
-                    continue;
+        let (x0, x1) = (roi.x0 as usize, roi.x1 as usize);
+        let roi_pixels = (x1 - x0) * (roi.y1 - roi.y0) as usize;
+        let mut rep = ExtractReport {
+            pixels: n,
+            label_mask_applied: frame.labels.is_some(),
+            outside_roi: n - roi_pixels,
+            ..Default::default()
+        };
+        for v in roi.y0 as usize..roi.y1 as usize {
+            let span = v * w + x0..v * w + x1;
+            let (depth, rays) = (&frame.depth[span.clone()], &self.rays[span.clone()]);
+            match frame.labels {
+                Some(labels) => {
+                    for ((&raw, ray), &label) in depth.iter().zip(rays).zip(&labels[span]) {
+                        if !self.cfg.labels.contains(label) {
+                            rep.label_rejected += 1;
+                            continue;
+                        }
+                        self.deproject(raw, ray, &mut rep, out);
+                    }
                 }
-                Pixel::LabelRejected => {
-                    rep.label_rejected += 1;
-                    continue;
+                None => {
+                    for (&raw, ray) in depth.iter().zip(rays) {
+                        self.deproject(raw, ray, &mut rep, out);
+                    }
                 }
-                Pixel::NoDepth => {
-                    rep.no_depth += 1;
-                    continue;
-                }
-                Pixel::OutOfRange => {
-                    rep.out_of_range += 1;
-                    continue;
-                }
-            };
-            let p = [z * ray[0], z * ray[1], z];
-            if !p.iter().all(|c| c.is_finite()) {
-                rep.non_finite += 1;
-                continue;
-            }
-            match out.push(Point::new(p[0] as f64, p[1] as f64, p[2] as f64)) {
-                Ok(()) => rep.kept += 1,
-                Err(_) => rep.truncated += 1,
             }
         }
         Ok(rep)
+    }
+
+    /// The depth tests of one pixel inside the mask's ROI and labels, in [`Extractor::classify`]'s
+    /// order, and its point appended to `out` when it passes.
+    #[inline(always)]
+    fn deproject(&self, raw: u16, ray: &[f32; 2], rep: &mut ExtractReport, out: &mut PointCloud) {
+        if raw == 0 {
+            rep.no_depth += 1;
+            return;
+        }
+        // The SDK's depth in metres: raw units times the scale, in single precision.
+        let z = raw as f32 * self.cfg.depth_scale;
+        if z < self.cfg.min_depth_m || z > self.cfg.max_depth_m {
+            rep.out_of_range += 1;
+            return;
+        }
+        let p = [z * ray[0], z * ray[1], z];
+        if !p.iter().all(|c| c.is_finite()) {
+            rep.non_finite += 1;
+            return;
+        }
+        match out.push(Point::new(p[0] as f64, p[1] as f64, p[2] as f64)) {
+            Ok(()) => rep.kept += 1,
+            Err(_) => rep.truncated += 1,
+        }
     }
 }
 

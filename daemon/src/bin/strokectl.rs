@@ -63,6 +63,11 @@ enum Failure {
 }
 
 fn main() -> ExitCode {
+    // First: on a CPU older than the build's target, say so instead of dying of SIGILL.
+    if let Some(m) = strokerd::rt::cpu::unsupported_message(&strokerd::rt::cpu::missing_features()) {
+        eprintln!("strokectl: {m}");
+        return ExitCode::from(2);
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

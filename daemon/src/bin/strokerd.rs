@@ -194,6 +194,11 @@ fn eval(config: &PathBuf, opts: strokerd::eval::EvalOptions) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    // First: on a CPU older than the build's target, say so instead of dying of SIGILL.
+    if let Some(m) = strokerd::rt::cpu::unsupported_message(&strokerd::rt::cpu::missing_features()) {
+        eprintln!("strokerd: {m}");
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     match cli.command {
         Command::Eval {

@@ -2,6 +2,7 @@
 //! timer, signals and the systemd notification protocol.
 
 pub mod config;
+pub mod cpu;
 pub mod error;
 pub mod notify;
 pub mod periodic;
