@@ -284,6 +284,13 @@ impl Extractor {
         {
             return Pixel::LabelRejected;
         }
+        self.depth_test(raw)
+    }
+
+    /// The depth part of [`Extractor::classify`]: no depth, out of range, or kept with its
+    /// depth in metres.
+    #[inline(always)]
+    fn depth_test(&self, raw: u16) -> Pixel {
         if raw == 0 {
             return Pixel::NoDepth;
         }
@@ -338,20 +345,21 @@ impl Extractor {
         Ok(rep)
     }
 
-    /// The depth tests of one pixel inside the mask's ROI and labels, in [`Extractor::classify`]'s
-    /// order, and its point appended to `out` when it passes.
+    /// The depth test ([`Extractor::depth_test`]) of one pixel inside the mask's ROI and labels,
+    /// counted, and its point appended to `out` when it passes.
     #[inline(always)]
     fn deproject(&self, raw: u16, ray: &[f32; 2], rep: &mut ExtractReport, out: &mut PointCloud) {
-        if raw == 0 {
-            rep.no_depth += 1;
-            return;
-        }
-        // The SDK's depth in metres: raw units times the scale, in single precision.
-        let z = raw as f32 * self.cfg.depth_scale;
-        if z < self.cfg.min_depth_m || z > self.cfg.max_depth_m {
-            rep.out_of_range += 1;
-            return;
-        }
+        let z = match self.depth_test(raw) {
+            Pixel::Kept(z) => z,
+            Pixel::NoDepth => {
+                rep.no_depth += 1;
+                return;
+            }
+            _ => {
+                rep.out_of_range += 1;
+                return;
+            }
+        };
         let p = [z * ray[0], z * ray[1], z];
         if !p.iter().all(|c| c.is_finite()) {
             rep.non_finite += 1;

@@ -64,7 +64,7 @@ enum Failure {
 
 fn main() -> ExitCode {
     // First: on a CPU older than the build's target, say so instead of dying of SIGILL.
-    if let Some(m) = strokerd::rt::cpu::unsupported_message(&strokerd::rt::cpu::missing_features()) {
+    if let Some(m) = strokerd::rt::cpu::unsupported() {
         eprintln!("strokectl: {m}");
         return ExitCode::from(2);
     }

@@ -195,7 +195,7 @@ fn eval(config: &PathBuf, opts: strokerd::eval::EvalOptions) -> ExitCode {
 
 fn main() -> ExitCode {
     // First: on a CPU older than the build's target, say so instead of dying of SIGILL.
-    if let Some(m) = strokerd::rt::cpu::unsupported_message(&strokerd::rt::cpu::missing_features()) {
+    if let Some(m) = strokerd::rt::cpu::unsupported() {
         eprintln!("strokerd: {m}");
         return ExitCode::from(2);
     }

@@ -55,6 +55,11 @@ pub fn missing_features() -> Vec<&'static str> {
     missing
 }
 
+/// What `main` checks first: the message naming what this CPU lacks, None when it has it all.
+pub fn unsupported() -> Option<String> {
+    unsupported_message(&missing_features())
+}
+
 /// The message for a CPU without `missing` (None when nothing is missing).
 pub fn unsupported_message(missing: &[&str]) -> Option<String> {
     (!missing.is_empty()).then(|| {
