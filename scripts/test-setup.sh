@@ -4,7 +4,9 @@
 #   1. scripts/pyenv.sh                     -> venv with numpy + pyrealsense2
 #   2. <shared>/bench/peer/make_back_clouds.py --out <testdata>/bench
 #   3. scripts/rs_deproject_fixture.py <shared>/data/<bag> <testdata>/rs_deproject
-#   4. <testdata>/READY
+#   4. scripts/pyenv.sh with requirements-rsbag.txt -> .venv-rsbag: pyrealsense2 2.57, whose
+#      recorder still writes ROS 1 .bag (the replay tests write recordings with it)
+#   5. <testdata>/READY
 #
 # A step is skipped when its output stamp exists and is newer than every one of
 # its inputs (generator script, data file, requirements, this script).
@@ -90,10 +92,18 @@ else
     log "rs_deproject fixture generated ($(since "$t"))"
 fi
 
-# ---------------------------------------------------------------- 4. READY
+# ------------------------------------------------- 4. bag-writing venv
+t=$(now)
+RSBAG_VPY="$(STROKERD_VENV="${STROKERD_RSBAG_VENV:-$REPO/.venv-rsbag}" \
+    STROKERD_REQUIREMENTS="$SCRIPT_DIR/requirements-rsbag.txt" "$SCRIPT_DIR/pyenv.sh" | tail -n 1)"
+[[ -x "$RSBAG_VPY" ]] || die "pyenv.sh did not yield the bag-writing python: '$RSBAG_VPY'"
+log "bag-writing python env ok: $RSBAG_VPY ($(since "$t"))"
+
+# ---------------------------------------------------------------- 5. READY
 {
     echo "shared=$SHARED"
     echo "python=$VPY"
+    echo "rsbag_python=$RSBAG_VPY"
     echo "bench=$BENCH"
     echo "rs_deproject=$RSOUT"
 } >"$TESTDATA/READY.tmp"

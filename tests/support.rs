@@ -25,6 +25,16 @@ pub fn testdata_dir() -> PathBuf {
     dir
 }
 
+/// A `key=value` line of the test data's READY file (what `scripts/test-setup.sh` set up).
+pub fn testdata_value(key: &str) -> String {
+    let ready = testdata_dir().join("READY");
+    let text = std::fs::read_to_string(&ready).unwrap_or_else(|e| panic!("{}: {e}", ready.display()));
+    text.lines()
+        .find_map(|l| l.strip_prefix(key).and_then(|r| r.strip_prefix('=')))
+        .map(str::to_string)
+        .unwrap_or_else(|| panic!("{} has no {key}=: run scripts/test-setup.sh again", ready.display()))
+}
+
 /// The developers' shared folder (override with STROKERD_SHARED).
 pub fn shared_dir() -> PathBuf {
     std::env::var_os("STROKERD_SHARED").map(PathBuf::from).unwrap_or_else(|| repo_root().join("../shared"))

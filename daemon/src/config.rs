@@ -294,6 +294,13 @@ pub struct MaskSection {
     pub roi: Option<[u32; 4]>,
     /// Depth scale (m per unit) used when the input does not state one.
     pub depth_scale: f32,
+    /// "auto" (the frame's part labels, the geometric segmenter when it has none) or
+    /// "geometric" (always the geometric one).
+    pub segmenter: String,
+    /// The geometric segmenter's largest depth step between neighbours of one surface (m).
+    pub geometric_max_step_m: f32,
+    /// Fewest pixels of the region it takes for the back.
+    pub geometric_min_pixels: u32,
 }
 
 impl Default for MaskSection {
@@ -305,6 +312,9 @@ impl Default for MaskSection {
             max_depth_m: d.max_depth_m,
             roi: None,
             depth_scale: d.depth_scale,
+            segmenter: "auto".into(),
+            geometric_max_step_m: 0.02,
+            geometric_min_pixels: 2000,
         }
     }
 }
@@ -485,6 +495,8 @@ pub struct Config {
     pub reacquire: bool,
     /// The telemetry socket.
     pub telemetry: crate::telemetry::TelemetryConfig,
+    /// Where the part labels come from (`[mask] segmenter`).
+    pub segmenter: crate::camera::segmenting::SegmenterConfig,
 }
 
 impl Config {
@@ -701,6 +713,7 @@ impl FileConfig {
             "0..=100 px (0 = off)",
         )?;
         let self_filter_margin_px = (margin > 0.0).then_some(margin);
+        let segmenter = self.mask.segmenter()?;
         Ok(Config {
             extract,
             model,
@@ -714,6 +727,40 @@ impl FileConfig {
             self_filter_margin_px,
             reacquire: self.tracker.reacquire,
             telemetry: self.telemetry.validate()?,
+            segmenter,
+        })
+    }
+}
+
+impl MaskSection {
+    /// The segmenter choice, validated.
+    fn segmenter(&self) -> Result<crate::camera::segmenting::SegmenterConfig, rt_core::Error> {
+        use crate::camera::geometric_mask::GeometricConfig;
+        use crate::camera::segmenting::{SegmenterConfig, SegmenterMode};
+        let mode = match self.segmenter.as_str() {
+            "auto" => SegmenterMode::Auto,
+            "geometric" => SegmenterMode::Geometric,
+            _ => {
+                return Err(rt_core::Error::InvalidConfig {
+                    key: "mask.segmenter",
+                    value: f64::NAN,
+                    allowed: "\"auto\" or \"geometric\"",
+                });
+            }
+        };
+        let step = self.geometric_max_step_m as f64;
+        rt_core::error::check_range("mask.geometric_max_step_m", step, 0.001, 0.5, "0.001..=0.5 m")?;
+        let px = self.geometric_min_pixels as f64;
+        rt_core::error::check_range("mask.geometric_min_pixels", px, 1.0, 1e7, "1..=10000000 pixels")?;
+        // The first kept part id labels the region (validated with the labels above: 0..=23).
+        let label = self.labels.first().copied().unwrap_or(13) as i8;
+        Ok(SegmenterConfig {
+            mode,
+            geometric: GeometricConfig {
+                max_step_m: self.geometric_max_step_m,
+                min_pixels: self.geometric_min_pixels,
+                label,
+            },
         })
     }
 }
@@ -747,6 +794,16 @@ mod tests {
         assert_eq!(e.code(), 501);
         let e = Config::from_toml("[mask]\nlabels = [13, 40]\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("mask.labels"), "{e}");
+        let e = Config::from_toml("[mask]\nsegmenter = \"bodypix\"\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("mask.segmenter"), "{e}");
+        let e = Config::from_toml("[mask]\ngeometric_max_step_m = 0.0\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("mask.geometric_max_step_m"), "{e}");
+        let e = Config::from_toml("[mask]\ngeometric_min_pixels = 0\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("mask.geometric_min_pixels"), "{e}");
+        let c =
+            Config::from_toml("[mask]\nlabels = [12, 13]\nsegmenter = \"geometric\"\n", "f.toml").unwrap();
+        assert_eq!(c.segmenter.mode, crate::camera::segmenting::SegmenterMode::Geometric);
+        assert_eq!(c.segmenter.geometric.label, 12, "the first kept part id labels the region");
         let e = Config::from_toml("[model.stroke]\nstart = [0.0, 0.0, 1.0]\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("model.stroke.goal"), "{e}");
         let e = Config::from_toml("[tracker]\nobjective = \"plane\"\n", "f.toml").unwrap_err();

@@ -10,6 +10,7 @@ pub mod motion;
 pub mod pipeline;
 pub mod plot;
 pub mod recording;
+pub mod replay_job;
 pub mod robot;
 pub mod rt;
 pub mod run;

@@ -125,6 +125,22 @@ enum Command {
         #[arg(long)]
         only: Vec<String>,
     },
+    /// Replay a RealSense .bag recording through the model and the tracker threads (no robot):
+    /// the model from its first depth frame, then every later frame tracked; prints a summary
+    /// and writes one CSV line per tracked frame. Needs no librealsense.
+    Replay {
+        /// The recording (ROS 1 bag v2, as librealsense writes them).
+        bag: PathBuf,
+        /// Configuration file (TOML); built-in defaults when omitted.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// recorded (frames at their recorded times) | fast (as fast as the tracker goes).
+        #[arg(long, default_value = "recorded")]
+        speed: String,
+        /// Per-frame CSV (seq, time, fitness, RMSE, iterations, timing, translation).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
     /// Validate a configuration file without running anything.
     CheckConfig {
         /// The TOML file.
@@ -189,6 +205,48 @@ fn eval(config: &PathBuf, opts: strokerd::eval::EvalOptions) -> ExitCode {
         Err(e) => {
             eprintln!("strokerd: error {}: {e}", e.code());
             ExitCode::from(if matches!(e, strokerd::eval::EvalError::Option { .. }) { 2 } else { 1 })
+        }
+    }
+}
+
+/// `strokerd replay`: exit 0 when the whole recording was replayed.
+fn replay(
+    config: Option<&PathBuf>,
+    bag: &std::path::Path,
+    speed: &str,
+    csv: Option<&std::path::Path>,
+) -> ExitCode {
+    use strokerd::camera::bag_replay::ReplaySpeed;
+    let cfg = match load(config) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let Some(speed) = ReplaySpeed::parse(speed) else {
+        eprintln!("strokerd: error 502: --speed {speed}: expected recorded or fast");
+        return ExitCode::from(2);
+    };
+    match strokerd::replay_job::run_replay(&cfg, bag, speed, csv) {
+        Ok(s) => {
+            let (fit, vis) = s.fitness_min();
+            let (med, max) = s.track_ms();
+            println!(
+                "replay {}: {} ({} depth frames, colour {}): model from frame 0, then {} delivered, {} tracked, \
+                 {} dropped in {:.2} s; fitness min {fit:.3} (visible {vis:.3}); tracker median {med:.2} ms, \
+                 worst {max:.2} ms",
+                bag.display(),
+                s.device_name.as_deref().unwrap_or("unnamed device"),
+                s.frames_in_file,
+                if s.colour { "aligned" } else { "none or not aligned" },
+                s.delivered,
+                s.tracked,
+                s.dropped,
+                s.wall_s,
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("strokerd: error {}: {e}", e.code());
+            ExitCode::from(1)
         }
     }
 }
@@ -322,6 +380,7 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Replay { bag, config, speed, csv } => replay(config.as_ref(), &bag, &speed, csv.as_deref()),
         Command::CheckConfig { file } => match Config::load(&file) {
             Ok(c) => {
                 println!("{}: ok", file.display());

@@ -10,6 +10,9 @@ pub struct FrameSlot {
     /// BodyPix part id per pixel (−1 = background), aligned with `depth`; unused when the frame
     /// has no labels.
     pub labels: Vec<i8>,
+    /// Colour aligned to `depth`, RGB8 (3 bytes a pixel); unused when the frame has no colour.
+    /// The segmenter (BodyPix) works on it.
+    pub colour: Vec<u8>,
     /// Image width (pixels).
     pub width: u32,
     /// Image height (pixels).
@@ -20,7 +23,7 @@ impl FrameSlot {
     /// Allocates a zero-depth, all-background slot; the only allocation a capture thread makes.
     pub fn new(width: u32, height: u32) -> Self {
         let n = width as usize * height as usize;
-        Self { depth: vec![0; n], labels: vec![-1; n], width, height }
+        Self { depth: vec![0; n], labels: vec![-1; n], colour: vec![0; 3 * n], width, height }
     }
 
     /// Number of pixels.
@@ -39,6 +42,7 @@ impl FrameSlot {
             && self.height == height
             && self.depth.len() == self.len()
             && self.labels.len() == self.len()
+            && self.colour.len() == 3 * self.len()
         {
             Ok(())
         } else {
@@ -56,6 +60,8 @@ pub struct FrameInfo {
     pub t_capture_ns: u64,
     /// Whether `labels` was written for this frame (real cameras need a segmenter for that).
     pub has_labels: bool,
+    /// Whether `colour` was written for this frame (aligned to depth).
+    pub has_colour: bool,
 }
 
 #[cfg(test)]

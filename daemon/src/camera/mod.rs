@@ -4,7 +4,10 @@
 //! A backend fills a caller-owned [`FrameSlot`] in place: the capture thread allocates its slots
 //! once and never again, whichever backend feeds it.
 
+pub mod bag_replay;
 pub mod frame;
+pub mod geometric_mask;
+pub mod segmenting;
 pub mod sim;
 pub mod sim_live;
 
@@ -66,6 +69,11 @@ pub trait CameraBackend: Send {
     /// Blocks until the next frame and writes it into `slot` (which must match
     /// [`CameraBackend::intrinsics`]' size); must not allocate once warmed up.
     fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError>;
+    /// True when every frame must be tracked (a recording replayed as fast as the tracker goes):
+    /// the capture thread then waits for the tracker instead of overwriting an untracked frame.
+    fn lossless(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

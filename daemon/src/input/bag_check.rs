@@ -96,6 +96,29 @@ pub(crate) fn check_bag(path: &Path) -> Result<BagLayout, InputError> {
             file_len,
         });
     }
+    // The index section: every connection and chunk-info record must be whole, and there must
+    // be as many as the bag header declares (a copy cut inside the index still has every chunk,
+    // but it is not the file that was recorded).
+    let (mut conns, mut infos) = (0u64, 0u64);
+    let mut pos = index_pos;
+    while pos < file_len {
+        let r = walker.record(pos, "index section record", file_len)?;
+        match r.op {
+            Some(0x07) => conns += 1,
+            Some(0x06) => infos += 1,
+            _ => {}
+        }
+        pos = r.end;
+    }
+    for (what, declared, found) in
+        [("connection", head.conn_count, conns), ("chunk info", head.chunk_count, infos)]
+    {
+        if let Some(declared) = declared
+            && found < declared as u64
+        {
+            return Err(InputError::BagIndexIncomplete { path: path.into(), what, declared, found });
+        }
+    }
     Ok(BagLayout { file_len, index_pos, chunks })
 }
 
@@ -103,6 +126,8 @@ pub(crate) fn check_bag(path: &Path) -> Result<BagLayout, InputError> {
 struct RecordInfo {
     op: Option<u8>,
     index_pos: Option<u64>,
+    conn_count: Option<u32>,
+    chunk_count: Option<u32>,
     chunk_size: Option<u64>,
     compression: Option<Vec<u8>>,
     data_len: u64,
@@ -182,8 +207,16 @@ impl Walker<'_> {
 
 /// Splits a record header into `len name=value` fields and keeps the ones the check uses.
 fn parse_fields(mut h: &[u8]) -> Result<RecordInfo, String> {
-    let mut info =
-        RecordInfo { op: None, index_pos: None, chunk_size: None, compression: None, data_len: 0, end: 0 };
+    let mut info = RecordInfo {
+        op: None,
+        index_pos: None,
+        conn_count: None,
+        chunk_count: None,
+        chunk_size: None,
+        compression: None,
+        data_len: 0,
+        end: 0,
+    };
     while !h.is_empty() {
         let Some((len, rest)) = h.split_first_chunk::<4>() else {
             return Err("a header field length is cut off".into());
@@ -203,6 +236,12 @@ fn parse_fields(mut h: &[u8]) -> Result<RecordInfo, String> {
             }
             (b"size", 4) => {
                 info.chunk_size = Some(u32::from_le_bytes(value.try_into().unwrap_or([0; 4])) as u64)
+            }
+            (b"conn_count", 4) => {
+                info.conn_count = Some(u32::from_le_bytes(value.try_into().unwrap_or([0; 4])))
+            }
+            (b"chunk_count", 4) => {
+                info.chunk_count = Some(u32::from_le_bytes(value.try_into().unwrap_or([0; 4])))
             }
             (b"compression", _) => info.compression = Some(value.to_vec()),
             (b"op" | b"index_pos" | b"size", n) => {

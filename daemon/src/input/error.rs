@@ -150,6 +150,35 @@ pub enum InputError {
         /// What is wrong.
         what: String,
     },
+    /// The index section at the end of the bag holds fewer records than its header declares: the
+    /// file was cut inside the index (every chunk may still be there).
+    #[error("{}: truncated bag: the bag header declares {declared} {what} records in the index, the file has {found}", path.display())]
+    BagIndexIncomplete {
+        /// The file.
+        path: PathBuf,
+        /// "connection" or "chunk info".
+        what: &'static str,
+        /// Records the bag header declares.
+        declared: u32,
+        /// Whole records in the file.
+        found: u64,
+    },
+    /// The bag's depth stream has no image message at all.
+    #[error("{}: the depth stream {topic} has no frames", path.display())]
+    BagNoFrames {
+        /// The file.
+        path: PathBuf,
+        /// The depth image topic.
+        topic: String,
+    },
+    /// The recording's replay thread could not be started or stopped working.
+    #[error("{}: replay: {what}", path.display())]
+    BagReplay {
+        /// The file.
+        path: PathBuf,
+        /// What happened.
+        what: String,
+    },
     /// The data handed to a writer is inconsistent (mismatched lengths, bad index, non-finite value).
     #[error("{}: refusing to write: {what}", path.display())]
     BadWriteData {
@@ -179,6 +208,9 @@ impl InputError {
             InputError::BagFrameIndex { .. } => 325,
             InputError::BagMessage { .. } => 326,
             InputError::BadWriteData { .. } => 330,
+            InputError::BagNoFrames { .. } => 327,
+            InputError::BagReplay { .. } => 328,
+            InputError::BagIndexIncomplete { .. } => 329,
         }
     }
 }

@@ -5,6 +5,10 @@
 //! checked against the bytes left before anything is allocated, so a hostile prefix is an error,
 //! never a huge allocation.
 
+/// Bytes librealsense's ROS 1 writer (2.57, the last to write .bag) puts after a
+/// sensor_msgs/Image's data; older recordings (the D435 test file) have none.
+const LIBREALSENSE_IMAGE_TRAILER: usize = 4;
+
 /// A bounds-checked reader over one serialized message.
 pub(crate) struct MsgReader<'a> {
     bytes: &'a [u8],
@@ -81,6 +85,11 @@ impl<'a> MsgReader<'a> {
         Ok(a)
     }
 
+    /// Bytes not read yet.
+    pub(crate) fn left(&self) -> usize {
+        self.bytes.len() - self.pos
+    }
+
     /// Fails when bytes are left over: a message longer than its type means a wrong type.
     pub(crate) fn finish(&self, what: &str) -> MsgResult<()> {
         let left = self.bytes.len() - self.pos;
@@ -124,6 +133,9 @@ pub(crate) struct Image<'a> {
     pub is_bigendian: u8,
     pub step: u32,
     pub data: &'a [u8],
+    /// The 4 bytes librealsense 2.57's recorder appends after every image's data (observed: the
+    /// depth unit as f32 on depth frames); `None` for a plain sensor_msgs/Image.
+    pub trailer: Option<[u8; 4]>,
 }
 
 impl<'a> Image<'a> {
@@ -137,7 +149,12 @@ impl<'a> Image<'a> {
             is_bigendian: r.u8("is_bigendian")?,
             step: r.u32("step")?,
             data: r.byte_array("data")?,
+            trailer: None,
         };
+        let mut img = img;
+        if r.left() == LIBREALSENSE_IMAGE_TRAILER {
+            img.trailer = Some(r.array("librealsense image trailer")?);
+        }
         r.finish("sensor_msgs/Image")?;
         Ok(img)
     }

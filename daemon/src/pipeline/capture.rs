@@ -1,4 +1,5 @@
-//! The capture thread: the backend fills pooled slots; it never waits for the tracker.
+//! The capture thread: the backend fills pooled slots; it never waits for the tracker, except
+//! for a lossless source (a recording replayed as fast as the tracker goes).
 
 use super::FramePool;
 use crate::camera::{CameraBackend, CameraError};
@@ -19,9 +20,10 @@ pub enum CaptureEnd {
 /// control thread judges the camera lost from the age of the newest frame.
 pub fn run_capture(cam: &mut dyn CameraBackend, pool: &FramePool, stop: &AtomicBool) -> CaptureEnd {
     while !stop.load(Ordering::Acquire) {
-        let Some(mut slot) = pool.take_for_capture() else {
-            // Every slot is with the tracker (only if the pool has fewer slots than users):
-            // wait a little rather than spin.
+        let slot = if cam.lossless() { pool.take_free_when_idle() } else { pool.take_for_capture() };
+        let Some(mut slot) = slot else {
+            // Every slot is with the tracker (only if the pool has fewer slots than users), or
+            // a lossless source waits for the tracker: wait a little rather than spin.
             std::thread::sleep(std::time::Duration::from_millis(1));
             continue;
         };

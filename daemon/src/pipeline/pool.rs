@@ -67,6 +67,12 @@ impl FramePool {
         })
     }
 
+    /// A free slot, only once the tracker has taken every ready frame: a lossless source fills
+    /// it without anything being dropped (`None` = wait).
+    pub fn take_free_when_idle(&self) -> Option<Box<FrameSlot>> {
+        if self.ready.is_empty() { self.free.pop() } else { None }
+    }
+
     /// Publishes a filled slot.
     pub fn publish(&self, slot: Box<FrameSlot>, info: FrameInfo) {
         self.captured.fetch_add(1, Ordering::Relaxed);
@@ -102,7 +108,7 @@ mod tests {
     use super::*;
 
     fn info(seq: u64) -> FrameInfo {
-        FrameInfo { seq, t_capture_ns: seq * 10, has_labels: false }
+        FrameInfo { seq, t_capture_ns: seq * 10, has_labels: false, has_colour: false }
     }
 
     #[test]

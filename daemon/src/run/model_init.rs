@@ -21,6 +21,9 @@ pub struct InitialModel {
     pub t_capture_ns: u64,
     /// Centroid of P (camera frame).
     pub centroid: Point,
+    /// Whether the model frame came with part labels (a recording has none: the mask is then the
+    /// depth range and ROI alone).
+    pub has_labels: bool,
 }
 
 /// Why the model could not be built.
@@ -81,5 +84,11 @@ pub fn build_initial_model(
     let pts = model.points.points();
     let sum = pts.iter().fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords);
     let centroid = Point::from(sum / pts.len().max(1) as Real);
-    Ok(InitialModel { model, seq: info.seq, t_capture_ns: info.t_capture_ns, centroid })
+    Ok(InitialModel {
+        model,
+        seq: info.seq,
+        t_capture_ns: info.t_capture_ns,
+        centroid,
+        has_labels: info.has_labels,
+    })
 }

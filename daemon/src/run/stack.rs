@@ -50,24 +50,8 @@ pub fn build_stack(
     // The model frame is self-filtered too: the arm at its home pose must not become part of P.
     let filter = self_filter.map(|f| (f, c.home, world.world_from_cam0));
     let init = build_initial_model(cfg, camera, slot, filter.as_ref())?;
+    let (tracker, spine) = tracker_for_model(cfg, &intr, camera.depth_scale(), &init, slot)?;
     let m = &init.model;
-    let tcfg = TrackerConfig {
-        extract: rt_core::extract::ExtractConfig { depth_scale: camera.depth_scale(), ..cfg.tracker.extract },
-        ..cfg.tracker
-    };
-    let mut tracker =
-        Tracker::new(&tcfg, Some(&intr), m.points.points(), &m.normals).map_err(RunError::Tracker)?;
-    let labels = Some(slot.labels.as_slice());
-    if cfg.tracker.support.enabled {
-        tracker.set_support(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
-    }
-    let spine = Axis::of_path(&m.path).map_err(RunError::Tracker)?;
-    tracker.set_spine(&spine).map_err(RunError::Tracker)?;
-    tracker.set_outline(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
-    // Warm-up: one frame through every tracker stage, so its first real frame allocates nothing.
-    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
-    tracker.reset(nalgebra::Isometry3::identity());
-
     let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0, &spine)
         .map_err(RunError::Tracker)?;
     let offset = cfg.model.contact.ball_radius_m - cfg.model.contact.press_depth_m;
@@ -77,4 +61,33 @@ pub fn build_stack(
     let stroke_length_m = model.path.last().map_or(0.0, |s| s.arc_length);
     let controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &c.home)?;
     Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter, spine })
+}
+
+/// The tracker for `init`'s model, with its model support, spine and outline from the model
+/// frame in `slot`, warmed up on that frame (its first real frame allocates nothing) and reset
+/// to identity; and the spine axis its bands lie along.
+pub fn tracker_for_model(
+    cfg: &Config,
+    intr: &rt_core::camera::Intrinsics,
+    depth_scale: f32,
+    init: &InitialModel,
+    slot: &FrameSlot,
+) -> Result<(Tracker, Axis), RunError> {
+    let m = &init.model;
+    let tcfg = TrackerConfig {
+        extract: rt_core::extract::ExtractConfig { depth_scale, ..cfg.tracker.extract },
+        ..cfg.tracker
+    };
+    let mut tracker =
+        Tracker::new(&tcfg, Some(intr), m.points.points(), &m.normals).map_err(RunError::Tracker)?;
+    let labels = init.has_labels.then_some(slot.labels.as_slice());
+    if cfg.tracker.support.enabled {
+        tracker.set_support(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
+    }
+    let spine = Axis::of_path(&m.path).map_err(RunError::Tracker)?;
+    tracker.set_spine(&spine).map_err(RunError::Tracker)?;
+    tracker.set_outline(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
+    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
+    tracker.reset(nalgebra::Isometry3::identity());
+    Ok((tracker, spine))
 }

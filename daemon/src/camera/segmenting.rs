@@ -1,0 +1,85 @@
+//! A camera whose frames always leave with part labels: the inner backend's own labels (the
+//! simulator's, or BodyPix masks matched to the frame) when it has them, else — or always, when
+//! configured — the geometric fallback segmenter's ([`super::geometric_mask`]).
+
+use super::geometric_mask::{GeometricConfig, GeometricMask, GeometricReport};
+use super::{CameraBackend, CameraError, FrameInfo, FrameSlot};
+use rt_core::camera::Intrinsics;
+use rt_core::extract::ExtractConfig;
+
+/// Where the labels come from (`[mask] segmenter`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SegmenterMode {
+    /// The frame's own labels; the geometric segmenter for a frame without any.
+    Auto,
+    /// The geometric segmenter for every frame (a segmenter's labels are ignored).
+    Geometric,
+}
+
+/// `[mask]`'s choice of segmenter with the geometric one's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmenterConfig {
+    /// Which labels.
+    pub mode: SegmenterMode,
+    /// The geometric segmenter.
+    pub geometric: GeometricConfig,
+}
+
+/// The wrapper.
+pub struct Segmenting<C> {
+    inner: C,
+    mode: SegmenterMode,
+    mask: GeometricMask,
+    last: Option<GeometricReport>,
+}
+
+impl<C: CameraBackend> Segmenting<C> {
+    /// Wraps `inner`, sizing the geometric segmenter for its images.
+    pub fn new(inner: C, cfg: &SegmenterConfig, extract: &ExtractConfig) -> Self {
+        let i = inner.intrinsics();
+        Self {
+            mode: cfg.mode,
+            mask: GeometricMask::new(cfg.geometric, extract, i.width, i.height),
+            inner,
+            last: None,
+        }
+    }
+
+    /// What the geometric segmenter found in the last frame it labelled.
+    pub fn last_report(&self) -> Option<GeometricReport> {
+        self.last
+    }
+
+    /// The wrapped backend.
+    pub fn inner(&self) -> &C {
+        &self.inner
+    }
+
+    /// The wrapped backend, to change.
+    pub fn inner_mut(&mut self) -> &mut C {
+        &mut self.inner
+    }
+}
+
+impl<C: CameraBackend> CameraBackend for Segmenting<C> {
+    fn intrinsics(&self) -> Intrinsics {
+        self.inner.intrinsics()
+    }
+
+    fn depth_scale(&self) -> f32 {
+        self.inner.depth_scale()
+    }
+
+    fn lossless(&self) -> bool {
+        self.inner.lossless()
+    }
+
+    fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {
+        let mut info = self.inner.next_frame(slot)?;
+        if self.mode == SegmenterMode::Geometric || !info.has_labels {
+            self.last = Some(self.mask.step(&slot.depth, self.inner.depth_scale(), &mut slot.labels));
+            info.has_labels = true;
+        }
+        Ok(info)
+    }
+}

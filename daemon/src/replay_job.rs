@@ -1,0 +1,218 @@
+//! `strokerd replay`: the daemon's camera and tracker threads on a RealSense `.bag` recording,
+//! without a robot. The model is built from the first frame as at start-up, then every later
+//! frame goes through the same capture → pool → tracker path as live (`run_capture`,
+//! `run_tracker`), and each tracked frame's health and timing is written as one CSV line.
+//!
+//! A recording has no part labels: with `[mask] segmenter = "auto"` (or "geometric") the
+//! geometric fallback segmenter labels each frame in the capture thread.
+
+use crate::camera::bag_replay::{BagReplay, ReplaySpeed};
+use crate::camera::segmenting::Segmenting;
+use crate::camera::{CameraBackend, FrameSlot};
+use crate::config::Config;
+use crate::input::InputError;
+use crate::pipeline::recovery::Recovery;
+use crate::pipeline::track::{TrackerCounters, TrackerLinks, run_tracker};
+use crate::pipeline::{FramePool, SampleQueue, TrackedFrame, capture::CaptureEnd, capture::run_capture};
+use crate::run::RunError;
+use crate::run::model_init::build_initial_model;
+use crate::run::stack::tracker_for_model;
+use crossbeam::queue::ArrayQueue;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Why a replay could not run. Codes in the 1300 block.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The recording could not be opened.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The model, the tracker or a thread failed to start.
+    #[error(transparent)]
+    Start(#[from] RunError),
+    /// The recording stopped with an error part way (a corrupt message or chunk).
+    #[error("replay stopped after {frames} frames: {what}")]
+    Stream {
+        /// Frames delivered before the error.
+        frames: u64,
+        /// What the camera backend reported.
+        what: String,
+    },
+    /// The per-frame CSV could not be written.
+    #[error("{}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+impl ReplayError {
+    /// Stable numeric code.
+    pub fn code(&self) -> u16 {
+        match self {
+            ReplayError::Input(e) => e.code(),
+            ReplayError::Start(e) => e.code(),
+            ReplayError::Stream { .. } => 1300,
+            ReplayError::Csv { .. } => 1301,
+        }
+    }
+}
+
+/// What a replay did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplaySummary {
+    /// The device that made the recording, when it says.
+    pub device_name: Option<String>,
+    /// Depth frames in the file.
+    pub frames_in_file: usize,
+    /// Frames the camera delivered after the model frame.
+    pub delivered: u64,
+    /// Frames tracked.
+    pub tracked: u64,
+    /// Frames dropped before the tracker got them (0 at fast speed).
+    pub dropped: u64,
+    /// Samples received (each tracked frame's health).
+    pub samples: Vec<TrackedFrame>,
+    /// Whether frames came with aligned colour.
+    pub colour: bool,
+    /// Wall time of the replay after the model (s).
+    pub wall_s: f64,
+}
+
+impl ReplaySummary {
+    /// Lowest Eq. (2) and visibility-aware fitness over the tracked frames.
+    pub fn fitness_min(&self) -> (f64, f64) {
+        self.samples.iter().fold((f64::INFINITY, f64::INFINITY), |(a, b), s| {
+            (a.min(s.sample.fitness), b.min(s.sample.fitness_visible))
+        })
+    }
+
+    /// Median and largest tracker step (ms).
+    pub fn track_ms(&self) -> (f64, f64) {
+        let mut t: Vec<f64> = self.samples.iter().map(|s| s.record.track_ns as f64 / 1e6).collect();
+        t.sort_by(f64::total_cmp);
+        (t.get(t.len() / 2).copied().unwrap_or(f64::NAN), t.last().copied().unwrap_or(f64::NAN))
+    }
+}
+
+/// Replays `bag` through the model and tracker of `cfg`; with `csv`, writes one line a frame.
+pub fn run_replay(
+    cfg: &Config,
+    bag: &Path,
+    speed: ReplaySpeed,
+    csv: Option<&Path>,
+) -> Result<ReplaySummary, ReplayError> {
+    let replay = BagReplay::open(bag, speed)?;
+    let (streams, colour) = (replay.streams().clone(), replay.colour_aligned());
+    let mut cam = Segmenting::new(replay, &cfg.segmenter, &cfg.extract);
+    let intr = cam.intrinsics();
+    let mut slot = FrameSlot::new(intr.width, intr.height);
+    let init = build_initial_model(cfg, &mut cam, &mut slot, None).map_err(RunError::from)?;
+    let (mut tracker, _) = tracker_for_model(cfg, &intr, cam.depth_scale(), &init, &slot)?;
+    cam.inner_mut().restart_clock();
+
+    let pool = Arc::new(FramePool::new(cfg.control.control.frame_pool, intr.width, intr.height));
+    let samples: Arc<SampleQueue> = Arc::new(ArrayQueue::new(64));
+    let poses = Arc::new(ArrayQueue::new(1));
+    let stop = Arc::new(AtomicBool::new(false));
+    let counters = Arc::new(TrackerCounters::default());
+    let t0 = std::time::Instant::now();
+    let mut capture = Some({
+        let (pool, stop) = (pool.clone(), stop.clone());
+        std::thread::Builder::new()
+            .name("capture".into())
+            .spawn(move || run_capture(&mut cam, &pool, &stop))
+            .map_err(|e| RunError::Thread("capture", e))?
+    });
+    let tracking = {
+        let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
+        let mut recovery =
+            Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
+        std::thread::Builder::new()
+            .name("tracker".into())
+            .spawn(move || {
+                let links = TrackerLinks {
+                    pool: &pool,
+                    out: &samples,
+                    camera_poses: &poses,
+                    stop: &stop,
+                    counters: &counters,
+                };
+                run_tracker(&mut tracker, &links, None, &mut recovery, None);
+            })
+            .map_err(|e| RunError::Thread("tracker", e))?
+    };
+
+    let mut got = Vec::new();
+    let mut end = None;
+    loop {
+        while let Some(s) = samples.pop() {
+            got.push(s);
+        }
+        if let Some(c) = capture.take_if(|c| c.is_finished()) {
+            end = Some(c.join().map_err(|_| RunError::Panicked("capture"))?);
+        }
+        // Done when the camera has ended and every frame it delivered was tracked or dropped.
+        let (captured, dropped) =
+            (pool.captured.load(Ordering::Acquire), pool.dropped.load(Ordering::Acquire));
+        let handled = counters.tracked.load(Ordering::Acquire) + counters.errors.load(Ordering::Acquire);
+        if end.is_some() && handled + dropped >= captured && samples.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    stop.store(true, Ordering::Release);
+    tracking.join().map_err(|_| RunError::Panicked("tracker"))?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let delivered = pool.captured.load(Ordering::Acquire);
+    if let Some(CaptureEnd::Failed(e)) = end {
+        return Err(ReplayError::Stream { frames: delivered, what: e.to_string() });
+    }
+    if let Some(p) = csv {
+        write_csv(p, &got).map_err(|source| ReplayError::Csv { path: p.into(), source })?;
+    }
+    Ok(ReplaySummary {
+        device_name: streams.device_name,
+        frames_in_file: streams.frame_count,
+        delivered,
+        tracked: counters.tracked.load(Ordering::Acquire),
+        dropped: pool.dropped.load(Ordering::Acquire),
+        samples: got,
+        colour,
+        wall_s,
+    })
+}
+
+/// One line a tracked frame: its health and timing.
+fn write_csv(path: &Path, frames: &[TrackedFrame]) -> std::io::Result<()> {
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        out,
+        "seq,t_capture_s,fitness,fitness_visible,rmse_m,iterations,converged,q_points,track_ms,tx,ty,tz"
+    )?;
+    for f in frames {
+        let (s, r) = (&f.sample, &f.record);
+        let t = s.transform.translation.vector;
+        writeln!(
+            out,
+            "{},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.3},{:.6},{:.6},{:.6}",
+            s.seq,
+            s.t_capture_ns as f64 / 1e9,
+            s.fitness,
+            s.fitness_visible,
+            s.rmse_m,
+            r.iterations,
+            s.converged,
+            r.points,
+            r.track_ns as f64 / 1e6,
+            t.x,
+            t.y,
+            t.z
+        )?;
+    }
+    out.flush()
+}
