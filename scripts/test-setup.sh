@@ -6,7 +6,8 @@
 #   3. scripts/rs_deproject_fixture.py <shared>/data/<bag> <testdata>/rs_deproject
 #   4. scripts/pyenv.sh with requirements-rsbag.txt -> .venv-rsbag: pyrealsense2 2.57, whose
 #      recorder still writes ROS 1 .bag (the replay tests write recordings with it)
-#   5. <testdata>/READY
+#   5. scripts/ros1-setup.sh                -> Debian's rosmaster + rospy (the ros1 backend's test)
+#   6. <testdata>/READY
 #
 # A step is skipped when its output stamp exists and is newer than every one of
 # its inputs (generator script, data file, requirements, this script).
@@ -99,7 +100,11 @@ RSBAG_VPY="$(STROKERD_VENV="${STROKERD_RSBAG_VENV:-$REPO/.venv-rsbag}" \
 [[ -x "$RSBAG_VPY" ]] || die "pyenv.sh did not yield the bag-writing python: '$RSBAG_VPY'"
 log "bag-writing python env ok: $RSBAG_VPY ($(since "$t"))"
 
-# ---------------------------------------------------------------- 5. READY
+# ------------------------------------------------------------- 5. ROS 1
+t=$(now)
+log "$("$SCRIPT_DIR/ros1-setup.sh") ($(since "$t"))"
+
+# ---------------------------------------------------------------- 6. READY
 {
     echo "shared=$SHARED"
     echo "python=$VPY"

@@ -90,6 +90,10 @@ pub struct FileConfig {
     pub rt: crate::rt::RtSection,
     /// `[telemetry]`: the Unix socket.
     pub telemetry: crate::telemetry::TelemetrySection,
+    /// `[camera]`: which camera (simulator, recording, RealSense).
+    pub camera: crate::backend_config::CameraSection,
+    /// `[ros1]`: the ROS 1 master and the HSR's topics (with `[robot] backend = "ros1"`).
+    pub ros1: crate::backend_config::Ros1Section,
 }
 
 /// `[tracker]`.
@@ -497,6 +501,8 @@ pub struct Config {
     pub telemetry: crate::telemetry::TelemetryConfig,
     /// Where the part labels come from (`[mask] segmenter`).
     pub segmenter: crate::camera::segmenting::SegmenterConfig,
+    /// The camera and robot backends.
+    pub backends: crate::backend_config::BackendChoice,
 }
 
 impl Config {
@@ -714,6 +720,16 @@ impl FileConfig {
         )?;
         let self_filter_margin_px = (margin > 0.0).then_some(margin);
         let segmenter = self.mask.segmenter()?;
+        let backends = crate::backend_config::validate(&self.camera, &self.robot.backend, &self.ros1)?;
+        if backends.ros1.is_some() && (self.control.auto_arm || self.control.auto_start) {
+            // Next to a person, arming and starting are an operator's (strokectl arm / start).
+            let key = if self.control.auto_arm { "control.auto_arm" } else { "control.auto_start" };
+            return Err(rt_core::Error::InvalidConfig {
+                key,
+                value: 1.0,
+                allowed: "false with the real robot (robot.backend = \"ros1\")",
+            });
+        }
         Ok(Config {
             extract,
             model,
@@ -728,6 +744,7 @@ impl FileConfig {
             reacquire: self.tracker.reacquire,
             telemetry: self.telemetry.validate()?,
             segmenter,
+            backends,
         })
     }
 }
@@ -794,6 +811,26 @@ mod tests {
         assert_eq!(e.code(), 501);
         let e = Config::from_toml("[mask]\nlabels = [13, 40]\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("mask.labels"), "{e}");
+        let e = Config::from_toml("[robot]\nbackend = \"ros2\"\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("robot.backend"), "{e}");
+        let e = Config::from_toml("[robot]\nbackend = \"ros1\"\n", "f.toml").unwrap_err();
+        assert!(
+            e.to_string().contains("camera.backend"),
+            "the simulated camera needs the simulated HSR: {e}"
+        );
+        let real = "[camera]\nbackend = \"bag\"\nbag = \"/tmp/x.bag\"\n[robot]\nbackend = \"ros1\"\n";
+        assert!(Config::from_toml(real, "f.toml").unwrap().backends.ros1.is_some());
+        let e = Config::from_toml(&format!("{real}[ros1]\nbind_ip = \"0.0.0.0\"\n"), "f.toml").unwrap_err();
+        assert!(e.to_string().contains("ros1.bind_ip"), "{e}");
+        let e =
+            Config::from_toml(&format!("{real}[ros1]\nmaster_uri = \"localhost\"\n"), "f.toml").unwrap_err();
+        assert!(e.to_string().contains("ros1.master_uri"), "{e}");
+        let e = Config::from_toml(&format!("{real}[control]\nauto_arm = true\n"), "f.toml").unwrap_err();
+        assert!(e.to_string().contains("control.auto_arm"), "{e}");
+        let e = Config::from_toml("[camera]\nbackend = \"bag\"\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("camera.bag"), "{e}");
+        let e = Config::from_toml("[camera]\nbackend = \"realsense\"\nfps = 25\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("camera.fps"), "{e}");
         let e = Config::from_toml("[mask]\nsegmenter = \"bodypix\"\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("mask.segmenter"), "{e}");
         let e = Config::from_toml("[mask]\ngeometric_max_step_m = 0.0\n", "f.toml").unwrap_err();

@@ -1,5 +1,6 @@
 //! `strokerd`: the service around rt_core — configuration, I/O backends, the command line.
 
+pub mod backend_config;
 pub mod camera;
 pub mod config;
 pub mod control;
@@ -12,6 +13,8 @@ pub mod plot;
 pub mod recording;
 pub mod replay_job;
 pub mod robot;
+#[cfg(feature = "ros1")]
+pub mod ros1;
 pub mod rt;
 pub mod run;
 pub mod sim_config;

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Why a replay could not run. Codes in the 1300 block.
+/// Why a replay could not run. Codes in the 1500 block.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
     /// The recording could not be opened.
@@ -56,8 +56,8 @@ impl ReplayError {
         match self {
             ReplayError::Input(e) => e.code(),
             ReplayError::Start(e) => e.code(),
-            ReplayError::Stream { .. } => 1300,
-            ReplayError::Csv { .. } => 1301,
+            ReplayError::Stream { .. } => 1500,
+            ReplayError::Csv { .. } => 1501,
         }
     }
 }

@@ -59,7 +59,7 @@ pub const DEFAULT_IK_WEIGHTS: [Real; 8] = [100.0, 100.0, 300.0, 10.0, 1.0, 1.0, 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotSection {
-    /// "sim" (the simulated HSR); "ros1" comes with the ROS backend.
+    /// "sim" (the simulated HSR) or "ros1" (the HSR-B over ROS 1, `[ros1]`).
     pub backend: String,
     /// Whole-body joints at start and after a stroke: odom_x, odom_y, odom_t, arm_lift, arm_flex,
     /// arm_roll, wrist_flex, wrist_roll (m, rad).
@@ -177,9 +177,6 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
     check_range("control.arrive_tolerance_m", c.arrive_tolerance_m, 1e-4, 0.05, "1e-4..=0.05 m")?;
     check_range("control.frame_pool", c.frame_pool as f64, 2.0, 64.0, "2..=64")?;
     check_range("control.camera_timeout_s", c.camera_timeout_s, 0.05, 5.0, "0.05..=5 s")?;
-    if r.backend != "sim" {
-        return Err(bad("robot.backend", f64::NAN, "\"sim\" (the ROS 1 backend is not built yet)"));
-    }
     for (k, ((_, lo, hi, _), v)) in WHOLE_BODY_LIMITS.iter().zip(r.home).enumerate() {
         if !(v.is_finite() && v >= *lo && v <= *hi) {
             return Err(bad("robot.home", v, HOME_ALLOWED[k]));

@@ -20,7 +20,7 @@ use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, sample_of,
 use crate::robot::RobotBackend;
 use crate::run::RunError;
 use crate::run::sim_setup::build_at;
-use crate::run::stack::{Stack, build_stack};
+use crate::run::stack::{Stack, StartPose, build_stack};
 use crate::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
 use nalgebra::Isometry3;
 use rt_core::Real;
@@ -196,8 +196,12 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
     let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
     let intr = camera.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
+    let start =
+        StartPose { joints: cfg.control.home, world_from_cam0: world.world_from_cam0, world: Some(&world) };
     let Stack { init, mut tracker, mut controller, truth, self_filter, .. } =
-        build_stack(cfg, &mut camera, &world, &mut slot)?;
+        build_stack(cfg, &mut camera, &start, &mut slot)?;
+    let truth =
+        truth.ok_or(RunError::Sim(rt_core::Error::Empty { what: "ground truth of the simulated path" }))?;
     let t_model_s = world.sim_time_s(init.t_capture_ns);
     let marker0 = world.body.marker_plate_pose(t_model_s);
     let surface0 = world.body.marker_pose(t_model_s);

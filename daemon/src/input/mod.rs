@@ -20,7 +20,7 @@ mod error;
 mod ply_header;
 mod ply_read;
 mod ply_write;
-mod ros_msg;
+pub(crate) mod ros_msg;
 
 pub use bag::{BagDepthFrame, BagStreams, ColourStream, DEFAULT_DEPTH_SCALE, probe_bag, read_bag_depth};
 pub use bag_stream::{BagImage, stream_bag_images};

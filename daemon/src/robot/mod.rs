@@ -1,9 +1,11 @@
 //! Robot backends behind one trait, so the control loop runs the same on the simulated HSR and
-//! on the real one (ROS 1, a later backend).
+//! on the real one (ROS 1, [`ros1`], cargo feature `ros1`, on by default).
 //!
 //! The control thread calls both methods once per cycle: implementations must not block, lock
 //! or allocate after construction (they exchange fixed-size records with their own I/O threads).
 
+#[cfg(feature = "ros1")]
+pub mod ros1;
 pub mod sim;
 
 use rt_core::Real;

@@ -5,6 +5,7 @@
 //! Start-up allocates (model, tracker, pools, queues); after `READY=1` the capture, tracker and
 //! control threads do not.
 
+pub mod backends;
 pub mod control_loop;
 pub mod model_init;
 pub mod record_csv;
@@ -73,6 +74,9 @@ pub enum RunError {
     /// The telemetry socket could not be served.
     #[error("telemetry: {0}")]
     Telemetry(#[from] crate::telemetry::TelemetryError),
+    /// A camera or robot backend could not be started (the message names which and why).
+    #[error("backend: {0}")]
+    Backend(String),
     /// The record file could not be written.
     #[error("record file {0}: {1}")]
     Record(std::path::PathBuf, std::io::Error),
@@ -94,11 +98,12 @@ impl RunError {
             RunError::Panicked(_) => 1206,
             RunError::Telemetry(e) => e.code(),
             RunError::Record(..) => 1207,
+            RunError::Backend(_) => 1208,
         }
     }
 }
 
-/// Runs the daemon against the simulator (the only backends so far).
+/// Runs the daemon on the backends `[camera]` and `[robot]` name (the simulator by default).
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let shutdown = crate::rt::signals::install()?;
     let notifier = Arc::new(Notifier::from_env());
@@ -108,11 +113,12 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         eprintln!("strokerd: warning: memory not locked ({e}); running without mlockall");
     }
 
-    let sim = sim_setup::build(cfg).map_err(RunError::Sim)?;
-    let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
-    let intr = crate::camera::CameraBackend::intrinsics(&camera);
+    let backends::Backends { mut camera, mut robot, start, world_from_cam0, world, capture_rt } =
+        backends::build(cfg)?;
+    let intr = camera.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
-    let stack = stack::build_stack(cfg, &mut camera, &world, &mut slot)?;
+    let start = stack::StartPose { joints: start, world_from_cam0, world: world.as_ref() };
+    let stack = stack::build_stack(cfg, camera.as_mut(), &start, &mut slot)?;
     let stack::Stack {
         init,
         mut tracker,
@@ -152,8 +158,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
                 // simulator's cost, not the daemon's, and at SCHED_FIFO it would starve the
                 // tracker (and hit the kernel's RT throttling). A real camera's capture thread,
                 // which mostly waits for the device, gets its priority.
-                let rt: Result<crate::rt::ThreadRt, crate::rt::RtError> = Ok(Default::default());
-                (run_capture(&mut camera, &pool, &stop), rt)
+                let rt: Result<crate::rt::ThreadRt, crate::rt::RtError> =
+                    if capture_rt { apply_thread(Role::Capture, &rt_cfg) } else { Ok(Default::default()) };
+                (run_capture(camera.as_mut(), &pool, &stop), rt)
             })
             .map_err(|e| RunError::Thread("capture", e))?
     };
@@ -210,7 +217,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
                     exit,
                     alloc_probe: probe,
                 };
-                let stats = run_control(&mut controller, &mut robot, &links, &params, Some(&truth));
+                let stats = run_control(&mut controller, robot.as_mut(), &links, &params, truth.as_ref());
                 (stats, rt)
             })
             .map_err(|e| RunError::Thread("control", e))?

@@ -10,8 +10,10 @@ use crate::control::{Controller, WorldModel};
 use crate::pipeline::self_filter::SelfFilterConfig;
 use crate::pipeline::track::MonotonicClock;
 use crate::sim_world::{PathTruth, SimWorld};
+use nalgebra::Isometry3;
 use rt_core::Real;
 use rt_core::extract::DepthFrame;
+use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::segmented::Axis;
 use rt_core::tracker::{Tracker, TrackerConfig};
 
@@ -23,8 +25,8 @@ pub struct Stack {
     pub tracker: Tracker,
     /// The controller, with the stroke moved into `odom`.
     pub controller: Controller,
-    /// Where the stroke path really is on the simulated back.
-    pub truth: PathTruth,
+    /// Where the stroke path really is on the simulated back (the simulator's camera only).
+    pub truth: Option<PathTruth>,
     /// Length of the stroke path (m).
     pub stroke_length_m: Real,
     /// The robot self-filter, when configured.
@@ -33,11 +35,21 @@ pub struct Stack {
     pub spine: Axis,
 }
 
+/// Where the robot and its camera are at start, and the simulated world when there is one.
+pub struct StartPose<'a> {
+    /// The joints (the command stream starts here; the model frame is self-filtered with them).
+    pub joints: HsrJoints,
+    /// The head camera in odom.
+    pub world_from_cam0: Isometry3<Real>,
+    /// The simulated world, for the ground truth of the path.
+    pub world: Option<&'a SimWorld>,
+}
+
 /// Builds the stack from the camera's first frame (captured into `slot`).
 pub fn build_stack(
     cfg: &Config,
     camera: &mut dyn CameraBackend,
-    world: &SimWorld,
+    start: &StartPose<'_>,
     slot: &mut FrameSlot,
 ) -> Result<Stack, RunError> {
     let intr = camera.intrinsics();
@@ -48,18 +60,19 @@ pub fn build_stack(
         ball_radius_m: cfg.model.contact.ball_radius_m,
     });
     // The model frame is self-filtered too: the arm at its home pose must not become part of P.
-    let filter = self_filter.map(|f| (f, c.home, world.world_from_cam0));
+    let filter = self_filter.map(|f| (f, start.joints, start.world_from_cam0));
     let init = build_initial_model(cfg, camera, slot, filter.as_ref())?;
     let (tracker, spine) = tracker_for_model(cfg, &intr, camera.depth_scale(), &init, slot)?;
     let m = &init.model;
-    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &world.world_from_cam0, &spine)
+    let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &start.world_from_cam0, &spine)
         .map_err(RunError::Tracker)?;
     let offset = cfg.model.contact.ball_radius_m - cfg.model.contact.press_depth_m;
     let path_points: Vec<_> = model.path.iter().map(|s| s.position).collect();
     let step = rt_core::trajectory::uniform_step(&model.path).map_err(RunError::Tracker)?;
-    let truth = PathTruth::new(world, &path_points, step, world.sim_time_s(init.t_capture_ns), offset);
+    let truth =
+        start.world.map(|w| PathTruth::new(w, &path_points, step, w.sim_time_s(init.t_capture_ns), offset));
     let stroke_length_m = model.path.last().map_or(0.0, |s| s.arc_length);
-    let controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &c.home)?;
+    let controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &start.joints)?;
     Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter, spine })
 }
 
