@@ -7,7 +7,8 @@
 #   4. scripts/pyenv.sh with requirements-rsbag.txt -> .venv-rsbag: pyrealsense2 2.57, whose
 #      recorder still writes ROS 1 .bag (the replay tests write recordings with it)
 #   5. scripts/ros1-setup.sh                -> Debian's rosmaster + rospy (the ros1 backend's test)
-#   6. <testdata>/READY
+#   6. Node.js (Debian's nodejs) for the segmenter stand-in and its tests (segmenter/)
+#   7. <testdata>/READY
 #
 # A step is skipped when its output stamp exists and is newer than every one of
 # its inputs (generator script, data file, requirements, this script).
@@ -104,7 +105,21 @@ log "bag-writing python env ok: $RSBAG_VPY ($(since "$t"))"
 t=$(now)
 log "$("$SCRIPT_DIR/ros1-setup.sh") ($(since "$t"))"
 
-# ---------------------------------------------------------------- 6. READY
+# ------------------------------------------------------------- 6. Node.js
+if ! command -v node >/dev/null 2>&1; then
+    t=$(now)
+    SUDO=()
+    [[ "$(id -u)" == 0 ]] || SUDO=(sudo -n)
+    nodelog="$(mktemp -t strokerd-node-apt.XXXXXX.log)"
+    { DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get update -q &&
+      DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -q --no-install-recommends nodejs; } \
+        >"$nodelog" 2>&1 || { cat "$nodelog" >&2; die "apt-get install nodejs failed"; }
+    rm -f "$nodelog"
+    log "nodejs installed ($(since "$t"))"
+fi
+log "node ok: $(node --version)"
+
+# ---------------------------------------------------------------- 7. READY
 {
     echo "shared=$SHARED"
     echo "python=$VPY"

@@ -4,7 +4,8 @@
 # On a fresh Debian 12 machine this installs what the tests need by itself: scripts/test-setup.sh
 # creates the Python venv (numpy, pyrealsense2 — librealsense's own SDK, for the deprojection
 # fixture), installs libusb if missing, regenerates the bench data from ../shared and writes the
-# librealsense fixture. Then: cargo fmt --check, clippy -D warnings, cargo test (all crates).
+# librealsense fixture, the bag-writing venv (pyrealsense2 2.57), Debian's ROS 1 and Node.js. Then:
+# cargo fmt --check, clippy -D warnings, cargo test (all crates), the segmenter's node tests.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -16,5 +17,7 @@ echo "== cargo clippy --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test"
 cargo test --workspace
+echo "== segmenter (node --test)"
+(cd segmenter && node --test)
 echo "== ruckig C++ allocations (valgrind)"
 scripts/ruckig_alloc_check.sh

@@ -305,6 +305,14 @@ pub struct MaskSection {
     pub geometric_max_step_m: f32,
     /// Fewest pixels of the region it takes for the back.
     pub geometric_min_pixels: u32,
+    /// The external segmenter's socket (with segmenter = "external").
+    pub external_socket: String,
+    /// Largest capture-time difference between a depth frame and its mask (s).
+    pub external_tolerance_s: f64,
+    /// How long a frame waits for its mask before it is not tracked (s).
+    pub external_wait_s: f64,
+    /// How long the first frame waits for the segmenter to connect and answer (s).
+    pub external_connect_wait_s: f64,
 }
 
 impl Default for MaskSection {
@@ -319,6 +327,10 @@ impl Default for MaskSection {
             segmenter: "auto".into(),
             geometric_max_step_m: 0.02,
             geometric_min_pixels: 2000,
+            external_socket: "/run/strokerd/segmenter.sock".into(),
+            external_tolerance_s: 0.05,
+            external_wait_s: 0.15,
+            external_connect_wait_s: 20.0,
         }
     }
 }
@@ -757,13 +769,39 @@ impl MaskSection {
         let mode = match self.segmenter.as_str() {
             "auto" => SegmenterMode::Auto,
             "geometric" => SegmenterMode::Geometric,
+            "external" => SegmenterMode::External,
             _ => {
                 return Err(rt_core::Error::InvalidConfig {
                     key: "mask.segmenter",
                     value: f64::NAN,
-                    allowed: "\"auto\" or \"geometric\"",
+                    allowed: "\"auto\", \"geometric\" or \"external\"",
                 });
             }
+        };
+        rt_core::error::check_range(
+            "mask.external_tolerance_s",
+            self.external_tolerance_s,
+            0.0,
+            1.0,
+            "0..=1 s",
+        )?;
+        rt_core::error::check_range("mask.external_wait_s", self.external_wait_s, 0.0, 2.0, "0..=2 s")?;
+        let connect = self.external_connect_wait_s;
+        rt_core::error::check_range("mask.external_connect_wait_s", connect, 0.1, 600.0, "0.1..=600 s")?;
+        let sock = &self.external_socket;
+        if sock.is_empty() || sock.len() > 107 {
+            return Err(rt_core::Error::InvalidConfig {
+                key: "mask.external_socket",
+                value: sock.len() as f64,
+                allowed: "a socket path of 1..=107 bytes",
+            });
+        }
+        let ns = |s: f64| (s * 1e9) as u64;
+        let external = crate::camera::external_masks::ExternalConfig {
+            socket_path: sock.into(),
+            tolerance_ns: ns(self.external_tolerance_s),
+            wait_ns: ns(self.external_wait_s),
+            connect_wait_ns: ns(connect),
         };
         let step = self.geometric_max_step_m as f64;
         rt_core::error::check_range("mask.geometric_max_step_m", step, 0.001, 0.5, "0.001..=0.5 m")?;
@@ -778,6 +816,7 @@ impl MaskSection {
                 min_pixels: self.geometric_min_pixels,
                 label,
             },
+            external,
         })
     }
 }

@@ -106,6 +106,13 @@ pub fn run_replay(
     speed: ReplaySpeed,
     csv: Option<&Path>,
 ) -> Result<ReplaySummary, ReplayError> {
+    if cfg.segmenter.mode == crate::camera::segmenting::SegmenterMode::External {
+        // The replay labels frames itself; the external segmenter runs with `strokerd run`
+        // ([camera] backend = "bag").
+        return Err(ReplayError::Start(RunError::Backend(
+            "strokerd replay uses the geometric segmenter: [mask] segmenter must be \"auto\" or \"geometric\"".into(),
+        )));
+    }
     let replay = BagReplay::open(bag, speed)?;
     let (streams, colour) = (replay.streams().clone(), replay.colour_aligned());
     let mut cam = Segmenting::new(replay, &cfg.segmenter, &cfg.extract);

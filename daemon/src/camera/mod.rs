@@ -5,8 +5,10 @@
 //! once and never again, whichever backend feeds it.
 
 pub mod bag_replay;
+pub mod external_masks;
 pub mod frame;
 pub mod geometric_mask;
+pub mod mask_protocol;
 pub mod segmenting;
 pub mod sim;
 pub mod sim_live;

@@ -14,15 +14,20 @@ pub enum SegmenterMode {
     Auto,
     /// The geometric segmenter for every frame (a segmenter's labels are ignored).
     Geometric,
+    /// Masks from an external segmenter process (BodyPix) over a local socket
+    /// ([`super::external_masks`]); a frame without a matching mask is not tracked.
+    External,
 }
 
 /// `[mask]`'s choice of segmenter with the geometric one's settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SegmenterConfig {
     /// Which labels.
     pub mode: SegmenterMode,
     /// The geometric segmenter.
     pub geometric: GeometricConfig,
+    /// The external segmenter's socket and matching (with [`SegmenterMode::External`]).
+    pub external: super::external_masks::ExternalConfig,
 }
 
 /// The wrapper.
@@ -76,6 +81,7 @@ impl<C: CameraBackend> CameraBackend for Segmenting<C> {
 
     fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {
         let mut info = self.inner.next_frame(slot)?;
+        // (External masks are a backend of their own, `ExternalMasks`, and never reach here.)
         if self.mode == SegmenterMode::Geometric || !info.has_labels {
             self.last = Some(self.mask.step(&slot.depth, self.inner.depth_scale(), &mut slot.labels));
             info.has_labels = true;

@@ -37,6 +37,7 @@ pub struct LiveSimCamera {
     drop: Option<DropObject>,
     prims: heapless::Vec<Primitive, 4>,
     all: heapless::Vec<Primitive, MAX_ROBOT_PRIMITIVES>,
+    colour_from_labels: bool,
 }
 
 impl LiveSimCamera {
@@ -52,7 +53,15 @@ impl LiveSimCamera {
             drop,
             prims: heapless::Vec::new(),
             all: heapless::Vec::new(),
+            colour_from_labels: false,
         }
+    }
+
+    /// Frames also carry a colour image: the true part labels painted in the code of
+    /// [`super::sim::label_colour`], for an external segmenter (the test's stand-in) to read.
+    pub fn with_colour_from_labels(mut self) -> Self {
+        self.colour_from_labels = true;
+        self
     }
 
     /// Capture time of frame `seq` (ns).
@@ -110,6 +119,9 @@ impl CameraBackend for LiveSimCamera {
         }
         self.cam.set_robot_primitives(&self.all);
         let info = self.cam.next_frame(slot)?;
-        Ok(FrameInfo { t_capture_ns: t_ns, ..info })
+        if self.colour_from_labels {
+            super::sim::label_colour::paint(&slot.labels, &mut slot.colour);
+        }
+        Ok(FrameInfo { t_capture_ns: t_ns, has_colour: self.colour_from_labels, ..info })
     }
 }

@@ -7,7 +7,8 @@ use super::sim_setup;
 use crate::backend_config::CameraChoice;
 use crate::camera::CameraBackend;
 use crate::camera::bag_replay::BagReplay;
-use crate::camera::segmenting::Segmenting;
+use crate::camera::external_masks::ExternalMasks;
+use crate::camera::segmenting::{SegmenterMode, Segmenting};
 use crate::config::Config;
 use crate::robot::RobotBackend;
 use crate::sim_world::SimWorld;
@@ -35,10 +36,18 @@ pub struct Backends {
 /// Builds the backends `cfg` names.
 pub fn build(cfg: &Config) -> Result<Backends, RunError> {
     let c = &cfg.control;
+    let external = cfg.segmenter.mode == SegmenterMode::External;
+    let ext_err = |e: String| RunError::Backend(format!("segmenter socket: {e}"));
     if cfg.backends.camera == CameraChoice::Sim {
         let sim = sim_setup::build(cfg).map_err(RunError::Sim)?;
+        let camera: Box<dyn CameraBackend> = if external {
+            let cam = sim.camera.with_colour_from_labels();
+            Box::new(ExternalMasks::new(cam, &cfg.segmenter.external).map_err(ext_err)?)
+        } else {
+            Box::new(sim.camera)
+        };
         return Ok(Backends {
-            camera: Box::new(sim.camera),
+            camera,
             robot: Box::new(sim.robot),
             start: c.home,
             world_from_cam0: sim.world.world_from_cam0,
@@ -57,7 +66,11 @@ pub fn build(cfg: &Config) -> Result<Backends, RunError> {
         }
         CameraChoice::Bag { path, speed } => {
             let bag = BagReplay::open(path, *speed).map_err(|e| RunError::Backend(e.to_string()))?;
-            Box::new(Segmenting::new(bag, &cfg.segmenter, &cfg.extract))
+            if external {
+                Box::new(ExternalMasks::new(bag, &cfg.segmenter.external).map_err(ext_err)?)
+            } else {
+                Box::new(Segmenting::new(bag, &cfg.segmenter, &cfg.extract))
+            }
         }
         CameraChoice::RealSense { .. } => return Err(RunError::Backend(realsense_unavailable())),
     };

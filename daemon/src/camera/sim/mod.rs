@@ -10,6 +10,7 @@ pub mod pose;
 mod cast;
 #[doc(hidden)]
 pub mod curved_back;
+pub mod label_colour;
 pub mod labels;
 pub mod noise;
 pub mod occluder;

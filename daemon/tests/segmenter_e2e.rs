@@ -1,0 +1,97 @@
+//! The external segmenter interface end to end: the daemon against the simulator with
+//! `[mask] segmenter = "external"`, its part labels coming only from a separate process — the
+//! Node.js stand-in (`segmenter/standin.js`, the same protocol code as `bodypix.js`) reading the
+//! simulator's true labels back from the colour frames and adding label noise. A segmenter that
+//! stops answering leaves the frames untracked, and the interlock stops the robot on the stale
+//! sample, braking from the first command after the trip.
+
+mod common_run;
+
+use common_run::*;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+const DT: f64 = 0.01;
+
+struct Standin(Child);
+
+impl Drop for Standin {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn standin(socket: &Path, extra: &[&str], log: &Path) -> Standin {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../segmenter/standin.js");
+    let child = Command::new("node")
+        .arg(script)
+        .arg(socket)
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(log).unwrap())
+        .spawn()
+        .expect("node is installed (scripts/test-setup.sh installs nodejs)");
+    Standin(child)
+}
+
+fn run(dir: &Path, max_s: &str) -> (Option<i32>, serde_json::Value, Vec<Row>, String) {
+    let socket = dir.join("seg.sock");
+    let cfg = sim_config(
+        dir,
+        &[("mask", &format!("segmenter = \"external\"\nexternal_socket = \"{}\"", socket.display()))],
+    );
+    let csv = dir.join("rec.csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_strokerd"))
+        .args([
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--max-seconds",
+            max_s,
+            "--record",
+            csv.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let summary = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: stdout {} stderr {stderr}", String::from_utf8_lossy(&out.stdout)));
+    (out.status.code(), summary, read_rows(&csv), stderr)
+}
+
+#[test]
+fn a_stroke_runs_on_masks_from_the_external_segmenter() {
+    let dir = temp_dir("seg-ok");
+    let _s = standin(
+        &dir.join("seg.sock"),
+        &["--flip", "0.2", "--grow", "1", "--seed", "3"],
+        &dir.join("standin.log"),
+    );
+    let (code, summary, rows, stderr) = run(&dir, "60");
+    println!("summary: {summary}");
+    assert_eq!(code, Some(0), "the stroke completes: {summary}\n{stderr}");
+    assert!(summary["trips"].as_array().unwrap().is_empty(), "no trip: {}", summary["trips"]);
+    assert!(rows.iter().any(|r| r.phase == "follow"), "the ball followed the back");
+    assert_within_limits(&rows, DT);
+    // Every tracked frame was labelled by the stand-in's masks (the simulator's own labels
+    // never reach the tracker in this mode); at 30 fps for the length of a stroke.
+    let tracked = summary["frames"]["tracked"].as_u64().unwrap_or(0);
+    assert!(tracked > 300, "{tracked} frames tracked");
+}
+
+#[test]
+fn a_segmenter_that_stops_answering_trips_the_interlock_on_the_stale_sample() {
+    let dir = temp_dir("seg-hung");
+    // 200 masks (~7 s of frames): past start-up and the auto-arm, into the approach.
+    let _s = standin(&dir.join("seg.sock"), &["--stop-after", "200"], &dir.join("standin.log"));
+    let (code, summary, rows, stderr) = run(&dir, "40");
+    println!("summary: {summary}");
+    assert_eq!(code, Some(3), "a stopped stroke exits 3: {stderr}");
+    let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
+    assert_eq!(rows[trip].trip_code, 3, "frame_stale: {:?}", rows[trip]);
+    assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
+    assert_brakes_from(&rows, trip, DT);
+    assert_within_limits(&rows, DT);
+    assert_eq!(summary["trips"].as_array().unwrap().len(), 1, "one trip, latched");
+}
