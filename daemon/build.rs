@@ -14,7 +14,38 @@ use std::process::Command;
 /// Overrides the location of the unpacked `ruckig` crate (for offline or vendored builds).
 const DIR_OVERRIDE: &str = "STROKERD_RUCKIG_DIR";
 
+/// Extra linker arguments and run-time search path for `--features realsense` when librealsense
+/// comes from the pyrealsense2 wheel (scripts/realsense-wheel.sh, the test setup); unset on the
+/// robot, where realsense-sys links the system librealsense2 by itself.
+const RS_LINK_ARGS: &str = "STROKERD_REALSENSE_LINK_ARGS";
+const RS_RPATH: &str = "STROKERD_REALSENSE_RPATH";
+
+fn realsense_link() {
+    println!("cargo:rerun-if-env-changed={RS_LINK_ARGS}");
+    println!("cargo:rerun-if-env-changed={RS_RPATH}");
+    if env::var_os("CARGO_FEATURE_REALSENSE").is_none() {
+        return;
+    }
+    // Our own static C libraries (lz4 and bzip2 under the rosbag crate) must not be exported
+    // from the executable: librealsense carries its own LZ4 with default visibility, and the
+    // linker exports an executable's definition of every symbol a linked shared library also
+    // defines, so the SDK's calls bound to our LZ4 instead of its own and its .bag reader failed
+    // with "ROSLZ4_DATA_ERROR: malformed data to decompress".
+    println!("cargo:rustc-link-arg=-Wl,--exclude-libs,ALL");
+    if let Ok(args) = env::var(RS_LINK_ARGS) {
+        for a in args.split_whitespace() {
+            println!("cargo:rustc-link-arg={a}");
+        }
+    }
+    if let Ok(dirs) = env::var(RS_RPATH) {
+        for d in dirs.split(':').filter(|d| !d.is_empty()) {
+            println!("cargo:rustc-link-arg=-Wl,-rpath,{d}");
+        }
+    }
+}
+
 fn main() -> Result<(), Box<dyn Error>> {
+    realsense_link();
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=cpp/ruckig_shim.cpp");
     println!("cargo:rerun-if-changed=cpp/ruckig_shim.h");

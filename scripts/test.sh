@@ -19,5 +19,11 @@ echo "== cargo test"
 cargo test --workspace
 echo "== segmenter (node --test)"
 (cd segmenter && node --test)
+echo "== realsense feature (librealsense from the pyrealsense2 wheel, scripts/realsense-wheel.sh)"
+(
+    eval "$(scripts/realsense-wheel.sh)"
+    cargo clippy -p strokerd --all-targets --features realsense -- -D warnings
+    cargo test -p strokerd --features realsense --test realsense_playback
+)
 echo "== ruckig C++ allocations (valgrind)"
 scripts/ruckig_alloc_check.sh

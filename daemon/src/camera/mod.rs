@@ -9,6 +9,8 @@ pub mod external_masks;
 pub mod frame;
 pub mod geometric_mask;
 pub mod mask_protocol;
+#[cfg(feature = "realsense")]
+pub mod realsense_live;
 pub mod segmenting;
 pub mod sim;
 pub mod sim_live;

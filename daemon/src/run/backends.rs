@@ -72,14 +72,38 @@ pub fn build(cfg: &Config) -> Result<Backends, RunError> {
                 Box::new(Segmenting::new(bag, &cfg.segmenter, &cfg.extract))
             }
         }
-        CameraChoice::RealSense { .. } => return Err(RunError::Backend(realsense_unavailable())),
+        CameraChoice::RealSense { serial, width, height, fps } => {
+            let cam = realsense(serial, *width, *height, *fps)?;
+            if external {
+                Box::new(ExternalMasks::new(cam, &cfg.segmenter.external).map_err(ext_err)?)
+            } else {
+                Box::new(Segmenting::new(cam, &cfg.segmenter, &cfg.extract))
+            }
+        }
     };
     let world_from_cam0 = head_camera_pose(&start, &c.mount);
     Ok(Backends { camera, robot, start, world_from_cam0, world: None, capture_rt: true })
 }
 
-fn realsense_unavailable() -> String {
-    "camera.backend = \"realsense\" needs a build with the realsense feature (librealsense2)".into()
+#[cfg(feature = "realsense")]
+fn realsense(
+    serial: &str,
+    width: u32,
+    height: u32,
+    fps: u32,
+) -> Result<crate::camera::realsense_live::RealSenseCamera, RunError> {
+    use crate::camera::realsense_live::{RealSenseCamera, RealSenseSettings, RealSenseSource};
+    let s =
+        RealSenseSettings { source: RealSenseSource::Device { serial: serial.into() }, width, height, fps };
+    RealSenseCamera::open(&s).map_err(|e| RunError::Backend(format!("realsense: {e}")))
+}
+
+/// Without the feature there is no RealSense backend; the error says how to get one.
+#[cfg(not(feature = "realsense"))]
+fn realsense(_: &str, _: u32, _: u32, _: u32) -> Result<crate::camera::bag_replay::BagReplay, RunError> {
+    Err(RunError::Backend(
+        "camera.backend = \"realsense\" needs a build with --features realsense (librealsense2)".into(),
+    ))
 }
 
 #[cfg(feature = "ros1")]
