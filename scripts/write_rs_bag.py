@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes a simulator recording as a RealSense ROS 1 .bag, with librealsense's own recorder.
 
-Usage:  write_rs_bag.py SIM_DIR OUT.bag [--serial S]
+Usage:  write_rs_bag.py SIM_DIR OUT.bag [--serial S] [--no-colour]
 
 SIM_DIR is what `strokerd sim --out SIM_DIR` wrote: frames.bin (depth + part labels, layout in
 daemon/src/recording/frames.rs) and ground_truth.json (the camera's intrinsics and depth scale).
@@ -14,6 +14,7 @@ Streams written:
   colour  rgb8 WxH, a test pattern computed from the same frame (R = part id + 1, 0 for
           background; G, B = the depth's high and low byte), so a reader's colour can be checked
           pixel for pixel too. Extrinsics depth -> colour are the identity (aligned).
+          --no-colour leaves it out (colour is the larger part of the file).
 Timestamps: the recording's t_capture_ns as the frame timestamp (ms, hardware clock domain),
 frame numbers = its seq.
 
@@ -65,10 +66,13 @@ def colour_pattern(depth, labels):
 
 
 def main(argv):
-    if len(argv) not in (3, 5) or (len(argv) == 5 and argv[3] != "--serial"):
-        die("usage: write_rs_bag.py SIM_DIR OUT.bag [--serial S]")
-    sim_dir, out = Path(argv[1]), Path(argv[2])
-    serial = argv[4] if len(argv) == 5 else "000000000001"
+    args = list(argv[1:])
+    colour = "--no-colour" not in args
+    args = [a for a in args if a != "--no-colour"]
+    if len(args) not in (2, 4) or (len(args) == 4 and args[2] != "--serial"):
+        die("usage: write_rs_bag.py SIM_DIR OUT.bag [--serial S] [--no-colour]")
+    sim_dir, out = Path(args[0]), Path(args[1])
+    serial = args[3] if len(args) == 4 else "000000000001"
     w, h, scale, frames = read_recording(sim_dir)
     cam = json.loads((sim_dir / "ground_truth.json").read_text())["camera"]
     if (cam["width"], cam["height"]) != (w, h):
@@ -83,22 +87,24 @@ def main(argv):
 
     sdev = rs.software_device()
     depth_sensor = sdev.add_sensor("Stereo Module")
-    colour_sensor = sdev.add_sensor("RGB Camera")
+    colour_sensor = sdev.add_sensor("RGB Camera") if colour else None
     vs = rs.video_stream()
     vs.type, vs.index, vs.uid = rs.stream.depth, 0, 0
     vs.width, vs.height, vs.fps, vs.bpp, vs.fmt = w, h, fps, 2, rs.format.z16
     vs.intrinsics = intr
     depth_profile = depth_sensor.add_video_stream(vs)
-    cs = rs.video_stream()
-    cs.type, cs.index, cs.uid = rs.stream.color, 0, 1
-    cs.width, cs.height, cs.fps, cs.bpp, cs.fmt = w, h, fps, 3, rs.format.rgb8
-    cs.intrinsics = intr
-    colour_profile = colour_sensor.add_video_stream(cs)
     depth_sensor.add_read_only_option(rs.option.depth_units, float(scale))
-    extr = rs.extrinsics()
-    extr.rotation = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    extr.translation = [0.0, 0.0, 0.0]
-    depth_profile.register_extrinsics_to(colour_profile, extr)
+    colour_profile = None
+    if colour:
+        cs = rs.video_stream()
+        cs.type, cs.index, cs.uid = rs.stream.color, 0, 1
+        cs.width, cs.height, cs.fps, cs.bpp, cs.fmt = w, h, fps, 3, rs.format.rgb8
+        cs.intrinsics = intr
+        colour_profile = colour_sensor.add_video_stream(cs)
+        extr = rs.extrinsics()
+        extr.rotation = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        extr.translation = [0.0, 0.0, 0.0]
+        depth_profile.register_extrinsics_to(colour_profile, extr)
     sdev.register_info(rs.camera_info.name, "Intel RealSense D435 (strokerd simulator)")
     sdev.register_info(rs.camera_info.serial_number, serial)
 
@@ -112,11 +118,10 @@ def main(argv):
         s.start(lambda f: None)
 
     for seq, t_ns, depth, labels in frames:
-        rgb = colour_pattern(depth, labels)
-        for sensor, profile, pixels, bpp in (
-            (depth_sensor, depth_profile, depth, 2),
-            (colour_sensor, colour_profile, rgb, 3),
-        ):
+        streams = [(depth_sensor, depth_profile, depth, 2)]
+        if colour:
+            streams.append((colour_sensor, colour_profile, colour_pattern(depth, labels), 3))
+        for sensor, profile, pixels, bpp in streams:
             f = rs.software_video_frame()
             f.pixels = np.ascontiguousarray(pixels)
             f.bpp = bpp

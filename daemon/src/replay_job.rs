@@ -120,7 +120,7 @@ pub fn run_replay(
     let mut slot = FrameSlot::new(intr.width, intr.height);
     let init = build_initial_model(cfg, &mut cam, &mut slot, None).map_err(RunError::from)?;
     let (mut tracker, _) = tracker_for_model(cfg, &intr, cam.depth_scale(), &init, &slot)?;
-    cam.inner_mut().restart_clock();
+    cam.startup_done();
 
     let pool = Arc::new(FramePool::new(cfg.control.control.frame_pool, intr.width, intr.height));
     let samples: Arc<SampleQueue> = Arc::new(ArrayQueue::new(64));

@@ -4,87 +4,17 @@
 //! and the wrist wrench back. `scripts/ros1-setup.sh` (run by the test setup) installs them.
 #![cfg(feature = "ros1")]
 
-use std::net::{IpAddr, Ipv4Addr, TcpListener};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+#[global_allocator]
+static ALLOC: alloc_counter::Counting = alloc_counter::Counting;
+
+mod ros1_support;
+
+use ros1_support::*;
+use std::net::{IpAddr, Ipv4Addr};
 use std::time::{Duration, Instant};
 use strokerd::robot::ros1::{Ros1Config, Ros1Robot};
 use strokerd::robot::{JointCommand, RobotBackend, RobotError};
-use strokerd::ros1::{http, xmlrpc};
 use strokerd::rt::periodic::now_ns;
-
-/// Kills and reaps the child when dropped (also when the test panics).
-struct Proc(Child, &'static str);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        // SAFETY: kill(2) on our own child's pid; the child is not reaped yet (wait below).
-        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
-        let t0 = Instant::now();
-        while t0.elapsed() < Duration::from_secs(3) {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-        eprintln!("{} did not stop on SIGTERM; killed", self.1);
-    }
-}
-
-fn signal(p: &Proc, sig: i32) {
-    // SAFETY: kill(2) on our own live child's pid.
-    unsafe { libc::kill(p.0.id() as i32, sig) };
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-
-fn ros_env(cmd: &mut Command, master: &str, home: &Path) {
-    cmd.env("ROS_MASTER_URI", master)
-        .env("ROS_IP", "127.0.0.1")
-        .env("ROS_HOSTNAME", "127.0.0.1")
-        .env("ROS_HOME", home)
-        .env("ROS_LOG_DIR", home.join("log"))
-        .env_remove("PYTHONPATH");
-}
-
-/// Polls `f` every 10 ms until it returns Some or `secs` pass.
-fn wait_for<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
-    let t0 = Instant::now();
-    while t0.elapsed().as_secs_f64() < secs {
-        if let Some(x) = f() {
-            return Some(x);
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    None
-}
-
-/// Local addresses of this process's listening TCP sockets (from /proc).
-fn listening_addresses() -> Vec<String> {
-    let mut inodes = Vec::new();
-    for e in std::fs::read_dir("/proc/self/fd").unwrap().flatten() {
-        if let Ok(t) = std::fs::read_link(e.path())
-            && let Some(i) = t.to_string_lossy().strip_prefix("socket:[").and_then(|s| s.strip_suffix(']'))
-        {
-            inodes.push(i.to_string());
-        }
-    }
-    let mut out = Vec::new();
-    for table in ["/proc/self/net/tcp", "/proc/self/net/tcp6"] {
-        let text = std::fs::read_to_string(table).unwrap_or_default();
-        for line in text.lines().skip(1) {
-            let f: Vec<&str> = line.split_whitespace().collect();
-            if f.len() > 9 && f[3] == "0A" && inodes.iter().any(|i| i == f[9]) {
-                out.push(f[1].to_string());
-            }
-        }
-    }
-    out
-}
 
 fn command_at(t: f64) -> JointCommand {
     // A slow, smooth motion well inside the limits: arm_flex and wrist_flex swing, the base
@@ -100,31 +30,12 @@ fn command_at(t: f64) -> JointCommand {
 
 #[test]
 fn the_hsr_backend_streams_commands_and_reads_states_over_real_ros1() {
-    let rosmaster = Path::new("/usr/bin/rosmaster");
-    assert!(rosmaster.exists(), "Debian's ROS 1 is missing: run scripts/ros1-setup.sh (the test setup does)");
     let home = std::env::temp_dir().join(format!("strokerd-ros1-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&home);
     std::fs::create_dir_all(home.join("log")).unwrap();
-    let port = free_port();
-    let master = format!("http://127.0.0.1:{port}/");
-    let mut cmd = Command::new("/usr/bin/python3");
-    cmd.arg(rosmaster).args(["--core", "-p", &port.to_string()]).stdout(Stdio::null()).stderr(Stdio::null());
-    ros_env(&mut cmd, &master, &home);
-    let _master_proc = Proc(cmd.spawn().unwrap(), "rosmaster");
-    let up = wait_for(15.0, || {
-        http::post(&master, &xmlrpc::encode_call("getUri", &[xmlrpc::Value::Str("/t".into())])).ok()
-    });
-    assert!(up.is_some(), "rosmaster on port {port} did not answer within 15 s");
-
+    let (_master_proc, master) = start_master(&home);
     let report = home.join("report.json");
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/ros1/fake_hsr.py");
-    let mut cmd = Command::new("/usr/bin/python3");
-    cmd.arg(&script)
-        .arg(&report)
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(home.join("fake_hsr.log")).unwrap());
-    ros_env(&mut cmd, &master, &home);
-    let fake = Proc(cmd.spawn().unwrap(), "fake_hsr.py");
+    let fake = start_fake_hsr(&home, &master, &report);
 
     let cfg = Ros1Config {
         master_uri: master.clone(),
@@ -163,16 +74,24 @@ fn the_hsr_backend_streams_commands_and_reads_states_over_real_ros1() {
     let cycles = 300;
     let t0 = Instant::now();
     let mut lost_while_streaming = 0;
+    let mut allocs = 0;
     for k in 0..cycles {
         let due = Duration::from_millis(10 * k);
         if let Some(d) = due.checked_sub(t0.elapsed()) {
             std::thread::sleep(d);
         }
-        robot.send(now_ns(), &command_at(k as f64 * 0.01)).unwrap();
-        if robot.read_state(now_ns()).is_err() {
+        let cmd = command_at(k as f64 * 0.01);
+        let before = alloc_counter::this_thread();
+        let sent = robot.send(now_ns(), &cmd);
+        let state = robot.read_state(now_ns());
+        allocs += alloc_counter::this_thread() - before;
+        sent.unwrap();
+        if state.is_err() {
             lost_while_streaming += 1;
         }
     }
+    // What the control thread calls every cycle allocates nothing (the node's threads do the I/O).
+    assert_eq!(allocs, 0, "send + read_state allocated {allocs} times over {cycles} cycles");
     let last = command_at((cycles - 1) as f64 * 0.01);
     let tfs = 0.1;
     let point = |i: usize| last.position[i] + last.velocity[i] * tfs + 0.5 * last.acceleration[i] * tfs * tfs;

@@ -188,6 +188,10 @@ impl CameraBackend for BagReplay {
         self.speed == ReplaySpeed::Fast
     }
 
+    fn startup_done(&mut self) {
+        self.restart_clock();
+    }
+
     fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {
         let i = self.streams.intrinsics;
         slot.check_size(i.width, i.height)?;

@@ -188,6 +188,10 @@ impl<C: CameraBackend> CameraBackend for ExternalMasks<C> {
         self.inner.lossless()
     }
 
+    fn startup_done(&mut self) {
+        self.inner.startup_done();
+    }
+
     fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {
         let mut info = self.inner.next_frame(slot)?;
         self.send_colour(slot, &info);

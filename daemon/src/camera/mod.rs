@@ -78,6 +78,10 @@ pub trait CameraBackend: Send {
     fn lossless(&self) -> bool {
         false
     }
+    /// Called once start-up (the model from the first frame) is done, before the capture thread
+    /// starts: a recording played at recorded speed restarts its clock here, so that start-up
+    /// does not make the frames after it late (and dropped).
+    fn startup_done(&mut self) {}
 }
 
 #[cfg(test)]

@@ -59,11 +59,6 @@ impl<C: CameraBackend> Segmenting<C> {
     pub fn inner(&self) -> &C {
         &self.inner
     }
-
-    /// The wrapped backend, to change.
-    pub fn inner_mut(&mut self) -> &mut C {
-        &mut self.inner
-    }
 }
 
 impl<C: CameraBackend> CameraBackend for Segmenting<C> {
@@ -77,6 +72,10 @@ impl<C: CameraBackend> CameraBackend for Segmenting<C> {
 
     fn lossless(&self) -> bool {
         self.inner.lossless()
+    }
+
+    fn startup_done(&mut self) {
+        self.inner.startup_done();
     }
 
     fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {

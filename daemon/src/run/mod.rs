@@ -119,6 +119,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let mut slot = FrameSlot::new(intr.width, intr.height);
     let start = stack::StartPose { joints: start, world_from_cam0, world: world.as_ref() };
     let stack = stack::build_stack(cfg, camera.as_mut(), &start, &mut slot)?;
+    camera.startup_done();
     let stack::Stack {
         init,
         mut tracker,
