@@ -18,7 +18,7 @@ cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test"
 cargo test --workspace
 echo "== segmenter (node --test)"
-(cd segmenter && node --test)
+(cd segmenter && node --check bodypix.js && node --test)
 echo "== realsense feature (librealsense from the pyrealsense2 wheel, scripts/realsense-wheel.sh)"
 (
     eval "$(scripts/realsense-wheel.sh)"

@@ -27,13 +27,18 @@ fn testdata_value(key: &str) -> String {
     text.lines().find_map(|l| l.strip_prefix(key)?.strip_prefix('=').map(str::to_string)).expect(key)
 }
 
-/// A still back, 10 s at 640x480@30, depth only, written by librealsense.
-fn recording(dir: &Path) -> PathBuf {
+/// A still back, `seconds` at 640x480@30, depth only, written by librealsense. Short where the
+/// recording's end is the fault: a recording
+/// does not see the robot move its head camera (the base and the lift carry it), so the longer
+/// the approach runs on it, the further the camera's measured motion and the recorded scene
+/// disagree — after ~5 s of approach that tripped pose_jump, correctly, before the recording
+/// ended.
+fn recording(dir: &Path, seconds: &str) -> PathBuf {
     let sim = dir.join("sim");
     let cfg = dir.join("rec.toml");
     std::fs::write(&cfg, "[sim]\nresolution = \"640x480\"\n").unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_strokerd"))
-        .args(["sim", "--seconds", "10", "--motion", "still", "--config"])
+        .args(["sim", "--seconds", seconds, "--motion", "still", "--config"])
         .arg(&cfg)
         .arg("--out")
         .arg(&sim)
@@ -64,22 +69,34 @@ fn strokectl(socket: &Path, cmd: &str) -> bool {
         .is_ok_and(|s| s.success())
 }
 
-#[test]
-fn a_recording_and_the_hsr_over_ros1_stop_through_the_brake_when_the_camera_is_lost() {
-    let dir = temp_dir("real-backends");
-    std::fs::create_dir_all(dir.join("log")).unwrap();
-    let bag = recording(&dir);
-    let (_master, master) = start_master(&dir);
-    let report = dir.join("report.json");
-    let _fake = start_fake_hsr(&dir, &master, &report);
+struct Rig {
+    dir: PathBuf,
+    _master: Proc,
+    fake: Proc,
+    socket: PathBuf,
+    csv: PathBuf,
+    report: PathBuf,
+    daemon: Option<std::process::Child>,
+}
 
+/// rosmaster, the stand-in HSR, and `strokerd run` on the recording and ROS 1, armed and started.
+fn rig(name: &str, seconds: &str) -> Rig {
+    let dir = temp_dir(name);
+    std::fs::create_dir_all(dir.join("log")).unwrap();
+    let bag = recording(&dir, seconds);
+    let (master_proc, master) = start_master(&dir);
+    let report = dir.join("report.json");
+    let fake = start_fake_hsr(&dir, &master, &report);
     let socket = dir.join("telemetry.sock");
     let cfg = dir.join("real.toml");
+    // This shared machine stalls a process for up to ~270 ms at times (the rospy node's 100 Hz
+    // publisher among them): the link and staleness timeouts are widened from the robot's
+    // 0.1 s / 0.2 s so that only the fault a test injects trips.
     std::fs::write(
         &cfg,
         format!(
-            "[camera]\nbackend = \"bag\"\nbag = \"{}\"\n[robot]\nbackend = \"ros1\"\nhead_tilt_rad = -0.35\n\
-             [ros1]\nmaster_uri = \"{master}\"\nconnect_timeout_s = 20.0\n[telemetry]\nsocket_path = \"{}\"\n\
+            "[camera]\nbackend = \"bag\"\nbag = \"{}\"\n[robot]\nbackend = \"ros1\"\nhead_tilt_rad = -0.35\njoint_state_timeout_s = 0.5\n\
+             [interlock]\nstale_max_s = 0.4\n[ros1]\nmaster_uri = \"{master}\"\nconnect_timeout_s = 20.0\n[telemetry]\nsocket_path = \"{}\"\n\
              [rt]\nlock_memory = false\n",
             bag.display(),
             socket.display()
@@ -101,7 +118,6 @@ fn a_recording_and_the_hsr_over_ros1_stop_through_the_brake_when_the_camera_is_l
     .stderr(std::fs::File::create(dir.join("strokerd.log")).unwrap());
     ros_env(&mut cmd, &master, &dir);
     let daemon = cmd.spawn().unwrap();
-
     // The operator: arm as soon as the interlock allows (a healthy tracker for 0.5 s), then start.
     let armed = wait_for(20.0, || strokectl(&socket, "arm").then_some(()));
     assert!(
@@ -110,13 +126,36 @@ fn a_recording_and_the_hsr_over_ros1_stop_through_the_brake_when_the_camera_is_l
         std::fs::read_to_string(dir.join("strokerd.log")).unwrap_or_default()
     );
     assert!(strokectl(&socket, "start"), "start refused");
-    let out = daemon.wait_with_output().unwrap();
-    let log = std::fs::read_to_string(dir.join("strokerd.log")).unwrap_or_default();
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("{e}: {}\n{log}", String::from_utf8_lossy(&out.stdout)));
-    println!("summary: {summary}");
-    assert_eq!(out.status.code(), Some(3), "a stopped stroke exits 3: {log}");
-    let rows = read_rows(&csv);
+    Rig { dir, _master: master_proc, fake, socket, csv, report, daemon: Some(daemon) }
+}
+
+impl Rig {
+    /// Waits for the daemon to exit; its exit code, summary and recorded stream.
+    fn finish(&mut self) -> (Option<i32>, serde_json::Value, Vec<Row>, String) {
+        let out = self.daemon.take().unwrap().wait_with_output().unwrap();
+        let log = std::fs::read_to_string(self.dir.join("strokerd.log")).unwrap_or_default();
+        let summary: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("{e}: {}\n{log}", String::from_utf8_lossy(&out.stdout)));
+        println!("summary: {summary}");
+        (out.status.code(), summary, read_rows(&self.csv), log)
+    }
+}
+
+/// The recorded phase at the daemon's telemetry socket, via strokectl status --json.
+fn phase(socket: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_strokectl"))
+        .arg("--socket")
+        .arg(socket)
+        .args(["--json", "status"])
+        .output();
+    out.map(|o| String::from_utf8_lossy(&o.stdout).to_string()).unwrap_or_default()
+}
+
+#[test]
+fn a_recording_and_the_hsr_over_ros1_stop_through_the_brake_when_the_camera_is_lost() {
+    let mut rig = rig("real-backends", "4");
+    let (code, summary, rows, log) = rig.finish();
+    assert_eq!(code, Some(3), "a stopped stroke exits 3: {log}");
     let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
     assert_eq!(rows[trip].trip_code, 12, "camera_lost: {:?}", rows[trip]);
     assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
@@ -127,7 +166,7 @@ fn a_recording_and_the_hsr_over_ros1_stop_through_the_brake_when_the_camera_is_l
     // What the HSR's controllers received: every message well-formed and within the limits,
     // and the last point the one the stream came to rest at.
     std::thread::sleep(Duration::from_millis(500));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&rig.report).unwrap()).unwrap();
     for kind in ["arm", "base"] {
         assert!(r[kind]["violations"].as_array().unwrap().is_empty(), "{kind}: {}", r[kind]["violations"]);
         let count = r[kind]["count"].as_u64().unwrap();
@@ -150,4 +189,23 @@ fn a_recording_and_the_hsr_over_ros1_stop_through_the_brake_when_the_camera_is_l
             last.q[3 + k]
         );
     }
+}
+
+#[test]
+fn joint_states_that_stop_trip_robot_link_lost_and_the_stream_brakes() {
+    // A recording long enough to outlast the fault.
+    let mut rig = rig("real-link-lost", "10");
+    // Into the approach, then the robot's joint states stop (its driver hung, a cable).
+    let approaching = wait_for(15.0, || phase(&rig.socket).contains("approach").then_some(()));
+    assert!(approaching.is_some(), "never reached the approach: {}", phase(&rig.socket));
+    std::thread::sleep(Duration::from_millis(500));
+    signal(&rig.fake, libc::SIGUSR1);
+    let (code, summary, rows, log) = rig.finish();
+    assert_eq!(code, Some(3), "a stopped stroke exits 3: {log}");
+    let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
+    assert_eq!(rows[trip].trip_code, 13, "robot_link_lost: {:?}", rows[trip]);
+    assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
+    assert_brakes_from(&rows, trip, DT);
+    assert_within_limits(&rows, DT);
+    assert_eq!(summary["trips"].as_array().unwrap().len(), 1, "one trip, latched");
 }

@@ -80,6 +80,23 @@ pub fn listening_addresses() -> Vec<String> {
     out
 }
 
+/// Local addresses (hex `ADDR:PORT`, as /proc/net/tcp writes them) of every listening TCP
+/// socket on `port`, whichever process owns it.
+pub fn listeners_on_port(port: u16) -> Vec<String> {
+    let want = format!(":{port:04X}");
+    let mut out = Vec::new();
+    for table in ["/proc/net/tcp", "/proc/net/tcp6"] {
+        let text = std::fs::read_to_string(table).unwrap_or_default();
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            if f.len() > 3 && f[3] == "0A" && f[1].ends_with(&want) {
+                out.push(f[1].to_string());
+            }
+        }
+    }
+    out
+}
+
 /// Starts Debian's rosmaster on a free loopback port; returns it with its URI.
 pub fn start_master(home: &Path) -> (Proc, String) {
     let rosmaster = Path::new("/usr/bin/rosmaster");
@@ -97,6 +114,11 @@ pub fn start_master(home: &Path) -> (Proc, String) {
         strokerd::ros1::xmlrpc::encode_call("getUri", &[strokerd::ros1::xmlrpc::Value::Str("/t".into())]);
     let up = wait_for(15.0, || strokerd::ros1::http::post(&master, &call).ok());
     assert!(up.is_some(), "rosmaster on port {port} did not answer within 15 s");
+    let l = listeners_on_port(port);
+    assert!(
+        !l.is_empty() && l.iter().all(|a| a.starts_with("0100007F:")),
+        "rosmaster listens beyond 127.0.0.1: {l:?}"
+    );
     (p, master)
 }
 
