@@ -23,6 +23,16 @@ pub fn sim_config(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
     p
 }
 
+/// A `key=value` line of the test data's READY file (what `scripts/test-setup.sh` set up).
+pub fn testdata_value(key: &str) -> String {
+    let dir = std::env::var_os("STROKERD_TESTDATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/testdata"));
+    let text = std::fs::read_to_string(dir.join("READY"))
+        .expect("run scripts/test-setup.sh (the README's test command does)");
+    text.lines().find_map(|l| l.strip_prefix(key)?.strip_prefix('=').map(str::to_string)).expect(key)
+}
+
 /// A fresh temp directory for one test.
 pub fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("strokerd-{name}-{}", std::process::id()));

@@ -18,15 +18,6 @@ use std::time::Duration;
 
 const DT: f64 = 0.01;
 
-fn testdata_value(key: &str) -> String {
-    let dir = std::env::var_os("STROKERD_TESTDATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/testdata"));
-    let text = std::fs::read_to_string(dir.join("READY"))
-        .expect("run scripts/test-setup.sh (the README's test command does)");
-    text.lines().find_map(|l| l.strip_prefix(key)?.strip_prefix('=').map(str::to_string)).expect(key)
-}
-
 /// A still back, `seconds` at 640x480@30, depth only, written by librealsense. Short where the
 /// recording's end is the fault: a recording
 /// does not see the robot move its head camera (the base and the lift carry it), so the longer

@@ -6,20 +6,15 @@
 //! itself (the reconnect path: here the file plays again from its start).
 #![cfg(feature = "realsense")]
 
+mod common_run;
+
+use common_run::testdata_value;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use strokerd::camera::realsense_live::{RealSenseCamera, RealSenseSettings, RealSenseSource};
 use strokerd::camera::{CameraBackend, CameraError, FrameSlot};
 use strokerd::recording::FrameFileReader;
-
-fn testdata_value(key: &str) -> String {
-    let dir = std::env::var_os("STROKERD_TESTDATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/testdata"));
-    let text = std::fs::read_to_string(dir.join("READY"))
-        .expect("run scripts/test-setup.sh (the README's test command does)");
-    text.lines().find_map(|l| l.strip_prefix(key)?.strip_prefix('=').map(str::to_string)).expect(key)
-}
 
 /// A 2 s yaw/higher recording at 640x480@30, written by librealsense.
 fn recording(dir: &Path) -> (PathBuf, PathBuf) {
