@@ -6,13 +6,24 @@
 use std::path::{Path, PathBuf};
 
 /// config/sim.toml with the telemetry socket moved into `dir` and each `(table, line)` of
-/// `extra` added to its table (the table is created when sim.toml has none).
+/// `extra` added to its table (the table is created when sim.toml has none); a line for a key
+/// sim.toml already sets in that table replaces it (TOML refuses a key given twice).
 pub fn sim_config(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml")).unwrap();
     let sock = dir.join("telemetry.sock");
     let mut text = base.replace("/tmp/strokerd-sim.sock", sock.to_str().unwrap());
     for (table, line) in extra {
         let header = format!("[{table}]\n");
+        if let Some(i) = text.find(&header) {
+            let start = i + header.len();
+            let end = text[start..].find("\n[").map_or(text.len(), |e| start + e + 1);
+            let keys: Vec<&str> = line.lines().filter_map(|l| l.split('=').next()).map(str::trim).collect();
+            let kept: Vec<&str> = text[start..end]
+                .lines()
+                .filter(|l| !keys.contains(&l.split('=').next().unwrap_or("").trim()))
+                .collect();
+            text = format!("{}{}\n{}", &text[..start], kept.join("\n"), &text[end..]);
+        }
         text = match text.find(&header) {
             Some(i) => format!("{}{line}\n{}", &text[..i + header.len()], &text[i + header.len()..]),
             None => format!("{text}\n{header}{line}\n"),

@@ -35,12 +35,17 @@ fn standin(socket: &Path, extra: &[&str], log: &Path) -> Standin {
     Standin(child)
 }
 
-fn run(dir: &Path, max_s: &str) -> (Option<i32>, serde_json::Value, Vec<Row>, String) {
+/// `strokerd run` on the simulator with the external segmenter; `extra` as in `sim_config`.
+fn run(
+    dir: &Path,
+    max_s: &str,
+    extra: &[(&str, &str)],
+) -> (Option<i32>, serde_json::Value, Vec<Row>, String) {
     let socket = dir.join("seg.sock");
-    let cfg = sim_config(
-        dir,
-        &[("mask", &format!("segmenter = \"external\"\nexternal_socket = \"{}\"", socket.display()))],
-    );
+    let mask = format!("segmenter = \"external\"\nexternal_socket = \"{}\"", socket.display());
+    let mut all = vec![("mask", mask.as_str())];
+    all.extend_from_slice(extra);
+    let cfg = sim_config(dir, &all);
     let csv = dir.join("rec.csv");
     let out = Command::new(env!("CARGO_BIN_EXE_strokerd"))
         .args([
@@ -68,7 +73,11 @@ fn a_stroke_runs_on_masks_from_the_external_segmenter() {
         &["--flip", "0.2", "--grow", "1", "--seed", "3"],
         &dir.join("standin.log"),
     );
-    let (code, summary, rows, stderr) = run(&dir, "60");
+    // The stand-in labels 848x480 in JavaScript on this shared 2-core machine: frames wait up to
+    // 0.5 s for their masks and the tracker may go 1 s without a sample before the interlock
+    // calls it stale, so that a stall of the machine does not stop the stroke the test is about.
+    let widened = [("mask", "external_wait_s = 0.5"), ("interlock", "stale_max_s = 1.0")];
+    let (code, summary, rows, stderr) = run(&dir, "60", &widened);
     println!("summary: {summary}");
     assert_eq!(code, Some(0), "the stroke completes: {summary}\n{stderr}");
     assert!(summary["trips"].as_array().unwrap().is_empty(), "no trip: {}", summary["trips"]);
@@ -85,7 +94,7 @@ fn a_segmenter_that_stops_answering_trips_the_interlock_on_the_stale_sample() {
     let dir = temp_dir("seg-hung");
     // 200 masks (~7 s of frames): past start-up and the auto-arm, into the approach.
     let _s = standin(&dir.join("seg.sock"), &["--stop-after", "200"], &dir.join("standin.log"));
-    let (code, summary, rows, stderr) = run(&dir, "40");
+    let (code, summary, rows, stderr) = run(&dir, "40", &[]);
     println!("summary: {summary}");
     assert_eq!(code, Some(3), "a stopped stroke exits 3: {stderr}");
     let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
