@@ -59,9 +59,13 @@ fn librealsense_plays_a_recording_through_the_live_backend() {
     let n = (w * h) as usize;
     let mut slot = FrameSlot::new(w, h);
     let mut got = Vec::new();
+    let mut cost_ms = Vec::new();
     loop {
         match cam.next_frame(&mut slot) {
-            Ok(info) => got.push((info, slot.depth.clone(), slot.colour.clone())),
+            Ok(info) => {
+                cost_ms.push(cam.last_process_ns as f64 / 1e6);
+                got.push((info, slot.depth.clone(), slot.colour.clone()));
+            }
             Err(CameraError::Timeout { .. }) => break,
             Err(e) => panic!("{e}"),
         }
@@ -105,6 +109,13 @@ fn librealsense_plays_a_recording_through_the_live_backend() {
         seen.last()
     );
     assert!(seen.len() >= 5, "{} frames", seen.len());
+    cost_ms.sort_by(f64::total_cmp);
+    eprintln!(
+        "per delivered frame, align + copies (this test build): median {:.1} ms, worst {:.1} ms",
+        cost_ms[cost_ms.len() / 2],
+        cost_ms[cost_ms.len() - 1]
+    );
+
     assert!(seen.windows(2).all(|p| p[0] < p[1]), "in order: {seen:?}");
     assert!(colour_near as f64 >= 0.99 * colour_px as f64, "{colour_near} of {colour_px}");
 

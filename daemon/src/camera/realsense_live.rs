@@ -84,6 +84,9 @@ pub struct RealSenseCamera {
     pub reconnects: u64,
     /// Why it was last let go or could not be opened.
     pub last_error: Option<String>,
+    /// The last delivered frame's own cost (ns): align to depth and the copies into the slot,
+    /// from the frames' arrival to the slot filled (the wait for the frames excluded).
+    pub last_process_ns: u64,
 }
 
 fn device_err(what: impl std::fmt::Display) -> CameraError {
@@ -167,6 +170,7 @@ impl RealSenseCamera {
             next_retry_ns: 0,
             reconnects: 0,
             last_error: None,
+            last_process_ns: 0,
         })
     }
 
@@ -294,6 +298,7 @@ impl CameraBackend for RealSenseCamera {
             _ => false,
         };
         self.last_frame_ns = t_ns;
+        self.last_process_ns = now_ns().saturating_sub(t_ns);
         Ok(FrameInfo { seq: d.frame_number(), t_capture_ns: t_ns, has_labels: false, has_colour })
     }
 }
