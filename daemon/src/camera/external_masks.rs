@@ -98,6 +98,10 @@ impl<C: CameraBackend> ExternalMasks<C> {
             Err(_) => {}
         }
         let listener = UnixListener::bind(p).map_err(|e| format!("{}: cannot listen: {e}", p.display()))?;
+        // Connecting needs write permission: the segmenter runs as its own user in the daemon's
+        // group (systemd/README.md), and the service's umask 0027 would leave the group out.
+        std::fs::set_permissions(p, std::os::unix::fs::PermissionsExt::from_mode(0o660))
+            .map_err(|e| format!("{}: cannot set mode 0660: {e}", p.display()))?;
         listener.set_nonblocking(true).map_err(|e| e.to_string())?;
         let i = inner.intrinsics();
         let n = i.width as usize * i.height as usize;
