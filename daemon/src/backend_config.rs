@@ -112,9 +112,7 @@ pub enum CameraChoice {
 /// The ROS 1 robot's settings, validated (the link timeout comes from `[robot]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ros1Choice {
-    /// The master.
-    pub master_uri: String,
-    /// The bind address.
+    /// The bind address, parsed from `section.bind_ip`.
     pub bind_ip: IpAddr,
     /// The rest of `[ros1]` as written.
     pub section: Ros1Section,
@@ -200,7 +198,7 @@ pub fn validate(
             }
             check_range("ros1.time_from_start_s", ros.time_from_start_s, 0.01, 0.5, "0.01..=0.5 s")?;
             check_range("ros1.connect_timeout_s", ros.connect_timeout_s, 0.1, 60.0, "0.1..=60 s")?;
-            Some(Ros1Choice { master_uri: ros.master_uri.clone(), bind_ip, section: ros.clone() })
+            Some(Ros1Choice { bind_ip, section: ros.clone() })
         }
         _ => return Err(bad("robot.backend", "\"sim\" or \"ros1\"")),
     };

@@ -137,8 +137,7 @@ pub fn run_replay(
     });
     let tracking = {
         let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
-        let mut recovery =
-            Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
+        let mut recovery = Recovery::for_config(cfg);
         std::thread::Builder::new()
             .name("tracker".into())
             .spawn(move || {
@@ -168,6 +167,10 @@ pub fn run_replay(
             (pool.captured.load(Ordering::Acquire), pool.dropped.load(Ordering::Acquire));
         let handled = counters.tracked.load(Ordering::Acquire) + counters.errors.load(Ordering::Acquire);
         if end.is_some() && handled + dropped >= captured && samples.is_empty() {
+            break;
+        }
+        // A tracker thread that ended early (it panicked) would never catch up: stop waiting.
+        if tracking.is_finished() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(1));

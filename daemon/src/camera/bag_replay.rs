@@ -283,20 +283,19 @@ fn decode_all(path: &Path, streams: &BagStreams, colour: bool, sh: &Shared) -> R
                 }
                 pending = Some(d);
             }
-            BagImage::Colour { rgb, stamp_s, .. } => {
-                match &mut pending {
-                    Some(p) if !p.has_colour && (p.stamp_s - stamp_s).abs() <= COLOUR_MATCH_S => {
-                        p.colour.copy_from_slice(rgb);
-                        p.has_colour = true;
-                    }
-                    _ => {}
+            BagImage::Colour { rgb, stamp_s, .. } => match &mut pending {
+                // The depth frame waiting for it takes it...
+                Some(p) if !p.has_colour && (p.stamp_s - stamp_s).abs() <= COLOUR_MATCH_S => {
+                    p.colour.copy_from_slice(rgb);
+                    p.has_colour = true;
                 }
-                let (_, c) = last_rgb.get_or_insert_with(|| (stamp_s, vec![0; rgb.len()]));
-                c.copy_from_slice(rgb);
-                if let Some((t, _)) = &mut last_rgb {
+                // ... else it is kept for the depth frame that may follow it.
+                _ => {
+                    let (t, c) = last_rgb.get_or_insert_with(|| (stamp_s, vec![0; rgb.len()]));
                     *t = stamp_s;
+                    c.copy_from_slice(rgb);
                 }
-            }
+            },
         }
         if stopped || sh.stop.load(Ordering::Acquire) {
             ControlFlow::Break(())

@@ -17,7 +17,7 @@ use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU16, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -37,25 +37,6 @@ pub struct ExternalConfig {
     pub connect_wait_ns: u64,
 }
 
-/// Counters, for telemetry and tests.
-#[derive(Debug, Default)]
-pub struct MaskCounters {
-    /// Frames sent to the segmenter.
-    pub frames_sent: AtomicU64,
-    /// Frames with no colour or no free buffer, not sent.
-    pub frames_not_sent: AtomicU64,
-    /// Masks received and accepted.
-    pub masks: AtomicU64,
-    /// Masks refused (protocol errors); the connection is closed after one.
-    pub refused: AtomicU64,
-    /// Depth frames delivered with a matched mask.
-    pub matched: AtomicU64,
-    /// Depth frames not delivered: no mask within the tolerance in time.
-    pub unmatched: AtomicU64,
-    /// Code of the last refused mask ([`MaskError::code`]; 0 = none).
-    pub last_error: AtomicU16,
-}
-
 struct Buf {
     seq: u64,
     t_ns: u64,
@@ -68,7 +49,6 @@ struct Shared {
     in_free: ArrayQueue<Box<Buf>>,
     in_ready: ArrayQueue<Box<Buf>>,
     stop: AtomicBool,
-    counters: MaskCounters,
     width: u32,
     height: u32,
 }
@@ -111,7 +91,6 @@ impl<C: CameraBackend> ExternalMasks<C> {
             in_free: ArrayQueue::new(2 * BUFFERS),
             in_ready: ArrayQueue::new(2 * BUFFERS),
             stop: AtomicBool::new(false),
-            counters: MaskCounters::default(),
             width: i.width,
             height: i.height,
         });
@@ -136,26 +115,15 @@ impl<C: CameraBackend> ExternalMasks<C> {
         })
     }
 
-    /// What went over the socket so far.
-    pub fn counters(&self) -> &MaskCounters {
-        &self.shared.counters
-    }
-
+    /// Queues the frame's colour for the segmenter; a frame without colour, or with every
+    /// buffer in flight, is not sent (its depth then finds no mask).
     fn send_colour(&self, slot: &FrameSlot, info: &FrameInfo) {
-        let c = &self.shared.counters;
-        let Some(mut b) = info.has_colour.then(|| self.shared.out_free.pop()).flatten() else {
-            c.frames_not_sent.fetch_add(1, Ordering::Relaxed);
-            return;
-        };
+        let Some(mut b) = info.has_colour.then(|| self.shared.out_free.pop()).flatten() else { return };
         b.data.copy_from_slice(&slot.colour);
         (b.seq, b.t_ns) = (info.seq, info.t_capture_ns);
-        match self.shared.out_ready.push(b) {
-            Ok(()) => c.frames_sent.fetch_add(1, Ordering::Relaxed),
-            Err(b) => {
-                let _ = self.shared.out_free.push(b);
-                c.frames_not_sent.fetch_add(1, Ordering::Relaxed)
-            }
-        };
+        if let Err(b) = self.shared.out_ready.push(b) {
+            let _ = self.shared.out_free.push(b);
+        }
     }
 
     /// Moves arrived masks into `recent`, the oldest going back to the free queue.
@@ -209,12 +177,10 @@ impl<C: CameraBackend> CameraBackend for ExternalMasks<C> {
                 }
                 info.has_labels = true;
                 self.delivered_any = true;
-                self.shared.counters.matched.fetch_add(1, Ordering::Relaxed);
                 return Ok(info);
             }
             let waited = now_ns().saturating_sub(t0);
             if waited >= wait {
-                self.shared.counters.unmatched.fetch_add(1, Ordering::Relaxed);
                 return Err(CameraError::Timeout { after_ms: waited / 1_000_000 });
             }
             // The capture thread, not the control loop: poll the mask queue every 0.5 ms.
@@ -281,8 +247,6 @@ fn serve(s: UnixStream, sh: &Arc<Shared>) {
     done.store(true, Ordering::Release);
     let _ = w.shutdown(std::net::Shutdown::Both);
     if let Ok(Err(e)) = reader.join() {
-        sh.counters.refused.fetch_add(1, Ordering::Relaxed);
-        sh.counters.last_error.store(e.code(), Ordering::Relaxed);
         eprintln!("strokerd: segmenter: error {}: {e}; connection closed", e.code());
     }
 }
@@ -324,7 +288,6 @@ fn read_masks(mut s: UnixStream, sh: &Shared, done: &AtomicBool) -> Result<(), M
             if let Err(b) = sh.in_ready.push(b) {
                 let _ = sh.in_free.push(b);
             }
-            sh.counters.masks.fetch_add(1, Ordering::Relaxed);
         }
     }
 }

@@ -2,7 +2,7 @@
 //! simulator's, or BodyPix masks matched to the frame) when it has them, else — or always, when
 //! configured — the geometric fallback segmenter's ([`super::geometric_mask`]).
 
-use super::geometric_mask::{GeometricConfig, GeometricMask, GeometricReport};
+use super::geometric_mask::{GeometricConfig, GeometricMask};
 use super::{CameraBackend, CameraError, FrameInfo, FrameSlot};
 use rt_core::camera::Intrinsics;
 use rt_core::extract::ExtractConfig;
@@ -35,29 +35,13 @@ pub struct Segmenting<C> {
     inner: C,
     mode: SegmenterMode,
     mask: GeometricMask,
-    last: Option<GeometricReport>,
 }
 
 impl<C: CameraBackend> Segmenting<C> {
     /// Wraps `inner`, sizing the geometric segmenter for its images.
     pub fn new(inner: C, cfg: &SegmenterConfig, extract: &ExtractConfig) -> Self {
         let i = inner.intrinsics();
-        Self {
-            mode: cfg.mode,
-            mask: GeometricMask::new(cfg.geometric, extract, i.width, i.height),
-            inner,
-            last: None,
-        }
-    }
-
-    /// What the geometric segmenter found in the last frame it labelled.
-    pub fn last_report(&self) -> Option<GeometricReport> {
-        self.last
-    }
-
-    /// The wrapped backend.
-    pub fn inner(&self) -> &C {
-        &self.inner
+        Self { mode: cfg.mode, mask: GeometricMask::new(cfg.geometric, extract, i.width, i.height), inner }
     }
 }
 
@@ -82,7 +66,7 @@ impl<C: CameraBackend> CameraBackend for Segmenting<C> {
         let mut info = self.inner.next_frame(slot)?;
         // (External masks are a backend of their own, `ExternalMasks`, and never reach here.)
         if self.mode == SegmenterMode::Geometric || !info.has_labels {
-            self.last = Some(self.mask.step(&slot.depth, self.inner.depth_scale(), &mut slot.labels));
+            self.mask.step(&slot.depth, self.inner.depth_scale(), &mut slot.labels);
             info.has_labels = true;
         }
         Ok(info)

@@ -219,7 +219,7 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
         CameraPose { t_ns: T0_NS, world_from_cam: world.world_from_cam0, joints: robot.joints() },
     );
     let mut pending: heapless::Deque<Pending, 16> = heapless::Deque::new();
-    let mut recovery = Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
+    let mut recovery = Recovery::for_config(cfg);
     let mut res = TrialResult {
         spec: *spec,
         completed: false,

@@ -199,22 +199,22 @@ impl<'p> Scan<'p> {
 
     fn message(&mut self, conn: u32, data: &[u8]) -> Result<(), InputError> {
         if self.depth_conns.contains(&conn) {
-            let topic = self.depth_topic.clone().unwrap_or_default();
-            let img = Image::decode(data).map_err(|w| self.bad(&topic, w))?;
+            let bad = |s: &Self, what| s.bad(s.depth_topic.as_deref().unwrap_or(""), what);
+            let img = Image::decode(data).map_err(|w| bad(self, w))?;
             let (w, h) = *self.depth_size.get_or_insert((img.width, img.height));
             if self.frames == self.want {
                 let mut depth = vec![0u16; w as usize * h as usize];
-                depth_into(&img, w, h, &mut depth).map_err(|what| self.bad(&topic, what))?;
+                depth_into(&img, w, h, &mut depth).map_err(|what| bad(self, what))?;
                 self.frame = Some((depth, img.header.stamp_s(), img.header.seq as u64));
             }
             self.frames += 1;
             return Ok(());
         }
         if self.colour_conns.contains(&conn) {
-            let topic = self.colour_topic.clone().unwrap_or_default();
-            let img = Image::decode(data).map_err(|w| self.bad(&topic, w))?;
+            let bad = |s: &Self, what| s.bad(s.colour_topic.as_deref().unwrap_or(""), what);
+            let img = Image::decode(data).map_err(|w| bad(self, w))?;
             if !is_colour_encoding(&img.encoding) {
-                return Err(self.bad(&topic, format!("colour encoding {:?} is not supported", img.encoding)));
+                return Err(bad(self, format!("colour encoding {:?} is not supported", img.encoding)));
             }
             self.colour_size.get_or_insert((img.width, img.height));
             self.colour_frames += 1;

@@ -133,9 +133,6 @@ pub(crate) struct Image<'a> {
     pub is_bigendian: u8,
     pub step: u32,
     pub data: &'a [u8],
-    /// The 4 bytes librealsense 2.57's recorder appends after every image's data (observed: the
-    /// depth unit as f32 on depth frames); `None` for a plain sensor_msgs/Image.
-    pub trailer: Option<[u8; 4]>,
 }
 
 impl<'a> Image<'a> {
@@ -149,11 +146,11 @@ impl<'a> Image<'a> {
             is_bigendian: r.u8("is_bigendian")?,
             step: r.u32("step")?,
             data: r.byte_array("data")?,
-            trailer: None,
         };
-        let mut img = img;
+        // librealsense 2.57's recorder appends 4 bytes after every image's data (on depth frames
+        // the depth unit as f32; the file's option is what counts): skipped.
         if r.left() == LIBREALSENSE_IMAGE_TRAILER {
-            img.trailer = Some(r.array("librealsense image trailer")?);
+            r.array::<LIBREALSENSE_IMAGE_TRAILER>("librealsense image trailer")?;
         }
         r.finish("sensor_msgs/Image")?;
         Ok(img)

@@ -42,6 +42,11 @@ impl Recovery {
         Self { enabled, healthy_min, gate, last_good: None, bad_streak: 0, resets: 0 }
     }
 
+    /// The recovery `cfg` asks for: the interlock's fitness gate, `[tracker] reacquire`.
+    pub fn for_config(cfg: &crate::config::Config) -> Self {
+        Self::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire)
+    }
+
     /// Records one tracked frame.
     pub fn observe(&mut self, s: &TrackSample) {
         let fitness = match self.gate {

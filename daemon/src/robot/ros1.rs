@@ -60,8 +60,6 @@ pub struct Ros1Config {
 pub struct Ros1Counters {
     /// Command cycles published (one message per controller each).
     pub commands_sent: AtomicU64,
-    /// Joint-state messages decoded.
-    pub states: AtomicU64,
     /// Messages that did not decode or lacked a joint (dropped).
     pub bad_messages: AtomicU64,
 }
@@ -131,7 +129,6 @@ impl Ros1Robot {
                 match msgs::decode_joint_state(b).ok().and_then(|m| joints_of(&m, !uses_odom)) {
                     Some(j) => {
                         sh.states.force_push((now_ns(), j));
-                        sh.counters.states.fetch_add(1, Ordering::Relaxed);
                     }
                     None => {
                         sh.counters.bad_messages.fetch_add(1, Ordering::Relaxed);

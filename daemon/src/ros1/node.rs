@@ -48,8 +48,6 @@ struct Inner {
     sockets: Mutex<Vec<TcpStream>>,
     readers: Mutex<Vec<JoinHandle<()>>>,
     stop: AtomicBool,
-    /// The master asked this node to shut down.
-    shutdown_requested: AtomicBool,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -104,7 +102,6 @@ impl Node {
             sockets: Mutex::new(Vec::new()),
             readers: Mutex::new(Vec::new()),
             stop: AtomicBool::new(false),
-            shutdown_requested: AtomicBool::new(false),
         });
         call(master_uri, "getUri", &[Value::Str(name)])
             .map_err(|e| format!("ROS master not reachable: {e}"))?;
@@ -125,11 +122,6 @@ impl Node {
     /// This node's slave API URI (what the master hands out).
     pub fn api_uri(&self) -> &str {
         &self.inner.api_uri
-    }
-
-    /// Whether the master has asked the node to shut down (another node took its name).
-    pub fn shutdown_requested(&self) -> bool {
-        self.inner.shutdown_requested.load(Ordering::Acquire)
     }
 
     /// Advertises `topic`; returns the handle [`Node::publish`] takes.
@@ -153,11 +145,6 @@ impl Node {
         let Publication { conns, scratch, .. } = p;
         conns.retain_mut(|c| tcpros::write_frame(c, msg, scratch).is_ok());
         conns.len()
-    }
-
-    /// Subscribers connected to publication `id`.
-    pub fn subscribers(&self, id: usize) -> usize {
-        lock(&self.inner.pubs).get(id).map_or(0, |p| p.conns.len())
     }
 
     /// Subscribes to `topic`; `callback` gets every message's bytes on a reader thread.
@@ -250,10 +237,10 @@ fn slave_method(inner: &Arc<Inner>, method: &str, params: &[Value]) -> Result<Va
         }
         "getBusInfo" => Ok(Value::Array(vec![])),
         "paramUpdate" => Ok(Value::Int(0)),
-        "shutdown" => {
-            inner.shutdown_requested.store(true, Ordering::Release);
-            Ok(Value::Int(0))
-        }
+        // The master asks a node to go when another takes its name. Its topics are then
+        // unregistered and the state streams stop, which the backend already reports as the
+        // robot link lost: nothing more to do here.
+        "shutdown" => Ok(Value::Int(0)),
         "getPublications" => Ok(topic_types(&lock(&inner.pubs), |p| (&p.topic, p.ty.name))),
         "getSubscriptions" => Ok(topic_types(&lock(&inner.subs), |s| (&s.topic, s.ty.name))),
         "publisherUpdate" => {

@@ -114,7 +114,7 @@ fn ros1_robot(
     use crate::robot::ros1::{Ros1Config, Ros1Robot};
     let s = &r.section;
     let rc = Ros1Config {
-        master_uri: r.master_uri.clone(),
+        master_uri: s.master_uri.clone(),
         bind_ip: r.bind_ip,
         node_name: s.node_name.clone(),
         arm_command_topic: s.arm_command_topic.clone(),

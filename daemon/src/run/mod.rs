@@ -168,8 +168,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let tracking = {
         let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
         let poses = camera_poses.clone();
-        let mut recovery =
-            Recovery::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire);
+        let mut recovery = Recovery::for_config(cfg);
         spawn("tracker")
             .spawn(move || {
                 let rt = apply_thread(Role::Tracker, &rt_cfg);
