@@ -167,6 +167,14 @@ pub struct TrackerSection {
     /// Share of the way each reported bend moves toward the line fit of its own and its
     /// neighbours' bends along the spine (0..=1; 0 = off).
     pub segment_spatial_smoothing: Real,
+    /// Weight of one photometric residual (the gown's brightness in the colour image aligned
+    /// to depth, full scale 1) against one surface pair (m) in the bands' fit (0..=10; 0 = off;
+    /// used only when the camera gives colour).
+    pub segment_photo_weight: Real,
+    /// Least brightness gradient (full scale per pixel) of a model point that term uses (0..=1).
+    pub segment_photo_min_gradient: Real,
+    /// Most model points that term uses (1..=100000): its worst-case bound.
+    pub segment_photo_max_points: usize,
     /// After a few frames below the fitness gate, restart ICP from the last trusted pose.
     pub reacquire: bool,
 }
@@ -211,6 +219,9 @@ impl Default for TrackerSection {
             segment_spine_tie: 0.3,
             segment_spine_depth_m: 0.10,
             segment_spatial_smoothing: 1.0,
+            segment_photo_weight: 0.02,
+            segment_photo_min_gradient: t.segmented.photo_min_gradient,
+            segment_photo_max_points: t.segmented.photo_max_points,
             reacquire: true,
         }
     }
@@ -680,6 +691,9 @@ impl FileConfig {
             spine_tie: t.segment_spine_tie,
             spine_depth_m: t.segment_spine_depth_m,
             spatial_smoothing: t.segment_spatial_smoothing,
+            photo_weight: t.segment_photo_weight,
+            photo_min_gradient: t.segment_photo_min_gradient,
+            photo_max_points: t.segment_photo_max_points,
             threshold_m: t.max_correspondence_m,
             max_points: t.max_points,
             ..SegmentedConfig::default()

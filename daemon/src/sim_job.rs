@@ -113,6 +113,7 @@ pub fn run_sim(cfg: &SimConfig, seconds: f64, out_dir: &Path) -> Result<SimSumma
                 intr.height,
                 &label_preview_rgb(&slot.labels),
             )?;
+            write_png_rgb(&out_dir.join(format!("colour_{tag}.png")), intr.width, intr.height, &slot.colour)?;
         }
     }
     gt.push_str(" ]\n}\n");

@@ -14,6 +14,7 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
 use crate::icp::{Icp, IcpConfig, IcpReport};
+use crate::segmented::photometric::ColourInput;
 use crate::segmented::{
     Axis, MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker,
 };
@@ -248,6 +249,23 @@ impl Tracker {
         seg.set_outline(all.points())
     }
 
+    /// Gives the bands' photometric term the model's appearance: `rgb` is the colour image
+    /// (RGB8, aligned to depth) of `model_frame`, the frame P was built from (after
+    /// [`Tracker::set_spine`]; when `segmented.photo_weight` > 0 with point to plane; allocates:
+    /// call at start-up). Errors on images that do not fit the intrinsics, or when no model
+    /// point sees any texture.
+    pub fn set_appearance(&mut self, model_frame: &DepthFrame, rgb: &[u8]) -> Result<(), Error> {
+        let (Some(seg), Some(ex)) = (self.segments.as_mut(), self.extractor.as_ref()) else {
+            return Ok(());
+        };
+        seg.set_appearance(&ColourInput { rgb, frame: model_frame, extractor: ex }, self.icp.model_points())
+    }
+
+    /// Model points the bands' photometric term uses (0 when it is off).
+    pub fn photo_points(&self) -> usize {
+        self.segments.as_ref().map_or(0, SegmentedTracker::photo_points)
+    }
+
     /// The warm start the next frame will use (the last frame's T).
     pub fn warm_start(&self) -> Isometry3<Real> {
         self.last
@@ -271,6 +289,18 @@ impl Tracker {
     /// The visibility stage is bounded by |P|·(2w+1)² pixel tests (w = `visibility.window_px`;
     /// 9·|P| with the default), on top of the ICP bound of [`crate::icp`].
     pub fn step(&mut self, frame: &DepthFrame, clock: &dyn Clock) -> Result<TrackReport, Error> {
+        self.step_coloured(frame, None, clock)
+    }
+
+    /// [`Tracker::step`] with the frame's colour image (RGB8, aligned to depth) for the bands'
+    /// photometric term (used once [`Tracker::set_appearance`] gave the model's). Its bound:
+    /// `segmented.iterations` × `segmented.photo_max_points` × 2 bands × 10 pixel reads.
+    pub fn step_coloured(
+        &mut self,
+        frame: &DepthFrame,
+        rgb: Option<&[u8]>,
+        clock: &dyn Clock,
+    ) -> Result<TrackReport, Error> {
         let c0 = clock.now_ns();
         let ex = self
             .extractor
@@ -285,7 +315,7 @@ impl Tracker {
             thin_to_cap(self.outline_raw.points(), self.cfg.segmented.outline_max_points, &mut self.outline);
         }
         let c1 = clock.now_ns();
-        let mut rep = self.track_raw(clock)?;
+        let mut rep = self.track_raw(clock, rgb.map(|rgb| (frame, rgb)))?;
         rep.extract = Some(extract);
         rep.time_extract_ns = c1.saturating_sub(c0);
         if self.cfg.visibility.enabled
@@ -318,10 +348,14 @@ impl Tracker {
         for p in cloud {
             let _ = self.raw.push(*p);
         }
-        self.track_raw(clock)
+        self.track_raw(clock, None)
     }
 
-    fn track_raw(&mut self, clock: &dyn Clock) -> Result<TrackReport, Error> {
+    fn track_raw(
+        &mut self,
+        clock: &dyn Clock,
+        colour: Option<(&DepthFrame, &[u8])>,
+    ) -> Result<TrackReport, Error> {
         let c1 = clock.now_ns();
         let voxel = match self.voxel.step(self.raw.points(), &mut self.down) {
             Ok(v) => v,
@@ -353,8 +387,12 @@ impl Tracker {
         let segmented = match self.segments.as_mut() {
             Some(seg) if icp.q_points > 0 => {
                 let mut pose = SegmentedPose::default();
-                let rep =
-                    seg.step_outlined(self.q.points(), self.outline.points(), &icp.transform, &mut pose)?;
+                let colour = match (colour, self.extractor.as_ref()) {
+                    (Some((frame, rgb)), Some(extractor)) => Some(ColourInput { rgb, frame, extractor }),
+                    _ => None,
+                };
+                let (q, edges) = (self.q.points(), self.outline.points());
+                let rep = seg.step_coloured(q, edges, colour.as_ref(), &icp.transform, &mut pose)?;
                 Some((pose, rep))
             }
             _ => None,

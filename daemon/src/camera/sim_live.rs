@@ -57,8 +57,9 @@ impl LiveSimCamera {
         }
     }
 
-    /// Frames also carry a colour image: the true part labels painted in the code of
-    /// [`super::sim::label_colour`], for an external segmenter (the test's stand-in) to read.
+    /// The colour image carries the true part labels painted in the code of
+    /// [`super::sim::label_colour`] instead of the gown, for an external segmenter (the test's
+    /// stand-in) to read.
     pub fn with_colour_from_labels(mut self) -> Self {
         self.colour_from_labels = true;
         self
@@ -122,6 +123,6 @@ impl CameraBackend for LiveSimCamera {
         if self.colour_from_labels {
             super::sim::label_colour::paint(&slot.labels, &mut slot.colour);
         }
-        Ok(FrameInfo { t_capture_ns: t_ns, has_colour: self.colour_from_labels, ..info })
+        Ok(FrameInfo { t_capture_ns: t_ns, ..info })
     }
 }

@@ -169,12 +169,12 @@ fn operator(
 
 /// Least and greatest wall time of `reps` steps of `tracker` on `frame`, each from the state it
 /// is in now, which it is left in ([0, 0] for no repeats).
-fn time_repeats(tracker: &mut Tracker, frame: &DepthFrame, reps: usize) -> [u64; 2] {
+fn time_repeats(tracker: &mut Tracker, frame: &DepthFrame, colour: Option<&[u8]>, reps: usize) -> [u64; 2] {
     let state = tracker.state();
     let mut out = [u64::MAX, 0];
     for _ in 0..reps {
         let t0 = Instant::now();
-        let _ = tracker.step(frame, &MonotonicClock);
+        let _ = tracker.step_coloured(frame, colour, &MonotonicClock);
         let ns = t0.elapsed().as_nanos() as u64;
         tracker.restore(&state);
         out = [out[0].min(ns), out[1].max(ns)];
@@ -269,9 +269,10 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
             ));
             t_prev_ns = Some(info.t_capture_ns);
             let frame = DepthFrame { depth: &slot.depth, labels: Some(&slot.labels) };
-            let repeat_ns = time_repeats(&mut tracker, &frame, opts.timing_reps);
+            let colour = info.has_colour.then_some(slot.colour.as_slice());
+            let repeat_ns = time_repeats(&mut tracker, &frame, colour, opts.timing_reps);
             let t1 = Instant::now();
-            let Ok(rep) = tracker.step(&frame, &MonotonicClock) else { continue };
+            let Ok(rep) = tracker.step_coloured(&frame, colour, &MonotonicClock) else { continue };
             let track_ns = filter_ns + t1.elapsed().as_nanos() as u64;
             let tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
             recovery.observe(&tracked.sample);

@@ -185,7 +185,8 @@ pub fn run_tracker(
             labels: if info.has_labels { Some(&slot.labels) } else { None },
         };
         let cpu0 = thread_cpu_ns();
-        let result = tracker.step(&frame, &clock);
+        let colour = info.has_colour.then_some(slot.colour.as_slice());
+        let result = tracker.step_coloured(&frame, colour, &clock);
         let cpu_ns = thread_cpu_ns().saturating_sub(cpu0);
         pool.give_back(slot);
         match result {

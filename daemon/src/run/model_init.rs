@@ -24,6 +24,8 @@ pub struct InitialModel {
     /// Whether the model frame came with part labels (a recording has none: the mask is then the
     /// depth range and ROI alone).
     pub has_labels: bool,
+    /// Whether it came with a colour image aligned to depth (for the bands' photometric term).
+    pub has_colour: bool,
 }
 
 /// Why the model could not be built.
@@ -90,5 +92,6 @@ pub fn build_initial_model(
         t_capture_ns: info.t_capture_ns,
         centroid,
         has_labels: info.has_labels,
+        has_colour: info.has_colour,
     })
 }

@@ -99,8 +99,13 @@ pub fn tracker_for_model(
     }
     let spine = Axis::of_path(&m.path).map_err(RunError::Tracker)?;
     tracker.set_spine(&spine).map_err(RunError::Tracker)?;
-    tracker.set_outline(&DepthFrame { depth: &slot.depth, labels }).map_err(RunError::Tracker)?;
-    tracker.step(&DepthFrame { depth: &slot.depth, labels }, &MonotonicClock).map_err(RunError::Tracker)?;
+    let frame = DepthFrame { depth: &slot.depth, labels };
+    tracker.set_outline(&frame).map_err(RunError::Tracker)?;
+    let colour = init.has_colour.then_some(slot.colour.as_slice());
+    if let Some(rgb) = colour {
+        tracker.set_appearance(&frame, rgb).map_err(RunError::Tracker)?;
+    }
+    tracker.step_coloured(&frame, colour, &MonotonicClock).map_err(RunError::Tracker)?;
     tracker.reset(nalgebra::Isometry3::identity());
     Ok((tracker, spine))
 }

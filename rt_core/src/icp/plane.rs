@@ -46,6 +46,17 @@ impl PlaneSums {
         self.w += w;
     }
 
+    /// Adds a residual `r` of another kind whose gradient in y = T p is `n` (e.g. the
+    /// photometric one, [`crate::segmented::photometric`]): the same Jacobian form
+    /// [(y − c) × n ; n].
+    #[inline]
+    pub fn add_residual(&mut self, y: &Point, n: &Vector, r: Real, c: &Point, w: Real) {
+        let j = jacobian(y, c, n);
+        self.h.syger(w, &j, &j, 1.0);
+        self.g += (w * r) * j;
+        self.w += w;
+    }
+
     /// Σ w J Jᵀ in full: [`PlaneSums::add`] accumulates its lower triangle only.
     pub fn symmetric(&self) -> Matrix6<Real> {
         let mut h = self.h;

@@ -52,6 +52,15 @@ pub struct SegmentedConfig {
     /// its neighbours' bends along the spine ([`super::spatial`]; 0..=1, 0 = off): the path and
     /// the marker move with the difference between neighbours, where the bands' noise counts.
     pub spatial_smoothing: Real,
+    /// Weight of one photometric residual (brightness, full scale 1) relative to one surface
+    /// pair (m) in the bands' fit ([`super::photometric`]; 0..=10, 0 = off; point to plane
+    /// only, and only once the model frame's colour was given). The colour image pins the
+    /// skin's slide along itself that depth barely sees.
+    pub photo_weight: Real,
+    /// Least brightness gradient (full scale per pixel) of a model point used by that term.
+    pub photo_min_gradient: Real,
+    /// Most model points that term uses (its worst-case bound).
+    pub photo_max_points: usize,
 }
 
 impl Default for SegmentedConfig {
@@ -73,6 +82,9 @@ impl Default for SegmentedConfig {
             spine_tie: 0.0,
             spine_depth_m: 0.10,
             spatial_smoothing: 0.0,
+            photo_weight: 0.0,
+            photo_min_gradient: 0.01,
+            photo_max_points: 1_500,
         }
     }
 }
@@ -92,6 +104,12 @@ impl SegmentedConfig {
         check_range("segmented.spine_tie", self.spine_tie, 0.0, 10.0, "0..=10")?;
         check_range("segmented.spine_depth_m", self.spine_depth_m, 0.01, 0.3, "0.01..=0.3 m")?;
         check_range("segmented.spatial_smoothing", self.spatial_smoothing, 0.0, 1.0, "0..=1")?;
+        check_range("segmented.photo_weight", self.photo_weight, 0.0, 10.0, "0..=10")?;
+        check_range("segmented.photo_min_gradient", self.photo_min_gradient, 0.0, 1.0, "0..=1")?;
+        check_range("segmented.photo_max_points", self.photo_max_points as f64, 1.0, 1e5, "1..=100000")?;
+        check_range("segmented.photo_weight", self.photo_weight, 0.0, 10.0, "0..=10")?;
+        check_range("segmented.photo_min_gradient", self.photo_min_gradient, 0.0, 1.0, "0..=1")?;
+        check_range("segmented.photo_max_points", self.photo_max_points as f64, 1.0, 1e5, "1..=100000")?;
         check_range("segmented.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")
     }
 }
@@ -117,4 +135,6 @@ pub struct SegmentedReport {
     pub q_points: usize,
     /// Non-finite points of Q skipped.
     pub non_finite: usize,
+    /// The photometric term at the last pass (zero when off or without colour).
+    pub photo: super::photometric::PhotoReport,
 }

@@ -23,6 +23,7 @@ pub mod bands;
 pub mod blend;
 pub mod config;
 pub mod layout;
+pub mod photometric;
 pub mod refine;
 pub mod spatial;
 pub mod spine;
@@ -40,6 +41,7 @@ use blend::blend;
 pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
+use photometric::{ColourInput, PhotoReport, Photometric};
 use refine::{OutlinePairs, Pass, associate, solve};
 use spatial::smooth_bends;
 use spine::{SpinePoint, spine_points};
@@ -72,6 +74,8 @@ pub struct SegmentedTracker {
     outline: Option<ModelIndex>,
     /// Each boundary's point on the spine ([`spine`]; none without normals).
     spine: [Option<SpinePoint>; MAX_SEGMENTS],
+    /// The photometric term (None until [`SegmentedTracker::set_appearance`]).
+    photo: Option<Photometric>,
 }
 
 /// P must be non-empty and finite.
@@ -150,6 +154,7 @@ impl SegmentedTracker {
             normals,
             deform: [Isometry3::identity(); MAX_SEGMENTS],
             outline: None,
+            photo: None,
         })
     }
 
@@ -162,6 +167,27 @@ impl SegmentedTracker {
     /// after a lost track).
     pub fn forget_deformation(&mut self) {
         self.deform = [Isometry3::identity(); MAX_SEGMENTS];
+        if let Some(ph) = self.photo.as_mut() {
+            ph.reset();
+        }
+    }
+
+    /// Gives the photometric term the model's appearance: `model` is the frame P (`p`, the
+    /// cloud this tracker was built over) was built from, with its colour (P's frame is its
+    /// camera frame). Does nothing when
+    /// `cfg.photo_weight` is 0 or the objective is point to point. Allocates: call at start-up.
+    pub fn set_appearance(&mut self, model: &ColourInput, p: &[Point]) -> Result<(), Error> {
+        if self.cfg.photo_weight <= 0.0 || self.cfg.objective != Objective::PointToPlane {
+            return Ok(());
+        }
+        let (w, g, n) = (self.cfg.photo_weight, self.cfg.photo_min_gradient, self.cfg.photo_max_points);
+        self.photo = Some(Photometric::new(model, p, &self.layout, w, g, n)?);
+        Ok(())
+    }
+
+    /// Model points the photometric term uses (0 when it is off).
+    pub fn photo_points(&self) -> usize {
+        self.photo.as_ref().map_or(0, Photometric::len)
     }
 
     /// The deformation carried into the next frame ([`SegmentedTracker::set_deformation`]).
@@ -218,6 +244,22 @@ impl SegmentedTracker {
         global: &Isometry3<Real>,
         out: &mut SegmentedPose,
     ) -> Result<SegmentedReport, Error> {
+        self.step_coloured(q, edges, None, global, out)
+    }
+
+    /// [`SegmentedTracker::step_outlined`] with this frame's colour image for the photometric
+    /// term (used once [`SegmentedTracker::set_appearance`] gave the model's; ignored without).
+    pub fn step_coloured(
+        &mut self,
+        q: &[Point],
+        edges: &[Point],
+        colour: Option<&ColourInput>,
+        global: &Isometry3<Real>,
+        out: &mut SegmentedPose,
+    ) -> Result<SegmentedReport, Error> {
+        if let Some(c) = colour {
+            c.check()?;
+        }
         if edges.len() > self.cfg.outline_max_points {
             return Err(Error::Capacity {
                 what: "segmented outline points (segmented.outline_max_points)",
@@ -253,8 +295,15 @@ impl SegmentedTracker {
             }),
             _ => None,
         };
+        let mut photo = PhotoReport::default();
         while self.cfg.enabled && iterations < self.cfg.iterations {
-            let ps = associate(&self.index, &self.layout, global, &cur, q, tau2, normals, outline.as_ref());
+            let mut ps =
+                associate(&self.index, &self.layout, global, &cur, q, tau2, normals, outline.as_ref());
+            if let (Some(ph), Some(img), true) = (self.photo.as_mut(), colour, plane) {
+                let centres: [Point; MAX_SEGMENTS] =
+                    std::array::from_fn(|k| cur[k] * self.layout.centroids[k]);
+                photo = ph.add_rows(img, &cur, &centres, &mut ps.plane);
+            }
             sparse = solve(&self.layout, &ps, &cur, &self.cfg, &self.spine, &mut next);
             pass = Some(ps);
             iterations += 1;
@@ -311,6 +360,7 @@ impl SegmentedTracker {
             fitness: 0.0,
             q_points: finite,
             non_finite: q.len() - finite,
+            photo,
         };
         if let Some(ps) = pass {
             rep.pairs_per_band = ps.pairs;

@@ -85,6 +85,8 @@ pub struct BackShape {
     pub wrinkles: [Wrinkle; 2],
     /// Subtracted from every depth so the back's centre is the body origin; see [`BackShape::recentre`].
     pub centre_depth: f64,
+    /// The gown's print (what the colour image shows).
+    pub print: super::gown::GownPrint,
 }
 
 impl BackShape {
@@ -125,6 +127,7 @@ impl BackShape {
             blade_sigma_v: r.range(0.055, 0.070),
             wrinkles,
             centre_depth: 0.0,
+            print: super::gown::GownPrint::new(seed),
         };
         s.recentre();
         s
@@ -154,6 +157,7 @@ impl BackShape {
             blade_sigma_v: 0.06,
             wrinkles: [none, none],
             centre_depth: 0.0,
+            print: super::gown::GownPrint::new(0),
         }
     }
 

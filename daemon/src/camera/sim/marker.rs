@@ -61,6 +61,9 @@ impl Patch for BodyPose<'_> {
     fn label(&self, u: Real, v: Real) -> i8 {
         back_label(self.shape, u, v)
     }
+    fn albedo(&self, u: Real, v: Real) -> f32 {
+        self.shape.print.albedo(u, v)
+    }
     fn point_row(&self, us: &[Real], v: Real, first: bool, cols: &mut [ColumnTerms], out: &mut [Point]) {
         BodyPose::point_row(self, us, v, first, cols, out)
     }

@@ -10,6 +10,7 @@ pub mod pose;
 mod cast;
 #[doc(hidden)]
 pub mod curved_back;
+pub mod gown;
 pub mod label_colour;
 pub mod labels;
 pub mod noise;
@@ -20,6 +21,7 @@ pub mod rays;
 pub mod render;
 pub mod scene;
 mod sensor;
+pub mod shading;
 
 #[cfg(test)]
 mod body_tests;

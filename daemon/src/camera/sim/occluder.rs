@@ -159,7 +159,10 @@ impl Primitive {
                         && ((t * d.z) as f32) < frame.z[i]
                     {
                         let n = caster.normal(d, t, part);
-                        frame.write(i, (t * d.z) as f32, label, n.dot(d).abs() as f32);
+                        let facing = if n.dot(d) > 0.0 { -n } else { n };
+                        let grey =
+                            super::shading::primitive_albedo(label) * super::shading::shade(facing.into());
+                        frame.write(i, (t * d.z) as f32, label, n.dot(d).abs() as f32, grey);
                     }
                 }
             }

@@ -27,6 +27,7 @@ pub fn plane(frame: &mut Frame, rays: &RayTable, point: &Point, normal: &Vector,
             z: &mut frame.z[span.clone()],
             cos: &mut frame.cos[span.clone()],
             label: &mut frame.label[span.clone()],
+            grey: &mut frame.grey[span.clone()],
         };
         match &rays.grid {
             Some((cols, rows)) => p.row(out, cols[..w].iter().map(|&x| [x, rows[y]])),
@@ -34,6 +35,9 @@ pub fn plane(frame: &mut Frame, rays: &RayTable, point: &Point, normal: &Vector,
         }
     }
 }
+
+/// Brightness of the wall (and of any plane primitive) in the colour image.
+const WALL_GREY: f32 = 0.7;
 
 /// The plane's per-frame constants (single precision).
 struct Plane {
@@ -48,6 +52,7 @@ struct Pixels<'a> {
     z: &'a mut [f32],
     cos: &'a mut [f32],
     label: &'a mut [i8],
+    grey: &'a mut [f32],
 }
 
 impl Plane {
@@ -56,7 +61,7 @@ impl Plane {
     fn row(&self, out: Pixels, mut rays: impl Iterator<Item = [f32; 2]>) {
         let (n, num) = (self.n, self.num);
         let blocks = out.z.chunks_mut(BLOCK).zip(out.cos.chunks_mut(BLOCK)).zip(out.label.chunks_mut(BLOCK));
-        for ((zs, cs), ls) in blocks {
+        for (((zs, cs), ls), gs) in blocks.zip(out.grey.chunks_mut(BLOCK)) {
             let mut nearer = [0u32; BLOCK];
             for (((zo, co), m), r) in zs.iter_mut().zip(cs.iter_mut()).zip(&mut nearer).zip(&mut rays) {
                 let den = n[0] * r[0] + n[1] * r[1] + n[2];
@@ -67,6 +72,10 @@ impl Plane {
                 *zo = if win { z } else { *zo };
                 *co = if win { cos } else { *co };
                 *m = win as u32;
+            }
+            // A plain painted surface, evenly lit: one brightness.
+            for (g, &m) in gs.iter_mut().zip(&nearer) {
+                *g = if m != 0 { WALL_GREY } else { *g };
             }
             if let Some(label) = self.label {
                 for (l, &m) in ls.iter_mut().zip(&nearer) {

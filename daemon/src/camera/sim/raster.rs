@@ -26,13 +26,16 @@ pub struct Frame {
     pub label: Vec<i8>,
     /// |cos| of the angle between the view ray and the surface normal (1 = facing the camera).
     pub cos: Vec<f32>,
+    /// Brightness the colour camera sees (0..1): albedo × shading ([`super::shading`]).
+    pub grey: Vec<f32>,
 }
 
 impl Frame {
     /// A cleared frame; the only allocation of the renderer's image buffers.
     pub fn new(width: usize, height: usize) -> Self {
         let n = width * height;
-        Self { width, height, z: vec![f32::INFINITY; n], label: vec![-1; n], cos: vec![1.0; n] }
+        let (z, label, cos, grey) = (vec![f32::INFINITY; n], vec![-1; n], vec![1.0; n], vec![0.0; n]);
+        Self { width, height, z, label, cos, grey }
     }
 
     /// Resets every pixel to "nothing hit" without reallocating.
@@ -40,18 +43,20 @@ impl Frame {
         self.z.fill(f32::INFINITY);
         self.label.fill(-1);
         self.cos.fill(1.0);
+        self.grey.fill(0.0);
     }
 
     /// Depth test and write: keeps the sample only if it is nearer than what the pixel holds.
     /// A sample labelled [`INHERIT_LABEL`] keeps the label of what it covers.
     #[inline]
-    pub fn write(&mut self, i: usize, z: f32, label: i8, cos: f32) {
+    pub fn write(&mut self, i: usize, z: f32, label: i8, cos: f32, grey: f32) {
         if z < self.z[i] {
             self.z[i] = z;
             if label != INHERIT_LABEL {
                 self.label[i] = label;
             }
             self.cos[i] = cos;
+            self.grey[i] = grey;
         }
     }
 }
@@ -122,8 +127,10 @@ impl Tessellator {
                     if !cell_may_cover(a, b, c, d, max) {
                         continue;
                     }
-                    let label = patch.label(u0 + du * (i as Real + 0.5), v - 0.5 * dv);
-                    tris += triangle(frame, [a, b, d], label, max) + triangle(frame, [a, d, c], label, max);
+                    let (uc, vc) = (u0 + du * (i as Real + 0.5), v - 0.5 * dv);
+                    let (label, albedo) = (patch.label(uc, vc), patch.albedo(uc, vc));
+                    tris += triangle(frame, [a, b, d], label, albedo, max)
+                        + triangle(frame, [a, d, c], label, albedo, max);
                 }
             }
             std::mem::swap(&mut self.prev, &mut self.cur);
@@ -176,7 +183,7 @@ fn cell_may_cover(a: &Vertex, b: &Vertex, c: &Vertex, d: &Vertex, max: [i32; 2])
 
 /// Fills the pixel centres inside one triangle (edges inclusive, so shared edges leave no gaps).
 #[inline]
-fn triangle(frame: &mut Frame, [a, b, c]: [&Vertex; 3], label: i8, max: [i32; 2]) -> u32 {
+fn triangle(frame: &mut Frame, [a, b, c]: [&Vertex; 3], label: i8, albedo: f32, max: [i32; 2]) -> u32 {
     if a.p[2] < NEAR_M || b.p[2] < NEAR_M || c.p[2] < NEAR_M {
         return 0;
     }
@@ -192,7 +199,7 @@ fn triangle(frame: &mut Frame, [a, b, c]: [&Vertex; 3], label: i8, max: [i32; 2]
         return 0;
     }
     let inv = 1.0 / area;
-    let mut cos = None;
+    let mut lit = None;
     for y in y0..=y1 {
         for x in x0..=x1 {
             // (x, y ≤ max < 2^31: through i32, a single conversion instruction.)
@@ -200,8 +207,8 @@ fn triangle(frame: &mut Frame, [a, b, c]: [&Vertex; 3], label: i8, max: [i32; 2]
             let (w0, w1, w2) = (edge(sb, sc, p) * inv, edge(sc, sa, p) * inv, edge(sa, sb, p) * inv);
             if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 {
                 let iz = w0 * sa[2] + w1 * sb[2] + w2 * sc[2];
-                let cos = *cos.get_or_insert_with(|| incidence(a.p, b.p, c.p));
-                frame.write(y * frame.width + x, (1.0 / iz) as f32, label, cos);
+                let (cos, shade) = *lit.get_or_insert_with(|| incidence(a.p, b.p, c.p));
+                frame.write(y * frame.width + x, (1.0 / iz) as f32, label, cos, albedo * shade);
             }
         }
     }
@@ -214,14 +221,22 @@ fn edge(a: [Real; 3], b: [Real; 3], p: [Real; 3]) -> Real {
     (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
 }
 
-/// |cos| between the triangle's normal and the ray to its centroid.
-fn incidence(a: [Real; 3], b: [Real; 3], c: [Real; 3]) -> f32 {
+/// |cos| between the triangle's normal and the ray to its centroid, and the room light's
+/// shading of the side facing the camera ([`super::shading::shade`]).
+fn incidence(a: [Real; 3], b: [Real; 3], c: [Real; 3]) -> (f32, f32) {
     let (e1, e2) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
     let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
     let r = [a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]];
     let dot = n[0] * r[0] + n[1] * r[1] + n[2] * r[2];
-    let norm = ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])).sqrt();
-    if norm > 0.0 { (dot.abs() / norm) as f32 } else { 0.0 }
+    let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    let norm = nn * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    if norm > 0.0 {
+        // The normal of the side the camera sees points against the ray.
+        let s = -dot.signum() / nn;
+        ((dot.abs() / norm) as f32, super::shading::shade([s * n[0], s * n[1], s * n[2]]))
+    } else {
+        (0.0, super::shading::shade([0.0, 0.0, -1.0]))
+    }
 }
 
 #[cfg(test)]

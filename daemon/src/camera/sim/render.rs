@@ -23,6 +23,12 @@ pub trait Patch {
     fn point(&self, u: Real, v: Real) -> Point;
     /// BodyPix part id at (u, v) (13 torso_back for the back).
     fn label(&self, u: Real, v: Real) -> i8;
+    /// Albedo (0..1) at (u, v): what the colour image shows of the surface before the light
+    /// ([`super::shading`]). A plain mid grey unless the patch is printed.
+    fn albedo(&self, u: Real, v: Real) -> f32 {
+        let _ = (u, v);
+        0.5
+    }
     /// One grid row, `out[i] = point(us[i], v)`. `cols` persists across the rows of one
     /// tessellation (`first` on its first row) so a separable surface can cache per-column
     /// work; the default ignores it.
@@ -124,6 +130,16 @@ impl DepthRenderer {
         let tess = Tessellator::new(cfg.max_grid_cols);
         let noise_rows = NoiseRows::new(w);
         Self { cfg: *cfg, frame: Frame::new(w, h), rays, tess, scratch, counts, noise_rows }
+    }
+
+    /// The colour image (RGB8, aligned to depth: the same pixels) of the last frame rendered,
+    /// with the colour sensor's noise drawn from `seed` ([`super::shading::expose`]).
+    ///
+    /// # Panics
+    /// If `out` is not 3 × width × height long.
+    pub fn colour(&self, seed: u64, out: &mut [u8]) {
+        assert!(out.len() == 3 * self.frame.grey.len(), "colour image must be 3 × width × height");
+        super::shading::expose(&self.frame.grey, seed ^ 0x3C6E_F372_FE94_F82B, out);
     }
 
     /// The configuration the renderer was built with.

@@ -178,7 +178,8 @@ impl CameraBackend for SimCamera {
         body_parts(&self.body, &pose, &self.cfg, &self.view, &self.robot, &mut self.prims);
         let seed = self.cfg.noise_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seq;
         self.renderer.render_images(&[&pose], &self.prims, seed, &mut slot.depth, &mut slot.labels);
+        self.renderer.colour(seed, &mut slot.colour);
         self.seq += 1;
-        Ok(FrameInfo { seq, t_capture_ns: (t * 1e9) as u64, has_labels: true, has_colour: false })
+        Ok(FrameInfo { seq, t_capture_ns: (t * 1e9) as u64, has_labels: true, has_colour: true })
     }
 }

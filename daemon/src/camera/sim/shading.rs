@@ -1,0 +1,82 @@
+//! What the simulated colour camera sees of a surface: its albedo times the room's light.
+//!
+//! A care room is lit from the ceiling, mostly diffusely: brightness = albedo × (A + D·max(0,
+//! n·l)) with l pointing up and back toward the camera (camera frame: y down, z forward). The
+//! directional share makes a bow change the brightness of the back; a twist about the vertical
+//! barely does, as under a ceiling light.
+
+use rt_core::Real;
+
+/// Share of the light that reaches every surface alike.
+const AMBIENT: f32 = 0.6;
+/// Share that comes from the ceiling light.
+const DIFFUSE: f32 = 0.4;
+/// Unit direction toward the light, camera frame (up and behind the camera).
+const LIGHT: [Real; 3] = [0.0, -0.8, -0.6];
+
+/// Shading of a surface whose unit normal `n` (camera frame) faces the camera.
+#[inline]
+pub fn shade(n: [Real; 3]) -> f32 {
+    let d = n[0] * LIGHT[0] + n[1] * LIGHT[1] + n[2] * LIGHT[2];
+    AMBIENT + DIFFUSE * d.max(0.0) as f32
+}
+
+/// Albedo of a primitive by its label: the person's arms and head are skin, anything else
+/// (the robot's links and ball, a dropped object) is the robot's dark grey.
+pub fn primitive_albedo(label: i8) -> f32 {
+    if (0..=23).contains(&label) { 0.55 } else { 0.3 }
+}
+
+/// The colour image of a clean frame's brightness (`grey`, 0..1; 0 where nothing was hit):
+/// RGB8, the same value in each channel, plus the sensor's noise, σ = [`COLOUR_NOISE`] (a
+/// hash of `seed` and the pixel: deterministic, allocation-free).
+pub fn expose(grey: &[f32], seed: u64, out: &mut [u8]) {
+    for (i, (g, px)) in grey.iter().zip(out.chunks_exact_mut(3)).enumerate() {
+        let h = mix(seed ^ (i as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+        // Sum of two uniforms on [−½, ½): triangular, σ = 1/√6 ≈ 0.408 of one unit.
+        let (a, b) = ((h >> 40) as f32 / 16_777_216.0, ((h >> 16) & 0xFF_FFFF) as f32 / 16_777_216.0);
+        let n = (a + b - 1.0) * (COLOUR_NOISE / 0.408);
+        let v = ((g + n).clamp(0.0, 1.0) * 255.0).round() as u8;
+        px.fill(v);
+    }
+}
+
+/// Colour sensor noise σ (of full scale): about 2.5 of 255 grey levels in indoor light.
+pub const COLOUR_NOISE: f32 = 0.01;
+
+/// SplitMix64's finaliser: a well-mixed 64-bit hash.
+#[inline]
+pub fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ceiling_light_brightens_surfaces_facing_up_and_noise_is_small_and_centred() {
+        let facing = shade([0.0, 0.0, -1.0]);
+        let up = shade([0.0, -0.6, -0.8]);
+        let down = shade([0.0, 0.6, -0.8]);
+        assert!(up > facing && facing > down && down >= AMBIENT, "{up} {facing} {down}");
+        // Turning about the vertical (the twist) changes the shading less than bowing.
+        let twisted = shade([0.34, 0.0, -0.94]);
+        assert!((facing - twisted).abs() < (facing - up).abs());
+        let grey = vec![0.5f32; 20_000];
+        let mut rgb = vec![0u8; 60_000];
+        expose(&grey, 7, &mut rgb);
+        let vals: Vec<f64> = rgb.chunks(3).map(|p| p[0] as f64 / 255.0).collect();
+        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+        let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / vals.len() as f64).sqrt();
+        assert!((mean - 0.5).abs() < 0.002, "{mean}");
+        assert!((sd - COLOUR_NOISE as f64).abs() < 0.002, "{sd}");
+        assert!(rgb.chunks(3).all(|p| p[0] == p[1] && p[1] == p[2]));
+        let mut again = vec![0u8; 60_000];
+        expose(&grey, 7, &mut again);
+        assert_eq!(rgb, again);
+    }
+}
