@@ -944,5 +944,15 @@ mod tests {
         assert!(e.to_string().contains("segmented.spatial_smoothing"), "{e}");
         let c = Config::from_toml("[tracker]\nsegment_spatial_smoothing = 0.5\n", "f.toml").unwrap();
         assert_eq!(c.tracker.segmented.spatial_smoothing, 0.5);
+        for (toml, key) in [
+            ("segment_photo_weight = -0.1", "segmented.photo_weight"),
+            ("segment_photo_min_gradient = 2.0", "segmented.photo_min_gradient"),
+            ("segment_photo_max_points = 0", "segmented.photo_max_points"),
+        ] {
+            let e = Config::from_toml(&format!("[tracker]\n{toml}\n"), "f.toml").unwrap_err();
+            assert!(e.to_string().contains(key), "{e}");
+        }
+        let c = Config::from_toml("[tracker]\nsegment_photo_weight = 0.0\n", "f.toml").unwrap();
+        assert_eq!(c.tracker.segmented.photo_weight, 0.0);
     }
 }

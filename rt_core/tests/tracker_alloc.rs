@@ -190,3 +190,41 @@ fn tracker_step_with_bands_and_outline_allocates_nothing() {
     assert!(worst > 0.9, "tracked: {worst}");
     assert_eq!(allocs, 0);
 }
+
+/// With the bands' photometric term on (point to plane, the colour image of a printed back):
+/// sampling the print and adding its rows costs no allocation either.
+#[test]
+fn tracker_step_with_the_photometric_term_allocates_nothing() {
+    use rt_core::icp::{IcpConfig, Objective};
+    use rt_core::segmented::{Axis, SegmentedConfig};
+    let Scene { intr, depth, labels, p, normals, .. } = scene();
+    // A print of a few pixels' waves (the camera is at quarter resolution).
+    let rgb: Vec<u8> = (0..depth.len())
+        .flat_map(|i| {
+            let (u, v) = ((i % intr.width as usize) as Real, (i / intr.width as usize) as Real);
+            let g = 128.0 + 60.0 * (u / 2.3).sin() * (v / 3.1).cos();
+            [g as u8; 3]
+        })
+        .collect();
+    let cfg = TrackerConfig {
+        icp: IcpConfig { objective: Objective::PointToPlane, ..IcpConfig::default() },
+        segmented: SegmentedConfig { enabled: true, photo_weight: 0.02, ..SegmentedConfig::default() },
+        ..TrackerConfig::default()
+    };
+    let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
+    tracker.set_spine(&Axis::new(Point::new(0.0, -0.25, 1.0), Vector::new(0.0, 1.0, 0.0)).unwrap()).unwrap();
+    let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+    tracker.set_appearance(&frame, &rgb).unwrap(); // start-up: allocates
+    assert!(tracker.photo_points() > 100, "{}", tracker.photo_points());
+    tracker.step_coloured(&frame, Some(&rgb), &NoClock).unwrap(); // warm-up
+    let mut residuals = usize::MAX;
+    let ((), allocs) = alloc_counter::count_in(|| {
+        for _ in 0..200 {
+            let rep = tracker.step_coloured(&frame, Some(&rgb), &NoClock).unwrap();
+            residuals = residuals.min(rep.segmented.map_or(0, |(_, s)| s.photo.residuals));
+        }
+    });
+    println!("200 frames with the photometric term: {allocs} allocations, fewest residuals {residuals}");
+    assert!(residuals > 100, "the term was used: {residuals}");
+    assert_eq!(allocs, 0);
+}

@@ -103,7 +103,15 @@ pub fn tracker_for_model(
     tracker.set_outline(&frame).map_err(RunError::Tracker)?;
     let colour = init.has_colour.then_some(slot.colour.as_slice());
     if let Some(rgb) = colour {
-        tracker.set_appearance(&frame, rgb).map_err(RunError::Tracker)?;
+        match tracker.set_appearance(&frame, rgb) {
+            Ok(()) => {}
+            // A plain gown (or a colour image with no texture where the back is) leaves the
+            // photometric term nothing to compare: track on depth alone, and say so.
+            Err(e @ rt_core::Error::Empty { .. }) => {
+                eprintln!("strokerd: warning: {e}; the bands fit depth only");
+            }
+            Err(e) => return Err(RunError::Tracker(e)),
+        }
     }
     tracker.step_coloured(&frame, colour, &MonotonicClock).map_err(RunError::Tracker)?;
     tracker.reset(nalgebra::Isometry3::identity());

@@ -24,6 +24,8 @@ pub mod blend;
 pub mod config;
 pub mod layout;
 pub mod photometric;
+#[cfg(test)]
+mod photometric_tests;
 pub mod refine;
 pub mod spatial;
 pub mod spine;

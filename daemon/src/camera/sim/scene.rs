@@ -183,3 +183,7 @@ impl CameraBackend for SimCamera {
         Ok(FrameInfo { seq, t_capture_ns: (t * 1e9) as u64, has_labels: true, has_colour: true })
     }
 }
+
+#[cfg(test)]
+#[path = "colour_tests.rs"]
+mod colour_tests;
