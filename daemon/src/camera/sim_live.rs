@@ -65,6 +65,11 @@ impl LiveSimCamera {
         self
     }
 
+    /// Whether frames carry the colour image ([`SimCamera::set_colour`]).
+    pub fn set_colour(&mut self, on: bool) {
+        self.cam.set_colour(on);
+    }
+
     /// Capture time of frame `seq` (ns).
     pub fn capture_ns(&self, seq: u64) -> u64 {
         self.world.t0_ns + (seq as Real * 1e9 / self.fps) as u64

@@ -202,6 +202,8 @@ pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<
         build_stack(cfg, &mut camera, &start, &mut slot)?;
     let truth =
         truth.ok_or(RunError::Sim(rt_core::Error::Empty { what: "ground truth of the simulated path" }))?;
+    // The model frame had colour; later frames need it only if the tracker uses it.
+    camera.set_colour(tracker.photo_points() > 0);
     let t_model_s = world.sim_time_s(init.t_capture_ns);
     let marker0 = world.body.marker_plate_pose(t_model_s);
     let surface0 = world.body.marker_pose(t_model_s);

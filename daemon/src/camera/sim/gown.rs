@@ -5,9 +5,20 @@
 //! Two octaves of value noise (a random value per lattice node, smoothstep-interpolated), at
 //! [`COARSE_M`] and [`FINE_M`]: a small irregular print of blotches a centimetre or two
 //! across, the contrast of a printed hospital gown, no repetition a tracker could slip by.
+//! The renderer reads it once per surface cell of every frame, so it is tabulated at
+//! [`TABLE_M`] over every adult back's (u, v) range at construction and interpolated
+//! bilinearly (the print's features are 7 mm and more: the table's error is a few thousandths).
 
 use super::shading::mix;
 use rt_core::Real;
+use std::sync::Arc;
+
+/// Spacing of the table (m).
+pub const TABLE_M: Real = 0.001;
+/// The table's u range (m): every back's half-width with its sides (±0.22 · 1.2 at most) fits.
+const U_RANGE: [Real; 2] = [-0.3, 0.3];
+/// The table's v range (m): from the neck to below the waist of the tallest back (0.60 m).
+const V_RANGE: [Real; 2] = [-0.05, 0.7];
 
 /// Lattice spacing of the coarse octave (m).
 pub const COARSE_M: Real = 0.016;
@@ -18,20 +29,50 @@ const MEAN: f32 = 0.5;
 /// Peak deviation of the print from the mean albedo.
 const CONTRAST: f32 = 0.3;
 
-/// One gown's print.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One gown's print, tabulated (shared by the clones of a body).
+#[derive(Debug, Clone, PartialEq)]
 pub struct GownPrint {
     seed: u64,
+    cols: usize,
+    table: Arc<[f32]>,
 }
 
 impl GownPrint {
-    /// The print drawn from `seed` (the body's: every person wears another gown).
+    /// The print drawn from `seed` (the body's: every person wears another gown); tabulates it
+    /// (allocates 1.8 MB: a body is built once per scene).
     pub fn new(seed: u64) -> Self {
-        Self { seed: mix(seed ^ 0x6A09_E667_F3BC_C908) }
+        let seed = mix(seed ^ 0x6A09_E667_F3BC_C908);
+        let cols = ((U_RANGE[1] - U_RANGE[0]) / TABLE_M).round() as usize + 1;
+        let rows = ((V_RANGE[1] - V_RANGE[0]) / TABLE_M).round() as usize + 1;
+        let exact = Self { seed, cols, table: Arc::from([]) };
+        let table = (0..rows * cols)
+            .map(|i| {
+                let (c, r) = ((i % cols) as Real, (i / cols) as Real);
+                exact.exact(U_RANGE[0] + c * TABLE_M, V_RANGE[0] + r * TABLE_M)
+            })
+            .collect();
+        Self { table, ..exact }
     }
 
-    /// Albedo at (u, v) (metres on the surface), in [MEAN − CONTRAST, MEAN + CONTRAST].
+    /// Albedo at (u, v) (metres on the surface), in [MEAN − CONTRAST, MEAN + CONTRAST]: the
+    /// table's bilinear interpolation, the exact print outside its range.
     pub fn albedo(&self, u: Real, v: Real) -> f32 {
+        let (x, y) = ((u - U_RANGE[0]) / TABLE_M, (v - V_RANGE[0]) / TABLE_M);
+        let rows = self.table.len() / self.cols.max(1);
+        if !(x >= 0.0 && y >= 0.0 && x < (self.cols - 1) as Real && y < rows.saturating_sub(1) as Real) {
+            return self.exact(u, v);
+        }
+        let (c, r) = (x as usize, y as usize);
+        let (fx, fy) = ((x - c as Real) as f32, (y - r as Real) as f32);
+        let i = r * self.cols + c;
+        let t = &self.table;
+        let top = t[i] + fx * (t[i + 1] - t[i]);
+        let bottom = t[i + self.cols] + fx * (t[i + self.cols + 1] - t[i + self.cols]);
+        top + fy * (bottom - top)
+    }
+
+    /// The print itself at (u, v).
+    fn exact(&self, u: Real, v: Real) -> f32 {
         let coarse = value_noise(self.seed, u / COARSE_M, v / COARSE_M);
         let fine = value_noise(self.seed ^ 0xBB67_AE85_84CA_A73B, u / FINE_M, v / FINE_M);
         MEAN + CONTRAST * (2.0 * (0.65 * coarse + 0.35 * fine) - 1.0)
@@ -82,5 +123,10 @@ mod tests {
         assert!(vals.windows(2).all(|w| (w[0] - w[1]).abs() < 0.03));
         let (lo, hi) = vals.iter().fold((1.0f32, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
         assert!(hi - lo > 0.25, "{lo} {hi}");
+        // The table is the print to within a few thousandths, inside and at its edges.
+        for k in 0..5_000 {
+            let (u, v) = (-0.32 + 0.000_128 * k as Real, -0.06 + 0.000_152 * k as Real);
+            assert!((a.albedo(u, v) - a.exact(u, v)).abs() < 0.005, "{u} {v}");
+        }
     }
 }

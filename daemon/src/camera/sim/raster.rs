@@ -28,6 +28,8 @@ pub struct Frame {
     pub cos: Vec<f32>,
     /// Brightness the colour camera sees (0..1): albedo × shading ([`super::shading`]).
     pub grey: Vec<f32>,
+    /// Whether patches' albedo is looked up for `grey` (off when nobody reads the colour).
+    pub lit: bool,
 }
 
 impl Frame {
@@ -35,7 +37,7 @@ impl Frame {
     pub fn new(width: usize, height: usize) -> Self {
         let n = width * height;
         let (z, label, cos, grey) = (vec![f32::INFINITY; n], vec![-1; n], vec![1.0; n], vec![0.0; n]);
-        Self { width, height, z, label, cos, grey }
+        Self { width, height, z, label, cos, grey, lit: true }
     }
 
     /// Resets every pixel to "nothing hit" without reallocating.
@@ -128,7 +130,8 @@ impl Tessellator {
                         continue;
                     }
                     let (uc, vc) = (u0 + du * (i as Real + 0.5), v - 0.5 * dv);
-                    let (label, albedo) = (patch.label(uc, vc), patch.albedo(uc, vc));
+                    let albedo = if frame.lit { patch.albedo(uc, vc) } else { 0.0 };
+                    let label = patch.label(uc, vc);
                     tris += triangle(frame, [a, b, d], label, albedo, max)
                         + triangle(frame, [a, d, c], label, albedo, max);
                 }

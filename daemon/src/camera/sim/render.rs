@@ -139,7 +139,13 @@ impl DepthRenderer {
     /// If `out` is not 3 × width × height long.
     pub fn colour(&self, seed: u64, out: &mut [u8]) {
         assert!(out.len() == 3 * self.frame.grey.len(), "colour image must be 3 × width × height");
-        super::shading::expose(&self.frame.grey, seed ^ 0x3C6E_F372_FE94_F82B, out);
+        super::shading::expose(&self.frame.grey, self.frame.width, seed ^ 0x3C6E_F372_FE94_F82B, out);
+    }
+
+    /// Whether the clean frame's brightness is rendered for [`DepthRenderer::colour`] (on by
+    /// default; depth and labels are the same either way).
+    pub fn set_colour(&mut self, on: bool) {
+        self.frame.lit = on;
     }
 
     /// The configuration the renderer was built with.

@@ -65,6 +65,7 @@ pub struct SimCamera {
     view: Isometry3<Real>,
     robot: heapless::Vec<Primitive, MAX_ROBOT_PRIMITIVES>,
     seq: u64,
+    colour: bool,
 }
 
 /// Most primitives the robot (arm links, hand, ball, a dropped object) adds to one frame.
@@ -81,7 +82,16 @@ impl SimCamera {
             view: Isometry3::identity(),
             robot: heapless::Vec::new(),
             seq: 0,
+            colour: true,
         }
+    }
+
+    /// Whether frames carry the colour image (on by default, as a D435's). A consumer that
+    /// reads no colour (the evaluation's `paper` mode) turns it off: it is a tenth of a
+    /// frame's render.
+    pub fn set_colour(&mut self, on: bool) {
+        self.colour = on;
+        self.renderer.set_colour(on);
     }
 
     /// Where the camera is for the next frames: `cam_from_cam0` maps the frame the scene was
@@ -178,9 +188,11 @@ impl CameraBackend for SimCamera {
         body_parts(&self.body, &pose, &self.cfg, &self.view, &self.robot, &mut self.prims);
         let seed = self.cfg.noise_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seq;
         self.renderer.render_images(&[&pose], &self.prims, seed, &mut slot.depth, &mut slot.labels);
-        self.renderer.colour(seed, &mut slot.colour);
+        if self.colour {
+            self.renderer.colour(seed, &mut slot.colour);
+        }
         self.seq += 1;
-        Ok(FrameInfo { seq, t_capture_ns: (t * 1e9) as u64, has_labels: true, has_colour: true })
+        Ok(FrameInfo { seq, t_capture_ns: (t * 1e9) as u64, has_labels: true, has_colour: self.colour })
     }
 }
 

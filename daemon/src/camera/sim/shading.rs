@@ -27,18 +27,37 @@ pub fn primitive_albedo(label: i8) -> f32 {
     if (0..=23).contains(&label) { 0.55 } else { 0.3 }
 }
 
-/// The colour image of a clean frame's brightness (`grey`, 0..1; 0 where nothing was hit):
-/// RGB8, the same value in each channel, plus the sensor's noise, σ = [`COLOUR_NOISE`] (a
-/// hash of `seed` and the pixel: deterministic, allocation-free).
-pub fn expose(grey: &[f32], seed: u64, out: &mut [u8]) {
-    for (i, (g, px)) in grey.iter().zip(out.chunks_exact_mut(3)).enumerate() {
-        let h = mix(seed ^ (i as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
-        // Sum of two uniforms on [−½, ½): triangular, σ = 1/√6 ≈ 0.408 of one unit.
-        let (a, b) = ((h >> 40) as f32 / 16_777_216.0, ((h >> 16) & 0xFF_FFFF) as f32 / 16_777_216.0);
-        let n = (a + b - 1.0) * (COLOUR_NOISE / 0.408);
-        let v = ((g + n).clamp(0.0, 1.0) * 255.0).round() as u8;
-        px.fill(v);
+/// The colour image of a clean frame's brightness (`grey`, 0..1, rows of `width`; 0 where
+/// nothing was hit): RGB8, the same value in each channel, plus the sensor's noise, σ =
+/// [`COLOUR_NOISE`]. The noise is a 32-bit hash of the column plus a 32-bit offset drawn per
+/// row from `seed` (so no two rows or frames share a run of values): deterministic,
+/// allocation-free, and in 32-bit lanes so the loop vectorises (a whole 848×480 image a frame).
+pub fn expose(grey: &[f32], width: usize, seed: u64, out: &mut [u8]) {
+    // Sum of two uniforms on [0, 1) minus 1: triangular, σ = 1/√6 ≈ 0.408 of one unit.
+    let scale = COLOUR_NOISE / 0.408 / 65_536.0;
+    let rows = grey.chunks_exact(width.max(1)).zip(out.chunks_exact_mut(3 * width.max(1)));
+    for (r, (row, px_row)) in rows.enumerate() {
+        let offset = mix(seed ^ (r as u64).wrapping_mul(0xD1B5_4A32_D192_ED03)) as u32;
+        for (x, (g, px)) in row.iter().zip(px_row.chunks_exact_mut(3)).enumerate() {
+            let h = hash32((x as u32).wrapping_add(offset));
+            let n = ((h >> 16) as f32 + (h & 0xFFFF) as f32 - 65_536.0) * scale;
+            let v = ((g + n).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+            px[0] = v;
+            px[1] = v;
+            px[2] = v;
+        }
     }
+}
+
+/// A 32-bit integer hash (the finaliser of MurmurHash3).
+#[inline(always)]
+fn hash32(mut h: u32) -> u32 {
+    h = h.wrapping_mul(0x9E37_79B1);
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85EB_CA6B);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xC2B2_AE35);
+    h ^ (h >> 16)
 }
 
 /// Colour sensor noise σ (of full scale): about 2.5 of 255 grey levels in indoor light.
@@ -68,7 +87,7 @@ mod tests {
         assert!((facing - twisted).abs() < (facing - up).abs());
         let grey = vec![0.5f32; 20_000];
         let mut rgb = vec![0u8; 60_000];
-        expose(&grey, 7, &mut rgb);
+        expose(&grey, 200, 7, &mut rgb);
         let vals: Vec<f64> = rgb.chunks(3).map(|p| p[0] as f64 / 255.0).collect();
         let mean = vals.iter().sum::<f64>() / vals.len() as f64;
         let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / vals.len() as f64).sqrt();
@@ -76,7 +95,7 @@ mod tests {
         assert!((sd - COLOUR_NOISE as f64).abs() < 0.002, "{sd}");
         assert!(rgb.chunks(3).all(|p| p[0] == p[1] && p[1] == p[2]));
         let mut again = vec![0u8; 60_000];
-        expose(&grey, 7, &mut again);
+        expose(&grey, 200, 7, &mut again);
         assert_eq!(rgb, again);
     }
 }
