@@ -79,8 +79,10 @@ impl ColourInput<'_> {
         let (x, y) = (u.floor(), v.floor());
         let (fx, fy) = (u - x, v - y);
         let (x, y) = (x as usize, y as usize);
-        let top = self.grey(x, y) + fx * (self.grey(x + 1, y) - self.grey(x, y));
-        let bottom = self.grey(x, y + 1) + fx * (self.grey(x + 1, y + 1) - self.grey(x, y + 1));
+        let (g00, g10) = (self.grey(x, y), self.grey(x + 1, y));
+        let (g01, g11) = (self.grey(x, y + 1), self.grey(x + 1, y + 1));
+        let top = g00 + fx * (g10 - g00);
+        let bottom = g01 + fx * (g11 - g01);
         top + fy * (bottom - top)
     }
 

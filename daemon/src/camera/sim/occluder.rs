@@ -159,9 +159,12 @@ impl Primitive {
                         && ((t * d.z) as f32) < frame.z[i]
                     {
                         let n = caster.normal(d, t, part);
-                        let facing = if n.dot(d) > 0.0 { -n } else { n };
-                        let grey =
-                            super::shading::primitive_albedo(label) * super::shading::shade(facing.into());
+                        let grey = if frame.lit {
+                            let facing = if n.dot(d) > 0.0 { -n } else { n };
+                            super::shading::primitive_albedo(label) * super::shading::shade(facing.into())
+                        } else {
+                            0.0
+                        };
                         frame.write(i, (t * d.z) as f32, label, n.dot(d).abs() as f32, grey);
                     }
                 }
