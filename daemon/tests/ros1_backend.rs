@@ -10,6 +10,7 @@ static ALLOC: alloc_counter::Counting = alloc_counter::Counting;
 mod ros1_support;
 
 use ros1_support::*;
+use rt_core::hsr_kinematics::HsrJoints;
 use std::net::{IpAddr, Ipv4Addr};
 use std::time::{Duration, Instant};
 use strokerd::robot::ros1::{Ros1Config, Ros1Robot};
@@ -95,16 +96,17 @@ fn the_hsr_backend_streams_commands_and_reads_states_over_real_ros1() {
     let last = command_at((cycles - 1) as f64 * 0.01);
     let tfs = 0.1;
     let point = |i: usize| last.position[i] + last.velocity[i] * tfs + 0.5 * last.acceleration[i] * tfs * tfs;
-    let s = wait_for(3.0, || {
-        let s = robot.read_state(now_ns()).ok()?;
-        ((s.joints.arm_flex - point(4)).abs() < 1e-9).then_some(s)
-    })
-    .expect("the fake HSR's joints reach the last commanded point");
-    assert!((s.joints.wrist_flex - point(6)).abs() < 1e-9);
+    // The joints and the base's odometry come on two topics, in no fixed order: wait for both.
+    let reached = |j: &HsrJoints| {
+        [(j.arm_flex, 4), (j.wrist_flex, 6), (j.odom_x, 0), (j.odom_t, 2)]
+            .iter()
+            .all(|&(v, i)| (v - point(i)).abs() < 1e-9)
+    };
+    let s = wait_for(3.0, || robot.read_state(now_ns()).ok().filter(|s| reached(&s.joints)));
     assert!(
-        (s.joints.odom_x - point(0)).abs() < 1e-9 && (s.joints.odom_t - point(2)).abs() < 1e-9,
-        "{:?}",
-        s.joints
+        s.is_some(),
+        "the fake HSR's joints and odometry reach the last commanded point: {:?}",
+        robot.read_state(now_ns()).map(|s| s.joints)
     );
     let nan = JointCommand { position: [f64::NAN; 8], ..JointCommand::default() };
     assert_eq!(robot.send(now_ns(), &nan), Err(RobotError::Rejected("non-finite command")));
