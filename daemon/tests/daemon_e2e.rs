@@ -53,17 +53,21 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
     );
     // The object hides the back: the visibility-aware fitness falls below its gate in the first
     // frame that shows it. The same frame may also pull the pose by more than the pose-jump gate
-    // allows (the object's edge is the back's outline now), and that gate comes first in the
-    // trip's priority order; either way the lost track is what stopped the stroke.
-    let (fitness_low, pose_jump) = (1u32 << 0, 1u32 << 3);
+    // allows (the object's edge is the back's outline now), and the target that pose gives may
+    // lie outside the workspace or the IK's reach; those gates come first in the trip's priority
+    // order, so the trip names one of them. Either way fitness_low fails in the trip's cycle: the
+    // lost track is what stopped the stroke.
+    let fitness_low = 1u32 << 0;
     assert!(
         rows[trip].failing & fitness_low != 0,
         "fitness_low failing in the trip's cycle: {:?}",
         rows[trip]
     );
+    // fitness_low, pose_jump, ik_infeasible, workspace_limit: each failing in that cycle.
+    let code = rows[trip].trip_code;
     assert!(
-        rows[trip].trip_code == 1 || (rows[trip].trip_code == 4 && rows[trip].failing & pose_jump != 0),
-        "fitness_low or pose_jump: {:?}",
+        [1u16, 4, 7, 9].contains(&code) && rows[trip].failing & (1u32 << (code - 1)) != 0,
+        "fitness_low, or a gate the lost track failed in the same cycle: {:?}",
         rows[trip]
     );
     assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
