@@ -121,6 +121,8 @@ const OUTLINE_RAW_CAP: usize = 32_768;
 pub struct TrackerState {
     last: Isometry3<Real>,
     deform: Option<[Isometry3<Real>; MAX_SEGMENTS]>,
+    /// The bands' brightness offsets (photometric term on only).
+    offsets: Option<[Real; MAX_SEGMENTS]>,
 }
 
 /// Extraction + ICP with warm start.
@@ -273,7 +275,12 @@ impl Tracker {
 
     /// The state the next step starts from (copied; allocates nothing).
     pub fn state(&self) -> TrackerState {
-        TrackerState { last: self.last, deform: self.segments.as_ref().map(|s| s.deformation()) }
+        let seg = self.segments.as_ref();
+        TrackerState {
+            last: self.last,
+            deform: seg.map(|s| s.deformation()),
+            offsets: seg.and_then(SegmentedTracker::brightness_offsets),
+        }
     }
 
     /// Puts back a state saved with [`Tracker::state`] (allocates nothing).
@@ -281,6 +288,9 @@ impl Tracker {
         self.last = state.last;
         if let (Some(seg), Some(d)) = (self.segments.as_mut(), state.deform.as_ref()) {
             seg.set_deformation(d);
+        }
+        if let (Some(seg), Some(o)) = (self.segments.as_mut(), state.offsets.as_ref()) {
+            seg.set_brightness_offsets(o);
         }
     }
 

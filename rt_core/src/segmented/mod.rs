@@ -187,6 +187,20 @@ impl SegmentedTracker {
         Ok(())
     }
 
+    /// The photometric term's brightness offsets, the other state a frame carries into the
+    /// next (None when the term is off); [`SegmentedTracker::set_brightness_offsets`] puts
+    /// them back.
+    pub fn brightness_offsets(&self) -> Option<[Real; MAX_SEGMENTS]> {
+        self.photo.as_ref().map(Photometric::offsets)
+    }
+
+    /// Puts back offsets saved with [`SegmentedTracker::brightness_offsets`].
+    pub fn set_brightness_offsets(&mut self, offsets: &[Real; MAX_SEGMENTS]) {
+        if let Some(ph) = self.photo.as_mut() {
+            ph.set_offsets(offsets);
+        }
+    }
+
     /// Model points the photometric term uses (0 when it is off).
     pub fn photo_points(&self) -> usize {
         self.photo.as_ref().map_or(0, Photometric::len)

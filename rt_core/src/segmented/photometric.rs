@@ -195,6 +195,16 @@ impl Photometric {
         self.points.is_empty()
     }
 
+    /// The bands' brightness offsets, carried into the next frame.
+    pub fn offsets(&self) -> [Real; MAX_SEGMENTS] {
+        self.offset
+    }
+
+    /// Puts back offsets saved with [`Photometric::offsets`].
+    pub fn set_offsets(&mut self, offsets: &[Real; MAX_SEGMENTS]) {
+        self.offset = *offsets;
+    }
+
     /// Forgets the bands' brightness offsets (after a lost track).
     pub fn reset(&mut self) {
         self.offset = [0.0; MAX_SEGMENTS];
