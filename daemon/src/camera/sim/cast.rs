@@ -4,6 +4,7 @@
 //! results are the same to the last bit.
 
 use rt_core::{Real, Vector};
+use wide::f64x4;
 
 /// Which surface of a primitive a ray hit, to compute the normal there when it is needed.
 #[derive(Debug, Clone, Copy)]
@@ -123,12 +124,103 @@ impl Caster {
     }
 }
 
-/// `Vector::new(x, y, 1.0).normalize()` of two rays: nalgebra's arithmetic ((x² + y²) + 1, its
-/// square root, three divisions), in two lanes that the compiler vectorises.
+/// Rays cast together by [`Caster::hit_lanes`]: four f64 lanes fill an AVX2 register, and the
+/// divisions and square roots of a cast (the divider is the loop's bottleneck) then run four at
+/// a time instead of one.
+pub const LANES: usize = 4;
+
+/// [`LANES`] unit rays, by component: `d[0]` the x of each lane, `d[1]` y, `d[2]` z.
+pub type Rays = [[Real; LANES]; 3];
+
+/// What each lane of a [`Caster::hit_lanes`] hit: the distance and the surface, as
+/// [`Caster::hit`] gives them for that lane's ray alone.
+#[derive(Debug, Clone, Copy)]
+pub struct Hits {
+    t: [Real; LANES],
+    y: [Real; LANES],
+    /// 0, 1: an end ball ([`Part::End`]); 2: the side; 3: no hit.
+    kind: [u8; LANES],
+}
+
+impl Hits {
+    /// Lane `k`'s hit, exactly [`Caster::hit`] of its ray.
+    #[inline]
+    pub fn get(&self, k: usize) -> Option<(Real, Part)> {
+        match self.kind[k] {
+            0 | 1 => Some((self.t[k], Part::End(self.kind[k] as usize))),
+            2 => Some((self.t[k], Part::Side { y: self.y[k] })),
+            _ => None,
+        }
+    }
+}
+
+impl Ball {
+    /// [`Ball::hit`] of each lane, branch-free: the distances and the mask of lanes that hit.
+    /// (A lane with h < 0 computes a NaN distance, which `t > 0` already rejects, so the scalar
+    /// `h < 0` test becomes `h ≥ 0`.)
+    #[inline(always)]
+    fn hit_lanes(&self, [dx, dy, dz]: [f64x4; 3]) -> (f64x4, f64x4) {
+        let b = dx * f64x4::splat(self.c.x) + dy * f64x4::splat(self.c.y) + dz * f64x4::splat(self.c.z);
+        let h = b * b - f64x4::splat(self.k);
+        let t = b - h.sqrt();
+        (t, h.simd_ge(f64x4::ZERO) & t.simd_gt(f64x4::ZERO))
+    }
+}
+
+impl Caster {
+    /// [`Caster::hit`] of [`LANES`] rays at once, in AVX lanes (the `wide` crate: f64x4 with
+    /// IEEE division and square root, so each lane gives exactly what the scalar cast of its
+    /// ray gives: the same operations in the same order, the branches turned into masks).
+    #[inline]
+    pub fn hit_lanes(&self, d: &Rays) -> Hits {
+        let d = d.map(f64x4::new);
+        let c = match self {
+            Self::Ball(b) => {
+                let (t, ok) = b.hit_lanes(d);
+                let hit = ok.to_bitmask();
+                let kind = std::array::from_fn(|k| if hit >> k & 1 == 1 { 0 } else { 3 });
+                return Hits { t: t.to_array(), y: [0.0; LANES], kind };
+            }
+            Self::Capsule(c) => c,
+        };
+        let [dx, dy, dz] = d;
+        let v = f64x4::splat;
+        let bard = v(c.ba.x) * dx + v(c.ba.y) * dy + v(c.ba.z) * dz;
+        let rdoa = dx * v(c.oa.x) + dy * v(c.oa.y) + dz * v(c.oa.z);
+        let qa = v(c.baba) - bard * bard;
+        let qb = v(c.baba) * rdoa - v(c.baoa) * bard;
+        let h = qb * qb - qa * v(c.qc);
+        let t = (-qb - h.sqrt()) / qa;
+        let y = v(c.baoa) + t * bard;
+        let side = qa.simd_gt(v(1e-12))
+            & h.simd_ge(f64x4::ZERO)
+            & t.simd_gt(f64x4::ZERO)
+            & y.simd_gt(f64x4::ZERO)
+            & y.simd_lt(v(c.baba));
+        let (t0, ok0) = c.ends[0].hit_lanes(d);
+        let (t1, ok1) = c.ends[1].hit_lanes(d);
+        // Not the side: the nearer end ball, the first on a tie (the scalar order).
+        let first = ok0 & t0.simd_le(t1);
+        let end1 = first.bitselect(f64x4::ZERO, ok1);
+        let t = side.bitselect(t, end1.bitselect(t1, t0));
+        let (side, end1, end0) = (side.to_bitmask(), end1.to_bitmask(), ok0.to_bitmask());
+        let kind = std::array::from_fn(|k| match (side >> k & 1, end1 >> k & 1, end0 >> k & 1) {
+            (1, _, _) => 2,
+            (_, 1, _) => 1,
+            (_, _, 1) => 0,
+            _ => 3,
+        });
+        Hits { t: t.to_array(), y: y.to_array(), kind }
+    }
+}
+
+/// `Vector::new(x, y, 1.0).normalize()` of [`LANES`] rays: nalgebra's arithmetic ((x² + y²) + 1,
+/// its square root, three divisions), lane by lane, so the compiler vectorises it.
 #[inline]
-pub fn unit_rays(x: [Real; 2], y: [Real; 2]) -> [Vector; 2] {
-    let n = [0, 1].map(|k| (x[k] * x[k] + y[k] * y[k] + 1.0).sqrt());
-    [0, 1].map(|k| Vector::new(x[k] / n[k], y[k] / n[k], 1.0 / n[k]))
+pub fn unit_rays_lanes(x: [Real; LANES], y: [Real; LANES]) -> Rays {
+    let (x, y) = (f64x4::new(x), f64x4::new(y));
+    let n = (x * x + y * y + f64x4::ONE).sqrt();
+    [(x / n).to_array(), (y / n).to_array(), (f64x4::ONE / n).to_array()]
 }
 
 #[cfg(test)]

@@ -43,26 +43,34 @@ fn bits(h: Option<(Real, Vector)>) -> Option<(u64, [u64; 3])> {
 }
 
 #[test]
-fn prepared_casts_and_paired_unit_rays_match_from_scratch() {
+fn prepared_casts_in_lanes_match_from_scratch() {
     let mut g = SplitMix64::new(17);
-    let mut hits = 0;
+    let (mut hits, mut sides) = (0, 0);
     for _ in 0..2_000 {
         let mut p = || Vector::new(g.range(-0.6, 0.6), g.range(-0.6, 0.6), g.range(-0.3, 2.0));
         let (a, b, c) = (p(), p(), p());
         let r = g.range(0.01, 0.2);
         let (cap, ball) = (Caster::capsule(a, b, r), Caster::ball(c, r));
-        for _ in 0..200 {
-            let (x, y) = ([g.range(-1.2, 1.2), g.range(-1.2, 1.2)], [g.range(-1.0, 1.0), g.range(-1.0, 1.0)]);
-            let units = unit_rays(x, y);
-            for k in 0..2 {
+        for _ in 0..50 {
+            let x: [Real; LANES] = std::array::from_fn(|_| g.range(-1.2, 1.2));
+            let y: [Real; LANES] = std::array::from_fn(|_| g.range(-1.0, 1.0));
+            let units = unit_rays_lanes(x, y);
+            let (cap_lanes, ball_lanes) = (cap.hit_lanes(&units), ball.hit_lanes(&units));
+            for k in 0..LANES {
                 let d = Vector::new(x[k], y[k], 1.0).normalize();
-                assert_eq!(units[k].map(Real::to_bits), d.map(Real::to_bits));
-                let cast = |c: &Caster| c.hit(&d).map(|(t, part)| (t, c.normal(&d, t, part)));
-                assert_eq!(bits(cast(&cap)), bits(capsule(&a, &b, r, &d)));
-                assert_eq!(bits(cast(&ball)), bits(sphere(&c, r, &d)));
-                hits += cast(&cap).is_some() as u32;
+                let unit = Vector::new(units[0][k], units[1][k], units[2][k]);
+                assert_eq!(unit.map(Real::to_bits), d.map(Real::to_bits));
+                let cast =
+                    |c: &Caster, h: Option<(Real, Part)>| h.map(|(t, part)| (t, c.normal(&d, t, part)));
+                // The lane against the scalar cast, and both against casting from scratch.
+                assert_eq!(bits(cast(&cap, cap_lanes.get(k))), bits(cast(&cap, cap.hit(&d))));
+                assert_eq!(bits(cast(&cap, cap_lanes.get(k))), bits(capsule(&a, &b, r, &d)));
+                assert_eq!(bits(cast(&ball, ball_lanes.get(k))), bits(sphere(&c, r, &d)));
+                hits += cap_lanes.get(k).is_some() as u32;
+                sides += matches!(cap_lanes.get(k), Some((_, Part::Side { .. }))) as u32;
             }
         }
     }
-    assert!(hits > 10_000, "{hits}");
+    // Both surfaces of the capsule are exercised.
+    assert!(hits > 10_000 && sides > 1_000 && hits - sides > 1_000, "{hits} {sides}");
 }

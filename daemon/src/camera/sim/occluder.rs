@@ -2,7 +2,7 @@
 //! and the wall behind the person (a plane). They write depth and labels like any surface, so they
 //! hide whatever is behind them exactly where their image falls.
 
-use super::cast::{Caster, unit_rays};
+use super::cast::{Caster, LANES, unit_rays_lanes};
 use super::plane::plane;
 use super::raster::Frame;
 use super::rays::RayTable;
@@ -144,28 +144,31 @@ impl Primitive {
                 }
                 _ => (x0, x1, true),
             };
-            // Two pixels at a time: their unit rays in two lanes (the last one twice if odd).
-            for x in (xs..xe).step_by(2) {
-                let pair = [x, (x + 1).min(xe - 1)];
-                let (r0, r1) = (ray(pair[0]), ray(pair[1]));
-                let units = unit_rays([r0.0, r1.0], [r0.1, r1.1]);
-                for (&x, d) in pair.iter().zip(&units).take(1 + (pair[1] > x) as usize) {
+            // Four pixels at a time: their unit rays and casts in four lanes (the last pixel
+            // repeated to fill them); the depth test and the write, per pixel.
+            for x in (xs..xe).step_by(LANES) {
+                let lanes: [usize; LANES] = std::array::from_fn(|k| (x + k).min(xe - 1));
+                let r = lanes.map(ray);
+                let d = unit_rays_lanes(r.map(|r| r.0), r.map(|r| r.1));
+                let hits = caster.hit_lanes(&d);
+                for (k, &x) in lanes.iter().enumerate().take((xe - x).min(LANES)) {
                     if per_pixel && culled(x) {
                         continue;
                     }
                     let i = row + x;
+                    let d = Vector::new(d[0][k], d[1][k], d[2][k]);
                     // The normal (three divisions) only for a hit nearer than what the pixel holds.
-                    if let Some((t, part)) = caster.hit(d)
+                    if let Some((t, part)) = hits.get(k)
                         && ((t * d.z) as f32) < frame.z[i]
                     {
-                        let n = caster.normal(d, t, part);
+                        let n = caster.normal(&d, t, part);
                         let grey = if frame.lit {
-                            let facing = if n.dot(d) > 0.0 { -n } else { n };
+                            let facing = if n.dot(&d) > 0.0 { -n } else { n };
                             super::shading::primitive_albedo(label) * super::shading::shade(facing.into())
                         } else {
                             0.0
                         };
-                        frame.write(i, (t * d.z) as f32, label, n.dot(d).abs() as f32, grey);
+                        frame.write(i, (t * d.z) as f32, label, n.dot(&d).abs() as f32, grey);
                     }
                 }
             }

@@ -36,6 +36,32 @@ pub fn plane(frame: &mut Frame, rays: &RayTable, point: &Point, normal: &Vector,
     }
 }
 
+/// Clears `frame` and casts the plane into it in the same pass, as [`Frame::clear`] followed by
+/// [`plane`] would leave it: every pixel is written once and nothing is read back (the clear and
+/// the wall were the renderer's two widest memory passes). `label` must be −1, the cleared
+/// label, so the label plane is a fill.
+pub fn clear_with_plane(frame: &mut Frame, rays: &RayTable, point: &Point, normal: &Vector) {
+    let (w, h) = (rays.width.min(frame.width), rays.height().min(frame.height));
+    if w != frame.width || h != frame.height {
+        // A table smaller than the frame: the general path (never the case in the simulator).
+        frame.clear();
+        return plane(frame, rays, point, normal, -1);
+    }
+    let nn = normal.normalize();
+    let p =
+        Plane { num: nn.dot(&point.coords) as f32, n: [nn.x as f32, nn.y as f32, nn.z as f32], label: None };
+    frame.label.fill(-1);
+    for y in 0..h {
+        let span = y * w..(y + 1) * w;
+        let (z, cos, grey) =
+            (&mut frame.z[span.clone()], &mut frame.cos[span.clone()], &mut frame.grey[span]);
+        match &rays.grid {
+            Some((cols, rows)) => p.fresh_row(z, cos, grey, cols[..w].iter().map(|&x| [x, rows[y]])),
+            None => p.fresh_row(z, cos, grey, rays.xy[y * w..(y + 1) * w].iter().copied()),
+        }
+    }
+}
+
 /// Brightness of the wall (and of any plane primitive) in the colour image.
 const WALL_GREY: f32 = 0.7;
 
@@ -56,6 +82,28 @@ struct Pixels<'a> {
 }
 
 impl Plane {
+    /// One row of a cleared frame with the plane cast into it: the values [`Plane::row`] keeps
+    /// over a cleared pixel (depth ∞, incidence 1, brightness 0), written without reading.
+    #[inline(always)]
+    fn fresh_row(
+        &self,
+        z: &mut [f32],
+        cos: &mut [f32],
+        grey: &mut [f32],
+        rays: impl Iterator<Item = [f32; 2]>,
+    ) {
+        let (n, num) = (self.n, self.num);
+        for (((zo, co), go), r) in z.iter_mut().zip(cos.iter_mut()).zip(grey.iter_mut()).zip(rays) {
+            let den = n[0] * r[0] + n[1] * r[1] + n[2];
+            let zp = num / den;
+            let win = (zp > 0.0) & (zp < f32::INFINITY);
+            let c = den.abs() / (r[0] * r[0] + r[1] * r[1] + 1.0).sqrt();
+            *zo = if win { zp } else { f32::INFINITY };
+            *co = if win { c } else { 1.0 };
+            *go = if win { WALL_GREY } else { 0.0 };
+        }
+    }
+
     /// Casts the pixels of one row, whose rays are `rays`.
     #[inline(always)]
     fn row(&self, out: Pixels, mut rays: impl Iterator<Item = [f32; 2]>) {
@@ -83,5 +131,44 @@ impl Plane {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fused pass leaves every buffer as the clear followed by the plane did, bit for bit,
+    /// for planes in front, tilted, edge-on to some rays and behind the camera.
+    #[test]
+    fn clear_with_plane_matches_clear_then_plane() {
+        let cfg = crate::camera::sim::RenderConfig::d435_848x480();
+        let rays = RayTable::new(&cfg.intrinsics);
+        let (w, h) = (cfg.intrinsics.width as usize, cfg.intrinsics.height as usize);
+        let planes = [
+            (Point::new(0.0, 0.0, 2.5), Vector::new(0.01, 0.02, 1.0)),
+            (Point::new(0.3, -0.2, 1.2), Vector::new(0.5, -0.3, 0.8)),
+            (Point::new(0.0, 0.0, 1.0), Vector::new(1.0, 0.0, 0.0)),
+            (Point::new(0.0, 0.0, -1.0), Vector::new(0.0, 0.0, 1.0)),
+        ];
+        let (mut fused, mut twice) = (Frame::new(w, h), Frame::new(w, h));
+        for (point, normal) in planes {
+            // Leftovers of a previous frame, which both must overwrite.
+            for f in [&mut fused, &mut twice] {
+                f.z.fill(0.7);
+                f.cos.fill(0.3);
+                f.grey.fill(0.9);
+                f.label.fill(12);
+            }
+            clear_with_plane(&mut fused, &rays, &point, &normal);
+            twice.clear();
+            plane(&mut twice, &rays, &point, &normal, -1);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fused.z), bits(&twice.z), "z, plane {point:?} {normal:?}");
+            assert_eq!(bits(&fused.cos), bits(&twice.cos), "cos");
+            assert_eq!(bits(&fused.grey), bits(&twice.grey), "grey");
+            assert_eq!(fused.label, twice.label);
+        }
+        assert!(twice.z.iter().all(|z| z.is_infinite()), "the plane behind the camera hides nothing");
     }
 }

@@ -1,7 +1,7 @@
 //! The simulated D435 image: depth (Z16, 1 mm) and BodyPix-style part labels of a scene made of
 //! parametric patches (the body) and analytic primitives (arm links, the ball, the wall).
 //!
-//! Pipeline per frame: clear the z-buffer; tessellate and rasterise each patch; ray-cast each
+//! Pipeline per frame: clear the z-buffer (casting the wall in the same pass); tessellate and rasterise each patch; ray-cast each
 //! primitive; apply the sensor model ([`super::noise`]) to depth and the segmenter model
 //! ([`super::labels`]) to labels. Every buffer is allocated in [`DepthRenderer::new`];
 //! [`DepthRenderer::render`] allocates nothing.
@@ -206,7 +206,16 @@ impl DepthRenderer {
         let (w, n) = (self.frame.width, self.frame.z.len());
         assert!(out_depth.len() == n && out_labels.len() == n, "output images must be {w} × height");
         let intr = self.cfg.intrinsics;
-        self.frame.clear();
+        // A wall labelled like the background is drawn first, fused with the clear: nearest wins
+        // whatever the order (only an exact tie in depth with the wall would differ), and an
+        // inheriting primitive drawn before it in `prims` sees the same label −1 either way.
+        let hoisted = prims.iter().position(|p| matches!(p, Primitive::Plane { label: -1, .. }));
+        match hoisted.map(|k| prims[k]) {
+            Some(Primitive::Plane { point, normal, .. }) => {
+                super::plane::clear_with_plane(&mut self.frame, &self.rays, &point, &normal)
+            }
+            _ => self.frame.clear(),
+        }
         for p in patches {
             let triangles = self.tess.draw(&mut self.frame, &intr, *p, self.cfg.tess_step_m);
             if let Some(r) = report.as_deref_mut() {
@@ -214,8 +223,10 @@ impl DepthRenderer {
             }
         }
         let (fx, fy, pp) = (intr.fx as Real, intr.fy as Real, [intr.ppx as Real, intr.ppy as Real]);
-        for prim in prims {
-            prim.draw(&mut self.frame, &self.rays, fx, fy, pp);
+        for (k, prim) in prims.iter().enumerate() {
+            if Some(k) != hoisted {
+                prim.draw(&mut self.frame, &self.rays, fx, fy, pp);
+            }
         }
         let rows = &mut self.noise_rows;
         noise::apply(&self.cfg.noise, intr.fx, &self.frame, seed, out_depth, report, rows);
