@@ -5,9 +5,10 @@
 
 use std::path::PathBuf;
 use strokerd::config::Config;
-use strokerd::eval::lockstep::{TrialOptions, run_trial};
+use strokerd::eval::lockstep::{TrialOptions, run_trial, run_trial_cached};
 use strokerd::eval::scenario::{Condition, Mode, TrialKind, TrialSpec, trial_config};
 use strokerd::eval::{EvalOptions, run_eval};
+use strokerd::run::stack_cache::StackCache;
 
 fn repo_file(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
@@ -155,4 +156,50 @@ fn a_success_trial_ends_at_the_lift_off_unless_asked_to_run_through_the_retreat(
     assert!(retreat(&full) > 30 && full.sim_s > short.sim_s + 1.0, "{seen}");
     assert_eq!((short.path_max_m, short.track_max_m), (full.path_max_m, full.track_max_m), "{seen}");
     assert_eq!(short.frames.len(), full.frames.iter().filter(|f| f.t_s <= short.sim_s).count());
+}
+
+#[test]
+fn a_trial_that_reuses_its_seeds_start_up_build_runs_exactly_as_one_that_builds_it() {
+    let base = Config::load(&repo_file("config/sim.toml")).expect("config/sim.toml");
+    let [first, second] = [0, 4].map(|k| strokerd::eval::scenario::Pattern::all()[k]);
+    let spec = |p| TrialSpec { kind: TrialKind::Success(p), mode: Mode::Strokerd, run: 0, seed: 1 };
+    let opts = TrialOptions { max_s: 4.0, ..TrialOptions::default() };
+    let cache = StackCache::new(4);
+    let (a, b) = (spec(first), spec(second));
+    run_trial_cached(&trial_config(&base, &a), &a, &opts, Some(&cache)).expect("first trial runs");
+    assert_eq!(cache.counts(), (0, 1), "the first trial builds");
+    let reused = run_trial_cached(&trial_config(&base, &b), &b, &opts, Some(&cache)).expect("second runs");
+    assert_eq!(cache.counts(), (1, 1), "another pattern of the same seed reuses the build");
+    let built = run_trial(&trial_config(&base, &b), &b, &opts).expect("uncached trial runs");
+    assert!(!built.frames.is_empty());
+    // Everything but the wall-clock time, to the bit.
+    let strip = |r: &strokerd::eval::lockstep::TrialResult| {
+        let frames: Vec<_> = r
+            .frames
+            .iter()
+            .map(|f| {
+                let (t, p, fit, vis) = (f.t_s, f.phase, f.fitness, f.fitness_visible);
+                format!(
+                    "{t:?} {p:?} {fit:?} {vis:?} {:?} {:?} {}",
+                    f.orientation_err_deg, f.orientation_err_surface_deg, f.iterations
+                )
+            })
+            .collect();
+        format!(
+            "{frames:?} {} {} {:?} {:?} {:?} {:?} {:?} {:?}",
+            r.completed,
+            r.trip_code,
+            r.trip_t_s,
+            r.path_max_m,
+            r.path_mean_m,
+            r.track_max_m,
+            r.max_force_n,
+            r.sim_s
+        )
+    };
+    assert_eq!(strip(&reused), strip(&built));
+    // A different seed is a different model frame: built, not reused.
+    let c = TrialSpec { seed: 8, ..a };
+    run_trial_cached(&trial_config(&base, &c), &c, &opts, Some(&cache)).expect("third runs");
+    assert_eq!(cache.counts(), (1, 2));
 }

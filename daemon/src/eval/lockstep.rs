@@ -21,6 +21,7 @@ use crate::robot::RobotBackend;
 use crate::run::RunError;
 use crate::run::sim_setup::build_at;
 use crate::run::stack::{Stack, StartPose, build_stack};
+use crate::run::stack_cache::StackCache;
 use crate::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
 use nalgebra::Isometry3;
 use rt_core::Real;
@@ -191,13 +192,28 @@ struct Pending {
 
 /// Runs one trial with `cfg` (already specialised by [`super::scenario::trial_config`]).
 pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<TrialResult, RunError> {
+    run_trial_cached(cfg, spec, opts, None)
+}
+
+/// [`run_trial`], reusing start-up builds from `cache` where the model frame is one built
+/// before (the result is the same: see [`StackCache`]).
+pub fn run_trial_cached(
+    cfg: &Config,
+    spec: &TrialSpec,
+    opts: &TrialOptions,
+    cache: Option<&StackCache>,
+) -> Result<TrialResult, RunError> {
     let wall = Instant::now();
     let sim = build_at(cfg, T0_NS, false).map_err(RunError::Sim)?;
     let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
     let intr = camera.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
-    let start =
-        StartPose { joints: cfg.control.home, world_from_cam0: world.world_from_cam0, world: Some(&world) };
+    let start = StartPose {
+        joints: cfg.control.home,
+        world_from_cam0: world.world_from_cam0,
+        world: Some(&world),
+        cache,
+    };
     let Stack { init, mut tracker, mut controller, truth, self_filter, .. } =
         build_stack(cfg, &mut camera, &start, &mut slot)?;
     let truth =

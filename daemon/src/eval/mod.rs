@@ -15,7 +15,8 @@ pub mod summary;
 pub mod tables;
 
 use crate::config::Config;
-use lockstep::{TrialOptions, TrialResult, run_trial};
+use crate::run::stack_cache::StackCache;
+use lockstep::{TrialOptions, TrialResult, run_trial_cached};
 use rt_core::Real;
 use scenario::{Condition, Mode, Pattern, TrialKind, TrialSpec, seed_of, trial_config};
 use std::path::PathBuf;
@@ -203,19 +204,31 @@ pub fn run_eval(base: &Config, opts: &EvalOptions) -> Result<EvalReport, EvalErr
     let specs = trial_specs(opts);
     // Every trial's config is checked before any runs, so a bad one fails in a second.
     let configs: Vec<Config> = specs.iter().map(|s| trial_config(base, s)).collect();
+    // Longest first, so the workers finish together: the conditions (30 s and more of
+    // simulated time), then the success-rate trials; strokerd's (the costlier tracker) before
+    // the paper's. Run by run, so the trials of one seed, which start from one model frame,
+    // run close together and reuse its model and tracker (built once per mode and seed).
+    // Results keep the specs' order.
+    let mut order: Vec<usize> = (0..specs.len()).collect();
+    order.sort_by_key(|&i| {
+        let s = &specs[i];
+        (!matches!(s.kind, TrialKind::Condition(_)), s.run, s.mode != Mode::Strokerd)
+    });
+    let cache = StackCache::new(8);
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<TrialResult, EvalError>>>> =
         Mutex::new((0..specs.len()).map(|_| None).collect());
     let worker = || {
         loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(spec) = specs.get(i) else { break };
-            let r = run_trial(&configs[i], spec, &opts.trial)
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&i) = order.get(k) else { break };
+            let spec = &specs[i];
+            let r = run_trial_cached(&configs[i], spec, &opts.trial, Some(&cache))
                 .map_err(|source| EvalError::Trial { trial: spec.label(), source });
             if let Ok(t) = &r {
                 eprintln!(
                     "eval [{}/{}] {}: {} ({:.1} s simulated in {:.1} s)",
-                    i + 1,
+                    k + 1,
                     specs.len(),
                     spec.label(),
                     outcome(t, opts.tolerance_m),
@@ -240,6 +253,8 @@ pub fn run_eval(base: &Config, opts: &EvalOptions) -> Result<EvalReport, EvalErr
     if panicked {
         return Err(EvalError::Panicked);
     }
+    let (reused, built) = cache.counts();
+    eprintln!("eval: start-up (model and tracker) built {built} times, reused {reused} times");
     let mut done = Vec::with_capacity(specs.len());
     for r in results.into_inner().map_err(|_| EvalError::Panicked)?.into_iter().flatten() {
         done.push(r?);

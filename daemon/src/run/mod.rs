@@ -11,6 +11,7 @@ pub mod model_init;
 pub mod record_csv;
 pub mod sim_setup;
 pub mod stack;
+pub mod stack_cache;
 pub mod summary;
 
 use crate::camera::FrameSlot;
@@ -117,7 +118,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         backends::build(cfg)?;
     let intr = camera.intrinsics();
     let mut slot = FrameSlot::new(intr.width, intr.height);
-    let start = stack::StartPose { joints: start, world_from_cam0, world: world.as_ref() };
+    let start = stack::StartPose { joints: start, world_from_cam0, world: world.as_ref(), cache: None };
     let stack = stack::build_stack(cfg, camera.as_mut(), &start, &mut slot)?;
     camera.startup_done();
     let stack::Stack {

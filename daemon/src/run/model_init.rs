@@ -1,10 +1,11 @@
 //! Start-up: the one-time model built from the camera's first frame (the daemon's warm-up; it
 //! allocates, the loops after it do not).
 
-use crate::camera::{CameraBackend, FrameSlot};
+use crate::camera::{CameraBackend, FrameInfo, FrameSlot};
 use crate::config::Config;
 use crate::pipeline::self_filter::{SelfFilterConfig, clear_robot_marked};
 use nalgebra::Isometry3;
+use rt_core::camera::Intrinsics;
 use rt_core::cloud::PointCloud;
 use rt_core::extract::{DepthFrame, ExtractConfig, Extractor};
 use rt_core::hsr_kinematics::HsrJoints;
@@ -12,6 +13,7 @@ use rt_core::model::{Model, ModelBuilder};
 use rt_core::{Point, Real};
 
 /// The model and the frame it was built from.
+#[derive(Debug, Clone)]
 pub struct InitialModel {
     /// P, normals, mesh, stroke path and contact poses (camera frame of that frame).
     pub model: Model,
@@ -56,7 +58,17 @@ pub fn build_initial_model(
     slot: &mut FrameSlot,
     filter: Option<&ModelFrameFilter>,
 ) -> Result<InitialModel, ModelInitError> {
-    let stage = |stage| move |source| ModelInitError::Stage { stage, source };
+    let info = capture_model_frame(cam, slot, filter)?;
+    model_from_frame(cfg, &cam.intrinsics(), cam.depth_scale(), slot, &info)
+}
+
+/// The first half of [`build_initial_model`]: the model frame, captured into `slot` and
+/// self-filtered.
+pub fn capture_model_frame(
+    cam: &mut dyn CameraBackend,
+    slot: &mut FrameSlot,
+    filter: Option<&ModelFrameFilter>,
+) -> Result<FrameInfo, ModelInitError> {
     let info = cam.next_frame(slot)?;
     if let Some((f, joints, world_from_cam)) = filter {
         clear_robot_marked(
@@ -68,8 +80,21 @@ pub fn build_initial_model(
             f,
         );
     }
-    let ecfg = ExtractConfig { depth_scale: cam.depth_scale(), ..cfg.extract };
-    let mut ex = Extractor::new(&cam.intrinsics(), &ecfg).map_err(stage("extract"))?;
+    Ok(info)
+}
+
+/// The second half of [`build_initial_model`]: the model from the frame in `slot`, a function
+/// of its arguments alone.
+pub fn model_from_frame(
+    cfg: &Config,
+    intr: &Intrinsics,
+    depth_scale: f32,
+    slot: &FrameSlot,
+    info: &FrameInfo,
+) -> Result<InitialModel, ModelInitError> {
+    let stage = |stage| move |source| ModelInitError::Stage { stage, source };
+    let ecfg = ExtractConfig { depth_scale, ..cfg.extract };
+    let mut ex = Extractor::new(intr, &ecfg).map_err(stage("extract"))?;
     let mut raw = PointCloud::with_capacity(cfg.model.max_input_points.max(slot.len()));
     let labels = if info.has_labels { Some(slot.labels.as_slice()) } else { None };
     ex.step(&DepthFrame { depth: &slot.depth, labels }, &mut raw).map_err(stage("extract"))?;

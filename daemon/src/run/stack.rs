@@ -3,7 +3,8 @@
 //! warmed-up tracker, the controller with the stroke in the world frame, and the ground truth.
 
 use super::RunError;
-use super::model_init::{InitialModel, build_initial_model};
+use super::model_init::{InitialModel, capture_model_frame, model_from_frame};
+use super::stack_cache::StackCache;
 use crate::camera::{CameraBackend, FrameSlot};
 use crate::config::Config;
 use crate::control::{Controller, WorldModel};
@@ -43,6 +44,8 @@ pub struct StartPose<'a> {
     pub world_from_cam0: Isometry3<Real>,
     /// The simulated world, for the ground truth of the path.
     pub world: Option<&'a SimWorld>,
+    /// Builds to reuse when the model frame is one seen before (the evaluation's trials).
+    pub cache: Option<&'a StackCache>,
 }
 
 /// Builds the stack from the camera's first frame (captured into `slot`).
@@ -61,8 +64,17 @@ pub fn build_stack(
     });
     // The model frame is self-filtered too: the arm at its home pose must not become part of P.
     let filter = self_filter.map(|f| (f, start.joints, start.world_from_cam0));
-    let init = build_initial_model(cfg, camera, slot, filter.as_ref())?;
-    let (tracker, spine) = tracker_for_model(cfg, &intr, camera.depth_scale(), &init, slot)?;
+    let info = capture_model_frame(camera, slot, filter.as_ref())?;
+    let depth_scale = camera.depth_scale();
+    let build = || -> Result<_, RunError> {
+        let init = model_from_frame(cfg, &intr, depth_scale, slot, &info)?;
+        let (tracker, spine) = tracker_for_model(cfg, &intr, depth_scale, &init, slot)?;
+        Ok((init, tracker, spine))
+    };
+    let (init, tracker, spine) = match start.cache {
+        Some(cache) => cache.get_or_build(cfg, &intr, depth_scale, slot, &info, build)?,
+        None => build()?,
+    };
     let m = &init.model;
     let model = WorldModel::from_camera(&m.path, &m.poses, &init.centroid, &start.world_from_cam0, &spine)
         .map_err(RunError::Tracker)?;
