@@ -23,7 +23,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub type Built = (InitialModel, Tracker, Axis);
 
 /// The configuration and frame a build read.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 struct Inputs {
     config: String,
     slot: FrameSlot,
@@ -31,10 +31,14 @@ struct Inputs {
 }
 
 impl Inputs {
-    fn new(cfg: &Config, intr: &Intrinsics, depth_scale: f32, slot: &FrameSlot, info: &FrameInfo) -> Self {
-        let config =
-            format!("{:?}|{:?}|{:?}|{intr:?}|{}", cfg.model, cfg.extract, cfg.tracker, depth_scale.to_bits());
-        Self { config, slot: slot.clone(), info: *info }
+    /// The configuration part of the key: what `build_stack`'s start-up reads of `cfg`.
+    fn config_text(cfg: &Config, intr: &Intrinsics, depth_scale: f32) -> String {
+        format!("{:?}|{:?}|{:?}|{intr:?}|{}", cfg.model, cfg.extract, cfg.tracker, depth_scale.to_bits())
+    }
+
+    /// Whether these are the inputs `config`, `slot` and `info` (compared without copying the frame).
+    fn matches(&self, config: &str, slot: &FrameSlot, info: &FrameInfo) -> bool {
+        self.config == config && self.info == *info && self.slot == *slot
     }
 }
 
@@ -70,10 +74,10 @@ impl StackCache {
         info: &FrameInfo,
         build: impl FnOnce() -> Result<Built, E>,
     ) -> Result<Built, E> {
-        let key = Inputs::new(cfg, intr, depth_scale, slot, info);
+        let config = Inputs::config_text(cfg, intr, depth_scale);
         // A poisoned lock (a worker panicked while holding it) only loses the reuse.
         if let Ok(entries) = self.entries.lock()
-            && let Some((_, built)) = entries.iter().find(|(k, _)| *k == key)
+            && let Some((_, built)) = entries.iter().find(|(k, _)| k.matches(&config, slot, info))
         {
             self.hits.fetch_add(1, Ordering::Relaxed);
             return Ok(built.clone());
@@ -87,7 +91,8 @@ impl StackCache {
             if entries.len() >= self.capacity {
                 entries.remove(0);
             }
-            entries.push((key, built.clone()));
+            // The frame is copied only here, for a build that is kept.
+            entries.push((Inputs { config, slot: slot.clone(), info: *info }, built.clone()));
         }
         Ok(built)
     }

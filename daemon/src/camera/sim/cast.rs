@@ -215,7 +215,7 @@ impl Caster {
 }
 
 /// `Vector::new(x, y, 1.0).normalize()` of [`LANES`] rays: nalgebra's arithmetic ((x² + y²) + 1,
-/// its square root, three divisions), lane by lane, so the compiler vectorises it.
+/// its square root, three divisions) in f64x4 lanes, the same to the bit in each lane.
 #[inline]
 pub fn unit_rays_lanes(x: [Real; LANES], y: [Real; LANES]) -> Rays {
     let (x, y) = (f64x4::new(x), f64x4::new(y));

@@ -82,6 +82,15 @@ struct Pixels<'a> {
 }
 
 impl Plane {
+    /// The hit of the ray (x/z, y/z, 1): its depth (the hit parameter along the unnormalised
+    /// ray is z itself; not finite or not positive where the ray misses) and the incidence
+    /// |cos|. Branch-free, so the row loops vectorise.
+    #[inline(always)]
+    fn cast(&self, r: [f32; 2]) -> (f32, f32) {
+        let den = self.n[0] * r[0] + self.n[1] * r[1] + self.n[2];
+        (self.num / den, den.abs() / (r[0] * r[0] + r[1] * r[1] + 1.0).sqrt())
+    }
+
     /// One row of a cleared frame with the plane cast into it: the values [`Plane::row`] keeps
     /// over a cleared pixel (depth ∞, incidence 1, brightness 0), written without reading.
     #[inline(always)]
@@ -92,12 +101,9 @@ impl Plane {
         grey: &mut [f32],
         rays: impl Iterator<Item = [f32; 2]>,
     ) {
-        let (n, num) = (self.n, self.num);
         for (((zo, co), go), r) in z.iter_mut().zip(cos.iter_mut()).zip(grey.iter_mut()).zip(rays) {
-            let den = n[0] * r[0] + n[1] * r[1] + n[2];
-            let zp = num / den;
+            let (zp, c) = self.cast(r);
             let win = (zp > 0.0) & (zp < f32::INFINITY);
-            let c = den.abs() / (r[0] * r[0] + r[1] * r[1] + 1.0).sqrt();
             *zo = if win { zp } else { f32::INFINITY };
             *co = if win { c } else { 1.0 };
             *go = if win { WALL_GREY } else { 0.0 };
@@ -107,16 +113,13 @@ impl Plane {
     /// Casts the pixels of one row, whose rays are `rays`.
     #[inline(always)]
     fn row(&self, out: Pixels, mut rays: impl Iterator<Item = [f32; 2]>) {
-        let (n, num) = (self.n, self.num);
         let blocks = out.z.chunks_mut(BLOCK).zip(out.cos.chunks_mut(BLOCK)).zip(out.label.chunks_mut(BLOCK));
         for (((zs, cs), ls), gs) in blocks.zip(out.grey.chunks_mut(BLOCK)) {
             let mut nearer = [0u32; BLOCK];
             for (((zo, co), m), r) in zs.iter_mut().zip(cs.iter_mut()).zip(&mut nearer).zip(&mut rays) {
-                let den = n[0] * r[0] + n[1] * r[1] + n[2];
-                let z = num / den;
+                let (z, cos) = self.cast(r);
                 // z.is_finite() as a comparison, which vectorises.
                 let win = (z > 0.0) & (z.abs() < f32::INFINITY) & (z < *zo);
-                let cos = den.abs() / (r[0] * r[0] + r[1] * r[1] + 1.0).sqrt();
                 *zo = if win { z } else { *zo };
                 *co = if win { cos } else { *co };
                 *m = win as u32;

@@ -1,8 +1,8 @@
 //! The simulated D435 image: depth (Z16, 1 mm) and BodyPix-style part labels of a scene made of
 //! parametric patches (the body) and analytic primitives (arm links, the ball, the wall).
 //!
-//! Pipeline per frame: clear the z-buffer (casting the wall in the same pass); tessellate and rasterise each patch; ray-cast each
-//! primitive; apply the sensor model ([`super::noise`]) to depth and the segmenter model
+//! Pipeline per frame: clear the z-buffer (casting the wall in the same pass); tessellate and
+//! rasterise each patch; ray-cast each other primitive; apply the sensor model ([`super::noise`]) to depth and the segmenter model
 //! ([`super::labels`]) to labels. Every buffer is allocated in [`DepthRenderer::new`];
 //! [`DepthRenderer::render`] allocates nothing.
 
@@ -209,13 +209,17 @@ impl DepthRenderer {
         // A wall labelled like the background is drawn first, fused with the clear: nearest wins
         // whatever the order (only an exact tie in depth with the wall would differ), and an
         // inheriting primitive drawn before it in `prims` sees the same label −1 either way.
-        let hoisted = prims.iter().position(|p| matches!(p, Primitive::Plane { label: -1, .. }));
-        match hoisted.map(|k| prims[k]) {
-            Some(Primitive::Plane { point, normal, .. }) => {
+        let wall = prims.iter().enumerate().find_map(|(k, p)| match *p {
+            Primitive::Plane { point, normal, label: -1 } => Some((k, point, normal)),
+            _ => None,
+        });
+        match wall {
+            Some((_, point, normal)) => {
                 super::plane::clear_with_plane(&mut self.frame, &self.rays, &point, &normal)
             }
-            _ => self.frame.clear(),
+            None => self.frame.clear(),
         }
+        let hoisted = wall.map(|(k, ..)| k);
         for p in patches {
             let triangles = self.tess.draw(&mut self.frame, &intr, *p, self.cfg.tess_step_m);
             if let Some(r) = report.as_deref_mut() {
