@@ -213,7 +213,7 @@ impl Interlock {
     /// Each condition's failure this cycle, indexed by code − 1.
     fn faults(&mut self, inp: &CycleInputs) -> [Option<Fault>; TripReason::COUNT] {
         use TripReason as R;
-        let missed = self.misses.push(inp.deadline_missed);
+        let missed = self.misses.push_misses(inp.deadline_misses);
         let c = &self.cfg;
         let mut f = [None; TripReason::COUNT];
         let mut set = |r: R, v: Option<Fault>| {

@@ -61,8 +61,9 @@ pub struct ControlInputs {
     pub sample: Option<TrackSample>,
     /// Its timings, for telemetry.
     pub frame: Option<FrameRecord>,
-    /// The previous cycle missed its deadline.
-    pub deadline_missed: bool,
+    /// Deadlines missed since the previous cycle ([`crate::rt::Wake::missed`]): its overrun, or
+    /// the grid points a stall skipped. Each counts in the interlock's miss budget.
+    pub deadline_misses: u32,
     /// The capture side reports the camera lost.
     pub camera_lost: bool,
     /// A shutdown signal arrived.
@@ -341,7 +342,7 @@ impl Controller {
             motion_infeasible: std::mem::take(&mut self.motion_failed),
             workspace_limit,
             contact_force_n: force,
-            deadline_missed: inp.deadline_missed,
+            deadline_misses: inp.deadline_misses,
             camera_lost: inp.camera_lost,
             robot_link_lost: link_lost,
             operator_stop,
@@ -386,7 +387,7 @@ impl Controller {
         let reply = inp.command.map(|c| self.handle_command(c, inp.now_ns));
         self.automatic(inp.now_ns);
 
-        self.deadline_misses += u64::from(inp.deadline_missed);
+        self.deadline_misses += u64::from(inp.deadline_misses);
         *rec = CycleRecord {
             cycle: self.cycle,
             deadline_misses_total: self.deadline_misses,

@@ -145,7 +145,7 @@ impl Rig {
             state: Ok(JointState { t_ns: self.now, joints: self.joints, contact_force_n: 3.0 }),
             sample,
             frame: None,
-            deadline_missed: false,
+            deadline_misses: 0,
             camera_lost: false,
             shutdown: false,
             command,

@@ -328,7 +328,7 @@ pub fn run_trial_cached(
             state: robot.read_state(now),
             sample: newest.map(|f| f.sample),
             frame: newest.map(|f| f.record),
-            deadline_missed: false,
+            deadline_misses: 0,
             camera_lost: now.saturating_sub(last_frame_ns) as Real * 1e-9
                 > cfg.control.control.camera_timeout_s,
             shutdown: false,

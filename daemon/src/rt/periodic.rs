@@ -5,7 +5,10 @@
 //! would. When the loop overruns by more than a period it does not catch up with a burst of
 //! back-to-back cycles (each of which would command the robot with stale timing): the missed grid
 //! points are skipped and counted, and the wake-up is attributed to the latest grid point not in the
-//! future. `wait` makes no allocation and no call other than `clock_nanosleep` and `clock_gettime`.
+//! future. Every grid point that passed without a cycle is a missed deadline ([`Wake::missed`]): a
+//! stall of the process (SIGSTOP, a hypervisor pause, a long preemption) of k periods is k misses
+//! for the interlock's budget, not a late wake-up that hides them. `wait` makes no allocation and
+//! no call other than `clock_nanosleep` and `clock_gettime`.
 
 use super::error::{RtError, last_errno};
 
@@ -27,18 +30,63 @@ pub struct Wake {
     pub woke_ns: u64,
     /// `woke_ns - scheduled_ns`: the wake-up latency (jitter); in `0..period` after a skip.
     pub latency_ns: i64,
-    /// Grid points skipped just before this wake-up because the previous cycle overran.
+    /// Grid points skipped just before this wake-up (the previous cycle overran, or the thread
+    /// was stalled past them).
     pub skipped: u64,
+    /// Deadlines missed since the previous wake-up: the grid points that passed without a cycle
+    /// (`skipped`, which includes the one slept to), or 1 when the previous cycle finished after
+    /// its deadline ([`PeriodicTimer::finish`]) and no grid point was skipped.
+    pub missed: u32,
+}
+
+/// Where the timer reads the time and sleeps: the real CLOCK_MONOTONIC in the daemon, a fake
+/// clock in tests (stalls injected without sleeping).
+pub trait TimerClock {
+    /// Now (ns).
+    fn now_ns(&mut self) -> u64;
+    /// Sleeps until `deadline_ns` (absolute); Err(errno) on a failure other than EINTR.
+    fn sleep_until(&mut self, deadline_ns: u64) -> Result<(), i32>;
+}
+
+/// CLOCK_MONOTONIC with `clock_nanosleep(TIMER_ABSTIME)`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Monotonic;
+
+impl TimerClock for Monotonic {
+    fn now_ns(&mut self) -> u64 {
+        now_ns()
+    }
+
+    fn sleep_until(&mut self, deadline_ns: u64) -> Result<(), i32> {
+        let ts = libc::timespec {
+            tv_sec: (deadline_ns / NS_PER_S) as libc::time_t,
+            tv_nsec: (deadline_ns % NS_PER_S) as libc::c_long,
+        };
+        loop {
+            // SAFETY: `ts` is a valid timespec (tv_nsec < 1e9); with TIMER_ABSTIME the remainder
+            // pointer is unused and may be null.
+            let rc = unsafe {
+                libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut())
+            };
+            match rc {
+                0 => return Ok(()),
+                libc::EINTR => continue,
+                e => return Err(e),
+            }
+        }
+    }
 }
 
 /// An absolute-time periodic timer on CLOCK_MONOTONIC (see the module documentation).
 #[derive(Debug, Clone)]
-pub struct PeriodicTimer {
+pub struct PeriodicTimer<C: TimerClock = Monotonic> {
+    clock: C,
     period_ns: u64,
     next_ns: u64,
     cycle: u64,
     skipped_total: u64,
     sleep_errors: u64,
+    overran: bool,
 }
 
 /// CLOCK_MONOTONIC now, in nanoseconds: the one time base of the timer, the watchdog health and
@@ -87,14 +135,34 @@ pub fn grid_point(next_ns: u64, period_ns: u64, woke_ns: u64) -> (u64, u64) {
     (next_ns.saturating_add(k.saturating_mul(period_ns)), k)
 }
 
-impl PeriodicTimer {
+impl PeriodicTimer<Monotonic> {
     /// A timer whose first wake-up is one period from now; `period_ns` in 1 µs ..= 60 s.
     pub fn new(period_ns: u64) -> Result<Self, RtError> {
+        let now = try_now_ns()?;
+        Self::with_clock(period_ns, Monotonic, now)
+    }
+}
+
+impl<C: TimerClock> PeriodicTimer<C> {
+    /// A timer on `clock` whose first wake-up is one period after `now_ns`.
+    pub fn with_clock(period_ns: u64, clock: C, now_ns: u64) -> Result<Self, RtError> {
         if !(MIN_PERIOD_NS..=MAX_PERIOD_NS).contains(&period_ns) {
             return Err(RtError::Period { period_ns });
         }
-        let now = try_now_ns()?;
-        Ok(Self { period_ns, next_ns: now + period_ns, cycle: 0, skipped_total: 0, sleep_errors: 0 })
+        Ok(Self {
+            clock,
+            period_ns,
+            next_ns: now_ns + period_ns,
+            cycle: 0,
+            skipped_total: 0,
+            sleep_errors: 0,
+            overran: false,
+        })
+    }
+
+    /// The clock (tests read and stall their fake one through it).
+    pub fn clock_mut(&mut self) -> &mut C {
+        &mut self.clock
     }
 
     /// The period (ns).
@@ -121,17 +189,23 @@ impl PeriodicTimer {
     /// Sleeps until the next grid point (EINTR resumes the same absolute deadline), then
     /// schedules the one after it, skipping grid points that already passed.
     pub fn wait(&mut self) -> Wake {
-        self.sleep_until(self.next_ns);
-        let woke_ns = now_ns();
+        if self.clock.sleep_until(self.next_ns).is_err() {
+            self.sleep_errors = self.sleep_errors.saturating_add(1);
+        }
+        let woke_ns = self.clock.now_ns();
         let (scheduled_ns, skipped) = grid_point(self.next_ns, self.period_ns, woke_ns);
         self.next_ns = scheduled_ns.saturating_add(self.period_ns);
         self.skipped_total = self.skipped_total.saturating_add(skipped);
+        // The skipped points include the deadline an overrunning cycle missed: never both.
+        let missed = u32::try_from(skipped).unwrap_or(u32::MAX).max(u32::from(self.overran));
+        self.overran = false;
         let wake = Wake {
             cycle: self.cycle,
             scheduled_ns,
             woke_ns,
             latency_ns: woke_ns.wrapping_sub(scheduled_ns) as i64,
             skipped,
+            missed,
         };
         self.cycle = self.cycle.wrapping_add(1);
         wake
@@ -143,26 +217,11 @@ impl PeriodicTimer {
         done_ns > self.next_ns
     }
 
-    fn sleep_until(&mut self, deadline_ns: u64) {
-        let ts = libc::timespec {
-            tv_sec: (deadline_ns / NS_PER_S) as libc::time_t,
-            tv_nsec: (deadline_ns % NS_PER_S) as libc::c_long,
-        };
-        loop {
-            // SAFETY: `ts` is a valid timespec (tv_nsec < 1e9); with TIMER_ABSTIME the remainder
-            // pointer is unused and may be null.
-            let rc = unsafe {
-                libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut())
-            };
-            match rc {
-                0 => return,
-                libc::EINTR => continue,
-                _ => {
-                    self.sleep_errors = self.sleep_errors.saturating_add(1);
-                    return;
-                }
-            }
-        }
+    /// Marks the cycle's work done at `done_ns`; returns [`Self::deadline_missed`]. An overrun
+    /// is counted in the next [`Wake::missed`].
+    pub fn finish(&mut self, done_ns: u64) -> bool {
+        self.overran = self.deadline_missed(done_ns);
+        self.overran
     }
 }
 
@@ -206,6 +265,75 @@ mod tests {
         assert_eq!(t.sleep_errors(), 0);
     }
 
+    /// A clock that advances only when slept on or told to (a compute time, a stall).
+    struct FakeClock {
+        now: u64,
+    }
+
+    impl TimerClock for FakeClock {
+        fn now_ns(&mut self) -> u64 {
+            self.now
+        }
+        fn sleep_until(&mut self, deadline_ns: u64) -> Result<(), i32> {
+            self.now = self.now.max(deadline_ns);
+            Ok(())
+        }
+    }
+
+    /// 100 Hz with 1 ms of work per cycle; a stall of `stall_ms` while sleeping before cycle 10.
+    /// Returns each wake-up's missed deadlines.
+    fn misses_with_stall(stall_ms: u64) -> Vec<u32> {
+        let period = 10_000_000;
+        let mut t = PeriodicTimer::with_clock(period, FakeClock { now: 5 }, 5).unwrap();
+        let mut missed = Vec::new();
+        for k in 0..20 {
+            if k == 10 {
+                // SIGSTOP during the sleep: the thread runs again stall_ms after its deadline.
+                let d = t.next_deadline_ns();
+                t.clock_mut().now = d + stall_ms * 1_000_000;
+            }
+            let w = t.wait();
+            missed.push(w.missed);
+            t.clock_mut().now += 1_000_000;
+            let done = t.clock_mut().now;
+            t.finish(done);
+        }
+        missed
+    }
+
+    #[test]
+    fn a_stall_counts_every_skipped_deadline() {
+        for (stall_ms, expect) in [(20, 2), (50, 5), (150, 15)] {
+            let m = misses_with_stall(stall_ms);
+            assert_eq!(m[10], expect, "{stall_ms} ms stall: {m:?}");
+            assert_eq!(m.iter().sum::<u32>(), expect, "only the stalled wake-up misses: {m:?}");
+        }
+        // A stall shorter than a period is a late wake-up, not a miss.
+        assert_eq!(misses_with_stall(9).iter().sum::<u32>(), 0);
+    }
+
+    #[test]
+    fn an_overrun_is_one_miss_not_two() {
+        let period = 10_000_000;
+        let mut t = PeriodicTimer::with_clock(period, FakeClock { now: 0 }, 0).unwrap();
+        let w = t.wait();
+        assert_eq!(w.missed, 0);
+        // The work overruns its deadline by half a period: one miss, nothing skipped.
+        t.clock_mut().now = w.scheduled_ns + period * 3 / 2;
+        let done = t.clock_mut().now;
+        assert!(t.finish(done));
+        let w = t.wait();
+        assert_eq!((w.skipped, w.missed), (0, 1), "{w:?}");
+        // By 2.5 periods: two grid points passed without a cycle.
+        t.clock_mut().now = w.scheduled_ns + period * 7 / 2;
+        let done = t.clock_mut().now;
+        assert!(t.finish(done));
+        let w = t.wait();
+        assert_eq!(w.missed, 2, "{w:?}");
+        t.finish(w.woke_ns + 1);
+        assert_eq!(t.wait().missed, 0);
+    }
+
     #[test]
     fn an_overrun_skips_instead_of_bursting() {
         let period = 2_000_000;
@@ -218,6 +346,7 @@ mod tests {
         let w1 = t.wait();
         assert!(w1.skipped >= 2, "{w1:?}");
         assert_eq!(w1.cycle, 1);
+        assert_eq!(u64::from(w1.missed), w1.skipped);
         assert!(w1.latency_ns >= 0 && (w1.latency_ns as u64) < period, "{w1:?}");
         assert_eq!(w1.scheduled_ns, w0.scheduled_ns + (1 + w1.skipped) * period);
         // The total counts the first wait's skips too (a loaded machine can wake it a period

@@ -42,7 +42,7 @@ pub struct ControlLinks<'a> {
 pub struct LoopStats {
     /// Cycles run.
     pub cycles: u64,
-    /// Cycles that finished after the next wake-up was due.
+    /// Cycles that started a period or more late or finished after the next wake-up was due.
     pub deadline_misses: u64,
     /// Wake-ups skipped because a cycle overran by more than a period.
     pub skipped: u64,
@@ -129,7 +129,6 @@ pub fn run_control(
     let t_start = now_ns();
     let mut stats = LoopStats::default();
     let mut rec = CycleRecord::default();
-    let mut missed = false;
     let mut prev: Option<JointCommand> = None;
     let dt = period_ns as Real * 1e-9;
     loop {
@@ -153,7 +152,7 @@ pub fn run_control(
             state: robot.read_state(now),
             sample: newest.map(|f| f.sample),
             frame: newest.map(|f| f.record),
-            deadline_missed: missed,
+            deadline_misses: wake.missed,
             camera_lost,
             shutdown,
             command: links.commands.pop(),
@@ -168,7 +167,9 @@ pub fn run_control(
             let _ = links.replies.force_push(r);
         }
         let done_ns = now_ns();
-        missed = timer.deadline_missed(done_ns);
+        let overran = timer.finish(done_ns);
+        // This cycle missed a deadline: it started a period or more late, or overran.
+        let missed = overran || wake.missed > 0;
         rec.scheduled_ns = deadline;
         rec.wake_latency_ns = lateness_ns;
         rec.compute_ns = done_ns.saturating_sub(now);
@@ -179,6 +180,7 @@ pub fn run_control(
             world_from_cam: ctl.camera_pose(),
             joints: ctl.measured_joints(),
         });
+        // A stalled or overrunning cycle is not healthy: the watchdog is not fed on it.
         links.health.record(done_ns, !missed, ctl.deadline_budget_ok());
 
         account(&mut stats, &rec, &out.command, prev.as_ref(), limits, dt, wake.skipped);

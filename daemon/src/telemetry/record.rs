@@ -137,7 +137,8 @@ pub struct CycleRecord {
     pub wake_latency_ns: i64,
     /// Time spent computing this cycle, wake-up to command sent (ns).
     pub compute_ns: u64,
-    /// This cycle finished after the next one was due.
+    /// This cycle missed a deadline: it woke a period or more late (grid points skipped by an
+    /// overrun or a stall) or finished after the next one was due.
     pub deadline_missed: bool,
     /// Deadline misses since start.
     pub deadline_misses_total: u64,

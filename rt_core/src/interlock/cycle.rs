@@ -21,8 +21,9 @@ pub struct CycleInputs {
     pub workspace_limit: bool,
     /// Measured contact force (N); its magnitude is checked.
     pub contact_force_n: f64,
-    /// The previous cycle missed its deadline.
-    pub deadline_missed: bool,
+    /// Deadlines missed since the previous cycle: 1 when it overran, k when the loop woke k
+    /// grid points late (a stall, a preemption); 0 on time. Each counts in the miss window.
+    pub deadline_misses: u32,
     /// The camera backend reports the stream lost.
     pub camera_lost: bool,
     /// The robot backend reports the controller link lost.
@@ -44,7 +45,7 @@ impl CycleInputs {
             motion_infeasible: false,
             workspace_limit: false,
             contact_force_n: 0.0,
-            deadline_missed: false,
+            deadline_misses: 0,
             camera_lost: false,
             robot_link_lost: false,
             operator_stop: false,

@@ -339,10 +339,10 @@ fn deadline_budget_is_a_sliding_window() {
     h.healthy(50);
     h.il.rearm(h.now).unwrap();
     for _ in 0..5 {
-        assert!(h.step(|i| i.deadline_missed = true).may_move, "within the budget");
+        assert!(h.step(|i| i.deadline_misses = 1).may_move, "within the budget");
         h.healthy(10);
     }
-    let v = h.step(|i| i.deadline_missed = true);
+    let v = h.step(|i| i.deadline_misses = 1);
     let t = v.trip.unwrap();
     assert_eq!((t.reason, t.value, t.limit), (TripReason::DeadlineOverrun, 6.0, 5.0));
     // The failure clears once the first miss slides out of the window (100 cycles after it).
@@ -354,8 +354,27 @@ fn deadline_budget_is_a_sliding_window() {
     // Spread-out misses never trip.
     let mut h = Harness::armed();
     for k in 0..1000 {
-        assert!(h.step(|i| i.deadline_missed = k % 21 == 0).may_move);
+        assert!(h.step(|i| i.deadline_misses = u32::from(k % 21 == 0)).may_move);
     }
+}
+
+#[test]
+fn a_stall_of_several_periods_counts_each_skipped_deadline() {
+    // 100 Hz: a 20 ms stall skips 2 grid points, 50 ms 5 (the budget), 150 ms 15.
+    for (skipped, trips) in [(2, false), (5, false), (15, true)] {
+        let mut h = Harness::armed();
+        let v = h.step(|i| i.deadline_misses = skipped);
+        assert_eq!(v.may_move, !trips, "{skipped} skipped deadlines");
+        assert_eq!(h.il.deadline_misses(), skipped);
+        if trips {
+            let t = v.trip.unwrap();
+            assert_eq!((t.reason, t.value, t.limit), (TripReason::DeadlineOverrun, 15.0, 5.0));
+        }
+    }
+    // A stall longer than the window fills it, no more.
+    let mut w = MissWindow::new(100);
+    assert_eq!(w.push_misses(10_000), 100);
+    assert_eq!(w.push_misses(0), 99);
 }
 
 #[test]

@@ -33,6 +33,19 @@ impl MissWindow {
         self.misses
     }
 
+    /// Records one cycle that was preceded by `missed` missed deadlines (an overrun of the
+    /// previous cycle, or grid points skipped by a stall): each is one slot of the window, so a
+    /// stall of k periods counts k misses (at most the window's length: the window is then full).
+    pub fn push_misses(&mut self, missed: u32) -> u32 {
+        if missed == 0 {
+            return self.push(false);
+        }
+        for _ in 0..(missed as usize).min(self.len) {
+            self.push(true);
+        }
+        self.misses
+    }
+
     /// Misses in the window.
     pub fn misses(&self) -> u32 {
         self.misses
