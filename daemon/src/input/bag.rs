@@ -15,7 +15,7 @@ use rt_core::camera::{Distortion, Intrinsics};
 use rt_core::extract::DepthFrame;
 
 use super::bag_check::check_bag;
-use super::bag_image::{depth_into, is_colour_encoding};
+use super::bag_image::{check_layout, depth_into, is_colour_encoding};
 use super::error::InputError;
 use super::ros_msg::{CameraInfo, Image, decode_f32, decode_key_value};
 
@@ -202,6 +202,10 @@ impl<'p> Scan<'p> {
             let bad = |s: &Self, what| s.bad(s.depth_topic.as_deref().unwrap_or(""), what);
             let img = Image::decode(data).map_err(|w| bad(self, w))?;
             let (w, h) = *self.depth_size.get_or_insert((img.width, img.height));
+            // Every size is checked against the data present and the camera_info before a
+            // buffer is sized from the header (a width of 0xFFFFFFFF must not allocate).
+            check_layout(&img, w, h, 2).map_err(|what| bad(self, what))?;
+            self.check_against_info(self.depth_topic.as_deref().unwrap_or(""), w, h)?;
             if self.frames == self.want {
                 let mut depth = vec![0u16; w as usize * h as usize];
                 depth_into(&img, w, h, &mut depth).map_err(|what| bad(self, what))?;
@@ -232,6 +236,20 @@ impl<'p> Scan<'p> {
             && !self.stream_info.contains_key(topic)
         {
             self.stream_info.insert(topic.clone(), data.to_vec());
+        }
+        Ok(())
+    }
+
+    /// Refuses an image of `image_topic` whose size differs from its stream's camera_info, when
+    /// that has been read already (librealsense writes it before the first frame).
+    fn check_against_info(&self, image_topic: &str, w: u32, h: u32) -> Result<(), InputError> {
+        let stream = image_topic.strip_suffix("/image/data").unwrap_or(image_topic);
+        let info_topic = format!("{stream}/info/camera_info");
+        let Some(bytes) = self.stream_info.get(&info_topic) else { return Ok(()) };
+        let info = CameraInfo::decode(bytes).map_err(|w| self.bad(&info_topic, w))?;
+        if (info.width, info.height) != (w, h) {
+            let what = format!("image is {w}x{h} but its camera_info says {}x{}", info.width, info.height);
+            return Err(self.bad(image_topic, what));
         }
         Ok(())
     }

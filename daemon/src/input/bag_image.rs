@@ -4,8 +4,13 @@
 
 use super::ros_msg::Image;
 
-/// Checks that `img` is `w` x `h` with rows of at least `bpp` x `w` bytes, all present.
-fn check_layout(img: &Image<'_>, w: u32, h: u32, bpp: u64) -> Result<(), String> {
+/// Checks that `img` is `w` x `h` (neither 0) with rows of at least `bpp` x `w` bytes, all
+/// present. A caller that passes this may size a `w` x `h` buffer: it is no larger than the
+/// image's own data, so a hostile header cannot ask for more memory than the file holds.
+pub(crate) fn check_layout(img: &Image<'_>, w: u32, h: u32, bpp: u64) -> Result<(), String> {
+    if img.width == 0 || img.height == 0 {
+        return Err(format!("image is {}x{}: width and height must be at least 1", img.width, img.height));
+    }
     if (img.width, img.height) != (w, h) {
         return Err(format!("image is {}x{}, the stream is {w}x{h}", img.width, img.height));
     }
