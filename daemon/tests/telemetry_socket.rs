@@ -17,6 +17,7 @@ use strokerd::telemetry::record::{
     ArmState, CommandReply, CommandRequest, CycleRecord, FrameRecord, OperatorCommand, Phase, RtStatus,
     TripRecord,
 };
+use strokerd::telemetry::server::STOP_SLOTS;
 use strokerd::telemetry::{TelemetryConfig, TelemetryServer};
 
 #[global_allocator]
@@ -366,17 +367,32 @@ fn a_command_the_control_thread_never_answers_times_out() {
 }
 
 #[test]
-fn one_client_beyond_max_clients_is_told_and_closed() {
+fn beyond_max_clients_only_stop_is_served_and_the_reserve_is_bounded() {
     let h = Harness::start(|c| c.max_clients = 2, true);
     let mut a = h.connect();
     let mut b = h.connect();
     assert_eq!(a.request(json!({"cmd": "status"}))["ok"], json!(true));
     assert_eq!(b.request(json!({"cmd": "status"}))["ok"], json!(true));
+    // A third connection lands in a reserved stop slot: anything but stop is refused and closed.
     let mut c = h.connect();
-    let r = c.line().unwrap();
-    assert_eq!(error_code(&r), 817);
+    assert_eq!(error_code(&c.request(json!({"cmd": "status"}))), 817);
     assert!(c.at_eof());
-    assert_eq!(a.request(json!({"cmd": "stats"}))["server"]["rejected_too_many"], json!(1));
+    // The reserve is bounded too: with every stop slot held, one more is told and closed.
+    let held: Vec<Client> = (0..STOP_SLOTS).map(|_| h.connect()).collect();
+    let t0 = Instant::now();
+    loop {
+        let mut d = h.connect();
+        let r = d.line().unwrap();
+        if error_code(&r) == 817 {
+            assert!(d.at_eof());
+            break;
+        }
+        // The server had not yet seen c go: its slot served d, which waited out its line bound.
+        assert_eq!(error_code(&r), 820, "{r}");
+        assert!(t0.elapsed() < HANG_GUARD, "the reserve never filled");
+    }
+    drop(held);
+    assert!(a.request(json!({"cmd": "stats"}))["server"]["rejected_too_many"].as_u64().unwrap() >= 1);
     drop(b);
     // A slot is free again once the server has seen b go.
     let t0 = Instant::now();
@@ -387,6 +403,80 @@ fn one_client_beyond_max_clients_is_told_and_closed() {
         }
         assert!(t0.elapsed() < HANG_GUARD, "slot never freed");
     }
+}
+
+#[test]
+fn idle_clients_holding_every_slot_cannot_lock_out_stop() {
+    // Issue 24, hole 2: max_clients connections that send nothing made strokectl stop fail with
+    // error 817 for as long as they stayed open.
+    let h = Harness::start(|c| c.idle_timeout_s = 0.5, true);
+    // A subscriber is not idle: it keeps its slot however long it sends nothing more.
+    let mut sub = h.connect();
+    assert_eq!(sub.request(json!({"cmd": "subscribe", "hz": 10}))["ok"], json!(true));
+    let max = TelemetryConfig::default().max_clients;
+    let mut squatters: Vec<Client> = (1..max).map(|_| h.connect()).collect();
+    // Every slot is taken before the operator comes (the subscriber's replies say so).
+    let t0 = Instant::now();
+    while sub.request(json!({"cmd": "stats"}))["server"]["accepted"] != json!(max) {
+        assert!(t0.elapsed() < HANG_GUARD, "the squatters were never accepted");
+    }
+    let bin = env!("CARGO_BIN_EXE_strokectl");
+    let out = std::process::Command::new(bin).arg("--socket").arg(&h.path).arg("stop").output().unwrap();
+    assert!(out.status.success(), "{out:?}");
+    assert_eq!(h.forwarded(), vec![OperatorCommand::Stop]);
+    // The squatters are told and closed once idle past the bound; the subscriber still streams.
+    for s in &mut squatters {
+        assert_eq!(error_code(&s.line().expect("an idle client is told why")), 820);
+        assert!(s.at_eof());
+    }
+    h.push(synthetic(1));
+    let t0 = Instant::now();
+    loop {
+        let r = sub.line().expect("the subscriber was dropped");
+        if r["type"] == json!("sample") {
+            break;
+        }
+        assert!(t0.elapsed() < HANG_GUARD, "no sample");
+    }
+    let stats = h.connect().request(json!({"cmd": "stats"}));
+    assert_eq!(stats["server"]["dropped_idle"].as_u64(), Some(squatters.len() as u64), "{stats}");
+}
+
+#[test]
+fn a_newline_flood_costs_the_server_no_memory() {
+    // Issue 24, hole 3: 64 KiB of newlines made every line allocate a max_request_bytes + 1
+    // buffer (RSS 106 -> 598 MB at max_request_bytes = 8192, locked by mlockall).
+    let path = socket_path();
+    let cfg =
+        TelemetryConfig { socket_path: path.clone(), max_request_bytes: 8192, ..TelemetryConfig::default() };
+    fn q<T>() -> Arc<ArrayQueue<T>> {
+        Arc::new(ArrayQueue::new(16))
+    }
+    let mut server = TelemetryServer::new(&cfg, RT, q(), q(), q()).unwrap();
+    let mut c = Client::connect(&path);
+    for _ in 0..5 {
+        server.run_once(0).unwrap();
+    }
+    assert_eq!(server.counters().accepted, 1);
+    let flood = vec![b'\n'; 64 * 1024];
+    let mut allocs = 0;
+    for _ in 0..4 {
+        c.send_raw(&flood);
+        let ((), n) = alloc_counter::count_in(|| {
+            for _ in 0..20 {
+                server.run_once(0).unwrap();
+            }
+        });
+        allocs += n;
+    }
+    assert_eq!(allocs, 0, "the server allocated while reading 256 KiB of empty lines");
+    // The connection is still served afterwards.
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let t = std::thread::spawn(move || server.run(&s).unwrap());
+    assert_eq!(c.request(json!({"cmd": "status"}))["ok"], json!(true));
+    stop.store(true, Ordering::Release);
+    t.join().unwrap();
 }
 
 #[test]

@@ -12,6 +12,9 @@ use std::time::Instant;
 /// Bytes read from one client per server iteration at most (fairness between clients).
 const READ_BUDGET: usize = 64 * 1024;
 
+/// Room for one read beyond the longest line.
+const READ_CHUNK: usize = 4096;
+
 /// A `subscribe` in effect: decimation by the records' scheduled times.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Subscription {
@@ -23,13 +26,15 @@ pub struct Subscription {
     pub next_record: u64,
 }
 
-/// What reading produced.
-#[derive(Debug, Default)]
-pub struct ReadOutcome {
-    /// Complete request lines (without newline), in order.
-    pub lines: Vec<Vec<u8>>,
-    /// A line exceeded the limit (reading stops; the rest of the input is ignored).
-    pub too_long: bool,
+/// What [`Client::read_line_into`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineStatus {
+    /// A complete request line (without its newline) was copied out.
+    Line,
+    /// A line exceeded the limit: reading stops, the rest of the input is ignored.
+    TooLong,
+    /// No complete line now (nothing more to read this iteration, or the input ended).
+    Pending,
 }
 
 /// Whether a client is going away, and why.
@@ -60,7 +65,16 @@ pub struct Client {
     pub close_by: Option<Instant>,
     /// Whether it is going away.
     pub gone: Gone,
-    inbuf: Vec<u8>,
+    /// Accepted over `max_clients` into a reserved slot: serves one request, and only `stop`.
+    pub stop_only: bool,
+    /// When it connected or last completed a request line: the idle bound counts from here.
+    pub last_request: Instant,
+    /// Fixed input buffer (`max_line` + 1 + one read), allocated once: `inbuf[start..filled]` is
+    /// unread. Nothing a client sends makes the daemon allocate more for it.
+    inbuf: Box<[u8]>,
+    start: usize,
+    filled: usize,
+    budget: usize,
     out: Vec<u8>,
     out_start: usize,
     max_line: usize,
@@ -75,6 +89,7 @@ impl Client {
         peer: Option<PeerCred>,
         max_line: usize,
         max_out: usize,
+        now: Instant,
     ) -> Self {
         Self {
             stream,
@@ -84,7 +99,12 @@ impl Client {
             read_done: false,
             close_by: None,
             gone: Gone::No,
-            inbuf: Vec::with_capacity(max_line + 1),
+            stop_only: false,
+            last_request: now,
+            inbuf: vec![0; max_line + 1 + READ_CHUNK].into_boxed_slice(),
+            start: 0,
+            filled: 0,
+            budget: READ_BUDGET,
             out: Vec::with_capacity(4096),
             out_start: 0,
             max_line,
@@ -134,51 +154,83 @@ impl Client {
         }
     }
 
-    /// Reads what is available (up to a budget) and splits it into lines.
-    pub fn read(&mut self) -> ReadOutcome {
-        let mut outcome = ReadOutcome::default();
-        let mut chunk = [0u8; 4096];
-        let mut budget = READ_BUDGET;
-        while !self.read_done && self.gone == Gone::No && budget > 0 {
-            match self.stream.read(&mut chunk) {
-                Ok(0) => {
-                    // EOF: a last line without its newline still counts.
-                    self.read_done = true;
-                    if !self.inbuf.is_empty() {
-                        outcome.lines.push(std::mem::take(&mut self.inbuf));
-                    }
-                }
-                Ok(n) => {
-                    budget = budget.saturating_sub(n);
-                    if self.split_lines(&chunk[..n], &mut outcome) {
-                        outcome.too_long = true;
-                        self.read_done = true;
-                    }
-                }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => break,
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(_) => self.gone = Gone::Closed,
-            }
-        }
-        outcome
+    /// Starts a server iteration: this client may be read [`READ_BUDGET`] bytes more.
+    pub fn begin_iteration(&mut self) {
+        self.budget = READ_BUDGET;
     }
 
-    /// Appends bytes to the line buffer, moving complete lines out; true when a line is too long.
-    fn split_lines(&mut self, mut bytes: &[u8], outcome: &mut ReadOutcome) -> bool {
-        while let Some(pos) = bytes.iter().position(|&b| b == b'\n') {
-            if self.inbuf.len() + pos > self.max_line {
-                return true;
+    /// Copies the next complete request line into `line` (cleared first; it never needs more
+    /// than `max_line` bytes), reading from the socket as needed within this iteration's budget.
+    /// At EOF a last line without its newline still counts. No allocation: a flood of empty
+    /// lines costs time, bounded by the budget, not memory.
+    pub fn read_line_into(&mut self, line: &mut Vec<u8>, now: Instant) -> LineStatus {
+        loop {
+            let unread = &self.inbuf[self.start..self.filled];
+            if let Some(pos) = unread.iter().position(|&b| b == b'\n') {
+                if pos > self.max_line {
+                    self.read_done = true;
+                    return LineStatus::TooLong;
+                }
+                line.clear();
+                line.extend_from_slice(&unread[..pos]);
+                self.start += pos + 1;
+                self.last_request = now;
+                return LineStatus::Line;
             }
-            let mut line = std::mem::replace(&mut self.inbuf, Vec::with_capacity(self.max_line + 1));
-            line.extend_from_slice(&bytes[..pos]);
-            outcome.lines.push(line);
-            bytes = &bytes[pos + 1..];
+            if unread.len() > self.max_line {
+                self.read_done = true;
+                return LineStatus::TooLong;
+            }
+            if self.read_done {
+                if unread.is_empty() {
+                    return LineStatus::Pending;
+                }
+                line.clear();
+                line.extend_from_slice(unread);
+                self.start = self.filled;
+                self.last_request = now;
+                return LineStatus::Line;
+            }
+            if self.gone != Gone::No || self.budget == 0 || !self.fill() {
+                return LineStatus::Pending;
+            }
         }
-        if self.inbuf.len() + bytes.len() > self.max_line {
-            return true;
+    }
+
+    /// One read into the buffer's free space (the unread part moved to the front first).
+    /// Returns false when nothing more can be read now (would block, closed, an error).
+    fn fill(&mut self) -> bool {
+        if self.start > 0 {
+            self.inbuf.copy_within(self.start..self.filled, 0);
+            self.filled -= self.start;
+            self.start = 0;
         }
-        self.inbuf.extend_from_slice(bytes);
-        false
+        let room = (self.inbuf.len() - self.filled).min(self.budget);
+        loop {
+            match self.stream.read(&mut self.inbuf[self.filled..self.filled + room]) {
+                Ok(0) => {
+                    self.read_done = true;
+                    return true; // the loop emits a last unterminated line
+                }
+                Ok(n) => {
+                    self.filled += n;
+                    self.budget -= n;
+                    return true;
+                }
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                Err(e) if e.kind() == ErrorKind::WouldBlock => return false,
+                Err(_) => {
+                    self.gone = Gone::Closed;
+                    return false;
+                }
+            }
+        }
+    }
+
+    /// Bytes this client holds in its buffers (input buffer and unsent output's capacity):
+    /// bounded by the limits set at accept, whatever it sends.
+    pub fn buffered_capacity(&self) -> usize {
+        self.inbuf.len() + self.out.capacity()
     }
 }
 
@@ -190,18 +242,32 @@ mod tests {
     fn pair(max_line: usize, max_out: usize) -> (Client, UnixStream) {
         let (a, b) = UnixStream::pair().unwrap();
         a.set_nonblocking(true).unwrap();
-        (Client::new(a, 1, None, max_line, max_out), b)
+        (Client::new(a, 1, None, max_line, max_out, Instant::now()), b)
+    }
+
+    /// Every line available now, and whether one was too long.
+    fn lines(c: &mut Client) -> (Vec<Vec<u8>>, bool) {
+        c.begin_iteration();
+        let mut out = Vec::new();
+        let mut line = Vec::new();
+        loop {
+            match c.read_line_into(&mut line, Instant::now()) {
+                LineStatus::Line => out.push(line.clone()),
+                LineStatus::TooLong => return (out, true),
+                LineStatus::Pending => return (out, false),
+            }
+        }
     }
 
     #[test]
     fn splits_lines_across_reads_and_detects_long_ones() {
         let (mut c, mut peer) = pair(16, 4096);
         peer.write_all(b"{\"a\":1}\n{\"b\"").unwrap();
-        assert_eq!(c.read().lines, vec![b"{\"a\":1}".to_vec()]);
+        assert_eq!(lines(&mut c).0, vec![b"{\"a\":1}".to_vec()]);
         peer.write_all(b":2}\n").unwrap();
-        assert_eq!(c.read().lines, vec![b"{\"b\":2}".to_vec()]);
+        assert_eq!(lines(&mut c).0, vec![b"{\"b\":2}".to_vec()]);
         peer.write_all(&[b'x'; 40]).unwrap();
-        assert!(c.read().too_long);
+        assert!(lines(&mut c).1);
         assert!(c.read_done);
     }
 
@@ -209,9 +275,25 @@ mod tests {
     fn exact_limit_is_accepted() {
         let (mut c, mut peer) = pair(4, 4096);
         peer.write_all(b"abcd\nabcde\n").unwrap();
-        let o = c.read();
-        assert_eq!(o.lines, vec![b"abcd".to_vec()]);
-        assert!(o.too_long);
+        let (l, too_long) = lines(&mut c);
+        assert_eq!(l, vec![b"abcd".to_vec()]);
+        assert!(too_long);
+    }
+
+    #[test]
+    fn a_newline_flood_keeps_every_buffer_at_its_size() {
+        // Issue 24, hole 3: every line used to allocate a max_line + 1 buffer.
+        let (mut c, mut peer) = pair(8192, 4096);
+        let before = c.buffered_capacity();
+        peer.write_all(&[b'\n'; 64 * 1024]).unwrap();
+        let mut line = Vec::with_capacity(8192);
+        let mut n = 0;
+        c.begin_iteration();
+        while c.read_line_into(&mut line, Instant::now()) == LineStatus::Line {
+            n += 1;
+        }
+        assert_eq!(n, 64 * 1024, "every empty line read in one iteration's budget");
+        assert_eq!((c.buffered_capacity(), line.capacity()), (before, 8192), "no buffer grew");
     }
 
     #[test]
@@ -233,8 +315,7 @@ mod tests {
         let (mut c, mut peer) = pair(64, 4096);
         peer.write_all(b"{\"cmd\":\"status\"}").unwrap();
         drop(peer);
-        let o = c.read();
-        assert_eq!(o.lines, vec![b"{\"cmd\":\"status\"}".to_vec()]);
+        assert_eq!(lines(&mut c).0, vec![b"{\"cmd\":\"status\"}".to_vec()]);
         assert!(c.read_done);
     }
 }

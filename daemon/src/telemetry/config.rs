@@ -32,6 +32,8 @@ pub struct TelemetrySection {
     pub subscribe_max_hz: f64,
     /// How long to wait for the control thread to answer a command (ms).
     pub command_timeout_ms: u32,
+    /// A client that completes no request line for this long is closed, unless subscribed (s).
+    pub idle_timeout_s: f64,
 }
 
 impl Default for TelemetrySection {
@@ -47,6 +49,7 @@ impl Default for TelemetrySection {
             allow_daemon_uid: true,
             subscribe_max_hz: 100.0,
             command_timeout_ms: 1000,
+            idle_timeout_s: 10.0,
         }
     }
 }
@@ -74,6 +77,8 @@ pub struct TelemetryConfig {
     pub subscribe_max_hz: f64,
     /// Command answer timeout (ms, 10..=10000).
     pub command_timeout_ms: u64,
+    /// Idle bound of a client that is not subscribed (s, 0.5..=3600).
+    pub idle_timeout_s: f64,
 }
 
 impl Default for TelemetryConfig {
@@ -90,6 +95,7 @@ impl Default for TelemetryConfig {
             allow_daemon_uid: s.allow_daemon_uid,
             subscribe_max_hz: s.subscribe_max_hz,
             command_timeout_ms: u64::from(s.command_timeout_ms),
+            idle_timeout_s: s.idle_timeout_s,
         }
     }
 }
@@ -129,6 +135,7 @@ impl TelemetrySection {
             10_000.0,
             "10..=10000 ms",
         )?;
+        check_range("telemetry.idle_timeout_s", self.idle_timeout_s, 0.5, 3600.0, "0.5..=3600 s")?;
         for (key, list) in
             [("telemetry.command_uids", &self.command_uids), ("telemetry.command_gids", &self.command_gids)]
         {
@@ -151,6 +158,7 @@ impl TelemetrySection {
             allow_daemon_uid: self.allow_daemon_uid,
             subscribe_max_hz: self.subscribe_max_hz,
             command_timeout_ms: u64::from(self.command_timeout_ms),
+            idle_timeout_s: self.idle_timeout_s,
         })
     }
 }
@@ -190,6 +198,8 @@ mod tests {
         assert_eq!(bad(|s| s.subscribe_max_hz = f64::NAN), "telemetry.subscribe_max_hz");
         assert_eq!(bad(|s| s.subscribe_max_hz = 0.0), "telemetry.subscribe_max_hz");
         assert_eq!(bad(|s| s.command_timeout_ms = 5), "telemetry.command_timeout_ms");
+        assert_eq!(bad(|s| s.idle_timeout_s = f64::NAN), "telemetry.idle_timeout_s");
+        assert_eq!(bad(|s| s.idle_timeout_s = 0.1), "telemetry.idle_timeout_s");
         assert_eq!(bad(|s| s.socket_path = String::new()), "telemetry.socket_path");
         assert_eq!(bad(|s| s.socket_path = "x".repeat(200)), "telemetry.socket_path");
         assert_eq!(bad(|s| s.command_gids = vec![1; 65]), "telemetry.command_gids");

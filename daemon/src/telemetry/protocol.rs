@@ -89,6 +89,13 @@ pub enum RequestError {
         /// The command.
         cmd: &'static str,
     },
+    /// The connection completed no request line within its bound (`telemetry.idle_timeout_s`,
+    /// or a reserved stop slot's); closing.
+    #[error("no request for {secs} s (telemetry.idle_timeout_s); closing")]
+    IdleTimeout {
+        /// The bound (s).
+        secs: f64,
+    },
     /// The control thread refused the command.
     #[error("control thread refused {cmd}: {message} (control code {control_code})")]
     CommandRefused {
@@ -115,6 +122,7 @@ impl RequestError {
             Self::TooManyClients { .. } => 817,
             Self::CommandQueueFull { .. } => 818,
             Self::CommandRefused { .. } => 819,
+            Self::IdleTimeout { .. } => 820,
         }
     }
 
@@ -131,6 +139,7 @@ impl RequestError {
             Self::TooManyClients { .. } => "too_many_clients",
             Self::CommandQueueFull { .. } => "command_queue_full",
             Self::CommandRefused { .. } => "command_refused",
+            Self::IdleTimeout { .. } => "idle_timeout",
         }
     }
 }

@@ -17,6 +17,8 @@ pub struct ServerCounters {
     pub rejected_too_many: u64,
     /// Clients dropped because their unsent output exceeded the bound.
     pub dropped_slow: u64,
+    /// Clients closed because they completed no request within their idle bound.
+    pub dropped_idle: u64,
     /// Requests answered with an error.
     pub bad_requests: u64,
     /// Commands forwarded to the control thread.
@@ -139,6 +141,7 @@ pub fn stats_json(stats: &Stats, server: &ServerCounters) -> Value {
             "accepted": server.accepted,
             "rejected_too_many": server.rejected_too_many,
             "dropped_slow": server.dropped_slow,
+            "dropped_idle": server.dropped_idle,
             "bad_requests": server.bad_requests,
             "commands_forwarded": server.commands_forwarded,
             "commands_unauthorised": server.commands_unauthorised,

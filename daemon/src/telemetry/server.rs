@@ -6,10 +6,18 @@
 //! each socket takes. A client is never waited for: one that does not read is dropped once its
 //! unsent output exceeds `telemetry.max_pending_output_bytes`.
 //!
+//! Bounds against hostile or stuck clients (issue 24): each client's memory is fixed at accept
+//! (its line buffer and its output bound, see [`Client`]); a client that completes no request
+//! line for `telemetry.idle_timeout_s` is closed unless it is subscribed or awaits a command's
+//! answer; and when `max_clients` are connected, up to [`STOP_SLOTS`] more connections are
+//! accepted into reserved slots that serve one `stop` (anything else is refused as too many
+//! clients) and are closed after [`STOP_SLOT_LINE`] without a line, so that `stop` always gets
+//! through, whoever holds the table.
+//!
 //! Writes to a peer that has gone away fail with EPIPE rather than killing the process: Rust's
 //! runtime sets SIGPIPE to ignored before `main`.
 
-use super::client::{Client, Gone, Subscription};
+use super::client::{Client, Gone, LineStatus, Subscription};
 use super::config::TelemetryConfig;
 use super::error::TelemetryError;
 use super::peercred::{CommandPolicy, own_euid, peer_cred};
@@ -36,6 +44,12 @@ const MAX_PENDING: usize = 64;
 
 /// How long a client whose reading ended may take to read its last replies before it is dropped.
 const LINGER: Duration = Duration::from_secs(2);
+
+/// Connections accepted beyond `max_clients`, each to serve a single `stop`.
+pub const STOP_SLOTS: usize = 4;
+
+/// How long a reserved stop slot waits for its request line (strokectl sends it at once).
+pub const STOP_SLOT_LINE: Duration = Duration::from_secs(1);
 
 /// A command forwarded to the control thread, waiting for its reply.
 #[derive(Debug)]
@@ -67,6 +81,8 @@ pub struct TelemetryServer {
     started: Instant,
     pollfds: Vec<libc::pollfd>,
     tap: Option<Arc<ArrayQueue<CycleRecord>>>,
+    /// The request line being handled (capacity `max_request_bytes`, reused for every line).
+    line: Vec<u8>,
 }
 
 impl TelemetryServer {
@@ -103,13 +119,14 @@ impl TelemetryServer {
             replies,
             stats: Stats::new(),
             counters: ServerCounters::default(),
-            clients: Vec::with_capacity(cfg.max_clients),
+            clients: Vec::with_capacity(cfg.max_clients + STOP_SLOTS),
             pending: Vec::with_capacity(MAX_PENDING),
             next_command: 1,
             next_token: 1,
             started: Instant::now(),
-            pollfds: Vec::with_capacity(cfg.max_clients + 1),
+            pollfds: Vec::with_capacity(cfg.max_clients + STOP_SLOTS + 1),
             tap: None,
+            line: Vec::with_capacity(cfg.max_request_bytes),
         })
     }
 
@@ -142,6 +159,7 @@ impl TelemetryServer {
         }
         self.route_replies();
         self.expire_commands(now);
+        self.close_idle(now);
         self.feed_subscribers();
         self.flush_and_reap(now);
         Ok(())
@@ -216,6 +234,7 @@ impl TelemetryServer {
     }
 
     fn accept(&mut self) {
+        let now = Instant::now();
         // Bounded per iteration so that a connect storm cannot starve the connected clients.
         for _ in 0..16 {
             let stream = match self.listener.accept() {
@@ -226,7 +245,9 @@ impl TelemetryServer {
             if stream.set_nonblocking(true).is_err() {
                 continue;
             }
-            if self.clients.len() >= self.cfg.max_clients {
+            let regular = self.clients.iter().filter(|c| !c.stop_only).count();
+            let stop_only = regular >= self.cfg.max_clients;
+            if stop_only && self.clients.len() - regular >= STOP_SLOTS {
                 self.counters.rejected_too_many += 1;
                 reject(stream, &RequestError::TooManyClients { max: self.cfg.max_clients });
                 continue;
@@ -236,7 +257,33 @@ impl TelemetryServer {
             self.next_token += 1;
             self.counters.accepted += 1;
             let (line, out) = (self.cfg.max_request_bytes, self.cfg.max_pending_output_bytes);
-            self.clients.push(Client::new(stream, token, peer, line, out));
+            let mut client = Client::new(stream, token, peer, line, out, now);
+            client.stop_only = stop_only;
+            self.clients.push(client);
+        }
+    }
+
+    /// Closes clients that completed no request within their bound: `idle_timeout_s` for a
+    /// regular client that is not subscribed and awaits no answer, [`STOP_SLOT_LINE`] for a
+    /// reserved stop slot. They are told why (best effort) before the socket closes.
+    fn close_idle(&mut self, now: Instant) {
+        let idle = Duration::from_secs_f64(self.cfg.idle_timeout_s);
+        for c in &mut self.clients {
+            if c.read_done || c.gone != Gone::No || c.sub.is_some() {
+                continue;
+            }
+            if self.pending.iter().any(|p| p.client == c.token) {
+                continue;
+            }
+            let bound = if c.stop_only { STOP_SLOT_LINE } else { idle };
+            if now.duration_since(c.last_request) < bound {
+                continue;
+            }
+            self.counters.dropped_idle += 1;
+            let secs = bound.as_secs_f64();
+            c.send(&error_reply(&Value::Null, &RequestError::IdleTimeout { secs }));
+            c.read_done = true;
+            c.close_by = Some(now);
         }
     }
 
@@ -244,21 +291,43 @@ impl TelemetryServer {
         if self.clients[i].read_done || self.clients[i].gone != Gone::No {
             return;
         }
-        let outcome = self.clients[i].read();
-        for line in &outcome.lines {
-            let trimmed = line.trim_ascii();
+        self.clients[i].begin_iteration();
+        loop {
+            match self.clients[i].read_line_into(&mut self.line, now) {
+                LineStatus::Pending => break,
+                LineStatus::TooLong => {
+                    self.clients[i].sub = None;
+                    let e = RequestError::RequestTooLong { limit: self.cfg.max_request_bytes };
+                    self.fail(i, &Value::Null, &e);
+                    break;
+                }
+                LineStatus::Line => {}
+            }
+            let trimmed = self.line.trim_ascii();
             if trimmed.is_empty() {
                 continue;
             }
-            match parse_request(trimmed) {
+            let parsed = parse_request(trimmed);
+            if self.clients[i].stop_only {
+                // A reserved slot serves one request, and only a stop.
+                self.clients[i].read_done = true;
+                match parsed {
+                    Ok(req) if req.kind == RequestKind::Command(OperatorCommand::Stop) => {
+                        self.handle(i, req, now)
+                    }
+                    Ok(req) => {
+                        self.fail(i, &req.id, &RequestError::TooManyClients { max: self.cfg.max_clients })
+                    }
+                    Err((id, _)) => {
+                        self.fail(i, &id, &RequestError::TooManyClients { max: self.cfg.max_clients })
+                    }
+                }
+                break;
+            }
+            match parsed {
                 Ok(req) => self.handle(i, req, now),
                 Err((id, e)) => self.fail(i, &id, &e),
             }
-        }
-        if outcome.too_long {
-            self.clients[i].sub = None;
-            let e = RequestError::RequestTooLong { limit: self.cfg.max_request_bytes };
-            self.fail(i, &Value::Null, &e);
         }
         if self.clients[i].read_done && self.clients[i].close_by.is_none() {
             self.clients[i].close_by = Some(now + LINGER);
