@@ -47,6 +47,10 @@ const RT: RtStatus = RtStatus {
     affinity_applied: true,
 };
 
+fn live_rt() -> Arc<strokerd::telemetry::rt_status::LiveRtStatus> {
+    Arc::new(strokerd::telemetry::rt_status::LiveRtStatus::fixed(RT))
+}
+
 /// A running server, a fake control thread, and the queues between them and the test.
 struct Harness {
     path: PathBuf,
@@ -67,7 +71,8 @@ impl Harness {
         let commands = Arc::new(ArrayQueue::<CommandRequest>::new(16));
         let replies = Arc::new(ArrayQueue::<CommandReply>::new(16));
         let mut server =
-            TelemetryServer::new(&cfg, RT, records.clone(), commands.clone(), replies.clone()).unwrap();
+            TelemetryServer::new(&cfg, live_rt(), records.clone(), commands.clone(), replies.clone())
+                .unwrap();
         let stop = Arc::new(AtomicBool::new(false));
         let forwarded = Arc::new(Mutex::new(Vec::new()));
         let s = stop.clone();
@@ -452,7 +457,7 @@ fn a_newline_flood_costs_the_server_no_memory() {
     fn q<T>() -> Arc<ArrayQueue<T>> {
         Arc::new(ArrayQueue::new(16))
     }
-    let mut server = TelemetryServer::new(&cfg, RT, q(), q(), q()).unwrap();
+    let mut server = TelemetryServer::new(&cfg, live_rt(), q(), q(), q()).unwrap();
     let mut c = Client::connect(&path);
     for _ in 0..5 {
         server.run_once(0).unwrap();
@@ -591,7 +596,7 @@ fn setup_errors_are_clear() {
         Arc::new(ArrayQueue::new(4))
     }
     let cfg = |p: PathBuf| TelemetryConfig { socket_path: p, ..TelemetryConfig::default() };
-    let new = |p: PathBuf| TelemetryServer::new(&cfg(p), RT, q(), q(), q()).err().map(|e| e.code());
+    let new = |p: PathBuf| TelemetryServer::new(&cfg(p), live_rt(), q(), q(), q()).err().map(|e| e.code());
     assert_eq!(new(PathBuf::from("/nonexistent-dir-strokerd/t.sock")), Some(800));
     let file = socket_path();
     std::fs::write(&file, b"precious").unwrap();
@@ -604,7 +609,7 @@ fn setup_errors_are_clear() {
     let stale = socket_path();
     drop(std::os::unix::net::UnixListener::bind(&stale).unwrap());
     assert!(stale.exists());
-    let s = TelemetryServer::new(&cfg(stale.clone()), RT, q(), q(), q()).unwrap();
+    let s = TelemetryServer::new(&cfg(stale.clone()), live_rt(), q(), q(), q()).unwrap();
     drop(s);
     assert!(!stale.exists());
 }

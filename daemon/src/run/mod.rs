@@ -23,6 +23,7 @@ use crate::rt::watchdog::{ControlHealth, Watchdog};
 use crate::rt::{Notifier, Role, apply_process, apply_thread, now_ns, watchdog_interval};
 use crate::telemetry::TelemetryServer;
 use crate::telemetry::record::{CommandReply, CommandRequest, CycleRecord, RtStatus};
+use crate::telemetry::rt_status::{LiveRtStatus, RtThread};
 use control_loop::{ControlLinks, LoopExit, LoopParams, run_control};
 use crossbeam::queue::ArrayQueue;
 use record_csv::RecordCsv;
@@ -110,6 +111,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let notifier = Arc::new(Notifier::from_env());
     let process_rt = apply_process(&cfg.rt)?;
     let mut rt_status = RtStatus { memory_locked: process_rt.memory_locked, ..RtStatus::default() };
+    let live_rt = Arc::new(LiveRtStatus::new(process_rt.memory_locked));
     if let Some(e) = &process_rt.memory_error {
         eprintln!("strokerd: warning: memory not locked ({e}); running without mlockall");
     }
@@ -144,8 +146,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let counters = Arc::new(TrackerCounters::default());
     let rt_cfg = cfg.rt;
 
-    let mut server =
-        TelemetryServer::new(&cfg.telemetry, rt_status, records.clone(), commands.clone(), replies.clone())?;
+    let mut server = TelemetryServer::new(
+        &cfg.telemetry,
+        live_rt.clone(),
+        records.clone(),
+        commands.clone(),
+        replies.clone(),
+    )?;
     let mut csv = match &opts.record_csv {
         Some(p) => Some(RecordCsv::create(p).map_err(|e| RunError::Record(p.clone(), e))?),
         None => None,
@@ -153,7 +160,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let probe = opts.alloc_probe;
     let spawn = |name: &'static str| std::thread::Builder::new().name(name.into());
     let capture = {
-        let (pool, stop) = (pool.clone(), stop.clone());
+        let (pool, stop, live_rt) = (pool.clone(), stop.clone(), live_rt.clone());
         spawn("capture")
             .spawn(move || {
                 // The simulated camera's capture thread renders the scene: that is the
@@ -162,6 +169,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
                 // which mostly waits for the device, gets its priority.
                 let rt: Result<crate::rt::ThreadRt, crate::rt::RtError> =
                     if capture_rt { apply_thread(Role::Capture, &rt_cfg) } else { Ok(Default::default()) };
+                publish(&live_rt, RtThread::Capture, &rt);
                 (run_capture(camera.as_mut(), &pool, &stop), rt)
             })
             .map_err(|e| RunError::Thread("capture", e))?
@@ -170,9 +178,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         let (pool, stop, samples, counters) = (pool.clone(), stop.clone(), samples.clone(), counters.clone());
         let poses = camera_poses.clone();
         let mut recovery = Recovery::for_config(cfg);
+        let live_rt = live_rt.clone();
         spawn("tracker")
             .spawn(move || {
                 let rt = apply_thread(Role::Tracker, &rt_cfg);
+                publish(&live_rt, RtThread::Tracker, &rt);
                 let links = TrackerLinks {
                     pool: &pool,
                     out: &samples,
@@ -198,9 +208,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
             health.clone(),
         );
         let poses = camera_poses.clone();
+        let live_rt = live_rt.clone();
         spawn("control")
             .spawn(move || {
                 let rt = apply_thread(Role::Control, &rt_cfg);
+                publish(&live_rt, RtThread::Control, &rt);
                 let links = ControlLinks {
                     samples: &samples,
                     pool: &pool,
@@ -286,6 +298,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     rt_status.control_fifo = fifo(Some(&control_rt));
     rt_status.tracker_fifo = fifo(tracker_rt.as_ref());
     rt_status.capture_fifo = fifo(capture_end.as_ref().map(|(_, rt)| rt));
+    rt_status.affinity_applied = live_rt.snapshot().affinity_applied;
     Ok(summary::RunSummary::new(
         &stats,
         &collector,
@@ -296,4 +309,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         shutdown.load(Ordering::Acquire),
         opts.alloc_probe.map(|_| counters.allocations_after_warm_up.load(Ordering::Relaxed)),
     ))
+}
+
+/// Publishes what a thread obtained from [`apply_thread`] for `status` (an error: not FIFO, and
+/// its affinity not applied).
+fn publish(live: &LiveRtStatus, thread: RtThread, rt: &Result<crate::rt::ThreadRt, crate::rt::RtError>) {
+    match rt {
+        Ok(t) => live.publish(thread, t.fifo, t.affinity_error.is_none()),
+        Err(_) => live.publish(thread, false, false),
+    }
 }

@@ -9,6 +9,7 @@ pub mod peercred;
 pub mod protocol;
 pub mod record;
 pub mod render;
+pub mod rt_status;
 pub mod server;
 pub mod stats;
 

@@ -22,8 +22,9 @@ use super::config::TelemetryConfig;
 use super::error::TelemetryError;
 use super::peercred::{CommandPolicy, own_euid, peer_cred};
 use super::protocol::{Request, RequestError, RequestKind, error_reply, ok_reply, parse_request};
-use super::record::{CommandReply, CommandRequest, CycleRecord, OperatorCommand, RtStatus};
+use super::record::{CommandReply, CommandRequest, CycleRecord, OperatorCommand};
 use super::render::{ServerCounters, render_summary, sample_json, stats_json, status_json};
+use super::rt_status::LiveRtStatus;
 use super::stats::{RECENT, Stats};
 use crossbeam::queue::ArrayQueue;
 use serde_json::{Value, json};
@@ -65,7 +66,7 @@ struct Pending {
 pub struct TelemetryServer {
     cfg: TelemetryConfig,
     policy: CommandPolicy,
-    rt: RtStatus,
+    rt: Arc<LiveRtStatus>,
     listener: UnixListener,
     path: PathBuf,
     inode: (u64, u64),
@@ -88,9 +89,10 @@ pub struct TelemetryServer {
 impl TelemetryServer {
     /// Binds the socket (nonblocking). A stale socket file at the path is removed first; any
     /// other file is left alone and reported, as are a missing directory and a live server.
+    /// `rt` is read at each `status`: the threads publish their scheduling into it once set.
     pub fn new(
         cfg: &TelemetryConfig,
-        rt: RtStatus,
+        rt: Arc<LiveRtStatus>,
         records: Arc<ArrayQueue<CycleRecord>>,
         commands: Arc<ArrayQueue<CommandRequest>>,
         replies: Arc<ArrayQueue<CommandReply>>,
@@ -342,7 +344,8 @@ impl TelemetryServer {
     fn handle(&mut self, i: usize, req: Request, now: Instant) {
         match req.kind {
             RequestKind::Status => {
-                let body = status_json(&self.stats, &self.rt, self.started.elapsed().as_secs_f64());
+                let rt = self.rt.snapshot();
+                let body = status_json(&self.stats, &rt, self.started.elapsed().as_secs_f64());
                 self.clients[i].send(&ok_reply(&req.id, "status", body));
             }
             RequestKind::Stats => {
