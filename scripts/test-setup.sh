@@ -8,7 +8,9 @@
 #      recorder still writes ROS 1 .bag (the replay tests write recordings with it)
 #   5. scripts/ros1-setup.sh                -> Debian's rosmaster + rospy (the ros1 backend's test)
 #   6. Node.js (Debian's nodejs) for the segmenter stand-in and its tests (segmenter/)
-#   7. <testdata>/READY
+#   7. systemd-analyze (Debian's systemd) for the unit lint (daemon/tests/systemd_unit.rs, which
+#      fails without it)
+#   8. <testdata>/READY
 #
 # A step is skipped when its output stamp exists and is newer than every one of
 # its inputs (generator script, data file, requirements, this script).
@@ -119,7 +121,21 @@ if ! command -v node >/dev/null 2>&1; then
 fi
 log "node ok: $(node --version)"
 
-# ---------------------------------------------------------------- 7. READY
+# ----------------------------------------------------- 7. systemd-analyze
+if ! command -v systemd-analyze >/dev/null 2>&1; then
+    t=$(now)
+    SUDO=()
+    [[ "$(id -u)" == 0 ]] || SUDO=(sudo -n)
+    sdlog="$(mktemp -t strokerd-systemd-apt.XXXXXX.log)"
+    { DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get update -q &&
+      DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -q --no-install-recommends systemd; } \
+        >"$sdlog" 2>&1 || { cat "$sdlog" >&2; die "apt-get install systemd failed"; }
+    rm -f "$sdlog"
+    log "systemd installed ($(since "$t"))"
+fi
+log "systemd-analyze ok: $(systemd-analyze --version | head -n 1)"
+
+# ---------------------------------------------------------------- 8. READY
 {
     echo "shared=$SHARED"
     echo "python=$VPY"

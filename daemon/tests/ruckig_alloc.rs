@@ -44,3 +44,25 @@ fn step_position_and_step_stop_allocate_nothing_after_warm_up() {
     assert_eq!(ok, 6000, "some steps failed");
     assert_eq!(allocs, 0, "{allocs} allocations in 5000 step_position + 1000 step_stop");
 }
+
+#[test]
+fn the_closed_form_fallback_stop_allocates_nothing() {
+    use strokerd::motion::fallback_stop;
+    let limits = JointLimits::default();
+    // Every joint moving near full speed, some still speeding up: a stop of ~2 s.
+    let mut s = MotionState::default();
+    for j in 0..8 {
+        s.velocity[j] = 0.8 * limits.velocity[j] * if j % 2 == 0 { 1.0 } else { -1.0 };
+        s.acceleration[j] = 0.3 * limits.acceleration[j] * if j % 3 == 0 { 1.0 } else { -1.0 };
+    }
+    let ((cycles, rest), allocs) = alloc_counter::count_in(|| {
+        let mut cycles = 0;
+        while !fallback_stop::at_rest(&s) && cycles < 1000 {
+            s = fallback_stop::step(&s, &limits, 0.01);
+            cycles += 1;
+        }
+        (cycles, fallback_stop::at_rest(&s))
+    });
+    assert!(rest && cycles > 50, "a real stop: {cycles} cycles, at rest {rest}");
+    assert_eq!(allocs, 0, "allocations in {cycles} fallback-stop cycles");
+}

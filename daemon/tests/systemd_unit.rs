@@ -1,7 +1,8 @@
 //! Lints `systemd/strokerd.service` with systemd's own tools: `systemd-analyze verify` on a copy
 //! whose ExecStart points at the binary just built must exit 0 with an empty stderr (unknown keys
 //! and bad values are only warnings there), and `systemd-analyze security --offline=true` prints
-//! the unit's exposure score. Skipped, with the reason printed, where systemd-analyze is missing.
+//! the unit's exposure score. systemd-analyze is a test prerequisite (scripts/test-setup.sh installs
+//! Debian's `systemd`): where it is missing the tests fail, they do not skip.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -9,12 +10,11 @@ use std::process::{Command, Output};
 const UNIT: &str = include_str!("../../systemd/strokerd.service");
 const INSTALLED_EXEC: &str = "ExecStart=/usr/local/bin/strokerd ";
 
-fn analyze(args: &[&str]) -> Option<Output> {
+fn analyze(args: &[&str]) -> Output {
     match Command::new("systemd-analyze").args(args).output() {
-        Ok(out) => Some(out),
+        Ok(out) => out,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            println!("SKIPPED: systemd-analyze is not installed ({e})");
-            None
+            panic!("systemd-analyze is not installed ({e}): run scripts/test-setup.sh (installs systemd)")
         }
         Err(e) => panic!("cannot run systemd-analyze: {e}"),
     }
@@ -43,14 +43,14 @@ fn unit_for_built_binary() -> String {
         .collect()
 }
 
-fn verify(path: &Path) -> Option<Output> {
+fn verify(path: &Path) -> Output {
     analyze(&["verify", "--man=no", path.to_str().unwrap()])
 }
 
 #[test]
 fn verify_is_clean() {
     let path = write_unit("verify", &unit_for_built_binary());
-    let Some(out) = verify(&path) else { return };
+    let out = verify(&path);
     let stderr = String::from_utf8_lossy(&out.stderr);
     println!("verify stdout: {}", String::from_utf8_lossy(&out.stdout));
     assert!(out.status.success(), "systemd-analyze verify failed ({}):\n{stderr}", out.status);
@@ -63,7 +63,7 @@ fn verify_catches_a_misspelt_key() {
     // Proves the empty-stderr check bites: the same unit with one unknown key is not clean.
     let text = unit_for_built_binary().replace("WatchdogSec=", "WatchdogSecs=");
     let path = write_unit("typo", &text);
-    let Some(out) = verify(&path) else { return };
+    let out = verify(&path);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("WatchdogSecs"), "expected a warning, got:\n{stderr}");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
@@ -72,13 +72,20 @@ fn verify_catches_a_misspelt_key() {
 #[test]
 fn security_exposure_is_printed() {
     let path = write_unit("security", &unit_for_built_binary());
-    let Some(out) = analyze(&["security", "--offline=true", "--no-pager", path.to_str().unwrap()]) else {
-        return;
-    };
+    let out = analyze(&["security", "--offline=true", "--no-pager", path.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let score = stdout.lines().find(|l| l.contains("Overall exposure level")).unwrap_or("(no score line)");
-    println!("{score}");
+    let score = stdout.lines().find(|l| l.contains("Overall exposure level"));
+    println!("{}", score.unwrap_or("(no score line)"));
     println!("systemd-analyze security exit status: {}", out.status);
+    let score = score.unwrap_or_else(|| panic!("no exposure score in:\n{stdout}"));
+    // "→ Overall exposure level for strokerd.service: 2.0 OK": a number in 0..=10.
+    let value: f64 = score
+        .split(':')
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("unparsable score line: {score}"));
+    assert!((0.0..=10.0).contains(&value), "{score}");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 

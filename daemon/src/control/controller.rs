@@ -12,7 +12,7 @@ use super::history::JointHistory;
 use super::limit_cap::{LimitBrake, limit_cap};
 use super::targets::{BallTarget, above, blend, in_box, on};
 use super::world_sample::to_world;
-use crate::motion::{JerkLimiter, JointLimits, MotionState, StepStatus};
+use crate::motion::{JerkLimiter, JointLimits, MotionState, StepStatus, fallback_stop};
 use crate::robot::{JointCommand, JointState, RobotError, from_array, to_array};
 use crate::telemetry::record::{
     ArmState, CommandReply, CommandRequest, CycleRecord, FrameRecord, OperatorCommand, Phase, TripRecord,
@@ -172,6 +172,8 @@ pub struct Controller {
     cycle: u64,
     deadline_misses: u64,
     motion_failed: bool,
+    /// The closed-form stop's state while it replaces ruckig's ([`Self::stop`]).
+    fallback: Option<MotionState>,
     auto_armed: bool,
     auto_started: bool,
     last_trip: TripRecord,
@@ -224,6 +226,7 @@ impl Controller {
             cycle: 0,
             deadline_misses: 0,
             motion_failed: false,
+            fallback: None,
             auto_armed: false,
             auto_started: false,
             last_trip: TripRecord::default(),
@@ -264,6 +267,18 @@ impl Controller {
     /// The tracked path (world frame).
     pub fn tracked_path(&self) -> &TrackedPath {
         &self.tracked
+    }
+
+    /// Test hook: the jerk limiter fails every step and reset with `error` from now on (None:
+    /// it works again), as a broken ruckig would.
+    #[cfg(test)]
+    pub(crate) fn inject_motion_failure(&mut self, error: Option<crate::motion::MotionError>) {
+        self.limiter.inject_failure(error);
+    }
+
+    /// Whether the closed-form stop has replaced ruckig's ([`Self::stop`]).
+    pub fn on_fallback_stop(&self) -> bool {
+        self.fallback.is_some()
     }
 
     /// One control cycle (see the module doc). Never allocates.
@@ -313,7 +328,7 @@ impl Controller {
                 }
                 None => solve(
                     &self.cfg.ik,
-                    &from_array(&self.limiter.state().position, &self.joints),
+                    &from_array(&self.command_state().position, &self.joints),
                     &t.centre,
                     &t.axis,
                 ),
@@ -359,7 +374,8 @@ impl Controller {
         }
 
         let moving = self.is_moving_phase() || self.phase == Phase::Retreat;
-        let state = match (moving && verdict.may_move, q_target, target) {
+        // Nothing moves on the closed-form stop: it only brakes and holds (see Self::stop).
+        let state = match (moving && verdict.may_move && self.fallback.is_none(), q_target, target) {
             // Only the moving phases have a Cartesian target; the retreat has home.
             (true, Some(q), Some(t)) => self.command_rate(&t, &q),
             (true, Some(q), None) => self.retreat_towards(&q),
@@ -608,17 +624,43 @@ impl Controller {
     }
 
     /// The jerk-limited stop (or the hold once at rest).
+    ///
+    /// When ruckig's stop fails (or failed in an earlier cycle of this stop), the stop goes on
+    /// in closed form ([`fallback_stop`]: each joint's time-optimal jerk-limited deceleration
+    /// from the last commanded state, within every velocity, acceleration and jerk limit), and
+    /// every such cycle is flagged motion_infeasible for the next cycle's interlock. Once at
+    /// rest the limiter is reset there; until a reset succeeds the fallback holds the position
+    /// and the flag stays raised, so the trip cannot be re-armed while ruckig is broken. (The
+    /// stop used to command the last position with the velocity zeroed: a step in velocity
+    /// and acceleration far beyond the jerk limit.)
     fn stop(&mut self) -> MotionState {
+        if let Some(s) = self.fallback {
+            return self.fallback_step(&s);
+        }
         match self.limiter.step_stop() {
             Ok(r) => r.state,
-            // The stop itself failing leaves one thing to command: the last state, with the
-            // velocity and acceleration zeroed (flagged for the next cycle's interlock).
             Err(_) => {
-                self.motion_failed = true;
                 let s = self.limiter.state();
-                MotionState { position: s.position, ..MotionState::default() }
+                self.fallback_step(&s)
             }
         }
+    }
+
+    /// One cycle of the closed-form stop from `s` (see [`Self::stop`]).
+    fn fallback_step(&mut self, s: &MotionState) -> MotionState {
+        let next = fallback_stop::step(s, &self.limits, self.dt);
+        if fallback_stop::at_rest(&next) && self.limiter.reset(&next).is_ok() {
+            self.fallback = None;
+        } else {
+            self.motion_failed = true;
+            self.fallback = Some(next);
+        }
+        next
+    }
+
+    /// The commanded state the stream continues from: the fallback stop's while it runs.
+    fn command_state(&self) -> MotionState {
+        self.fallback.unwrap_or_else(|| self.limiter.state())
     }
 
     /// Moves σ, s and the phase on after a cycle that moved.
@@ -672,7 +714,7 @@ impl Controller {
         let resume = self.phase == Phase::Hold;
         self.ik_prev = None;
         self.target_prev = None;
-        let cmd = from_array(&self.limiter.state().position, &self.joints);
+        let cmd = from_array(&self.command_state().position, &self.joints);
         self.from = ball_target_of(&cmd, &self.cfg.ik.ball_in_hand);
         if !resume {
             let _ = self.progress.reset(self.tracked.length_m());

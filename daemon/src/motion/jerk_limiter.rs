@@ -114,6 +114,9 @@ pub struct JerkLimiter {
     handle: NonNull<RuckigHandle>,
     limits: JointLimits,
     state: MotionState,
+    /// Test hook ([`JerkLimiter::inject_failure`]): every step and reset fails with this.
+    #[cfg(test)]
+    injected: Option<MotionError>,
 }
 
 // SAFETY: the handle is owned exclusively by this value (created in `new`, destroyed in `drop`,
@@ -132,7 +135,13 @@ impl JerkLimiter {
         // SAFETY: plain call with a validated f64; returns an owned pointer or null.
         let raw = unsafe { ffi::strokerd_ruckig_create(cycle_s) };
         let handle = NonNull::new(raw).ok_or(MotionError::CreateFailed)?;
-        let limiter = Self { handle, limits: *limits, state: MotionState::default() };
+        let limiter = Self {
+            handle,
+            limits: *limits,
+            state: MotionState::default(),
+            #[cfg(test)]
+            injected: None,
+        };
         // SAFETY: the handle is live, and each pointer is to an 8-element array borrowed for the call;
         // null position limits mean "unbounded" in the shim.
         let code = unsafe {
@@ -151,6 +160,7 @@ impl JerkLimiter {
 
     /// Sets the current state (e.g. the measured joint state) and drops the current trajectory.
     pub fn reset(&mut self, state: &MotionState) -> Result<(), MotionError> {
+        self.injected()?;
         finite(&state.position, "current position")?;
         finite(&state.velocity, "current velocity")?;
         finite(&state.acceleration, "current acceleration")?;
@@ -171,6 +181,7 @@ impl JerkLimiter {
     /// One cycle towards `target` (position, velocity, acceleration), time-synchronised over
     /// joints: for one large move (all joints arrive together).
     pub fn step_position(&mut self, target: &MotionState) -> Result<StepReport, MotionError> {
+        self.injected()?;
         finite(&target.position, "target position")?;
         within(&target.velocity, &self.limits.velocity, "target velocity")?;
         within(&target.acceleration, &self.limits.acceleration, "target acceleration")?;
@@ -194,6 +205,7 @@ impl JerkLimiter {
     /// as its acceleration and jerk limits allow): for a rate controller that decides the
     /// velocities itself every cycle.
     pub fn step_velocity(&mut self, velocity: &[f64; DOFS]) -> Result<StepReport, MotionError> {
+        self.injected()?;
         within(velocity, &self.limits.velocity, "target velocity")?;
         let zero = [0.0; DOFS];
         let mut out = RuckigOutput::default();
@@ -223,6 +235,22 @@ impl JerkLimiter {
     /// The limits the limiter was built with.
     pub fn limits(&self) -> &JointLimits {
         &self.limits
+    }
+
+    /// Test hook: from now on every step and reset fails with `error`, leaving the state alone,
+    /// as a broken ruckig would (None: it works again, from the state it had).
+    #[cfg(test)]
+    pub(crate) fn inject_failure(&mut self, error: Option<MotionError>) {
+        self.injected = error;
+    }
+
+    /// The injected failure, if any (always Ok outside the unit tests).
+    fn injected(&self) -> Result<(), MotionError> {
+        #[cfg(test)]
+        if let Some(e) = self.injected {
+            return Err(e);
+        }
+        Ok(())
     }
 
     fn finish(&mut self, code: i32, out: &RuckigOutput) -> Result<StepReport, MotionError> {

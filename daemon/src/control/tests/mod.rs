@@ -1,201 +1,22 @@
-//! The controller, stepped deterministically without threads: an ideal robot (the measured
-//! state is the last command), samples at 30 Hz, faults injected into the inputs, and every
-//! check made on the command stream itself.
+//! The controller, stepped deterministically without threads ([`rig`]): an ideal robot, samples
+//! at 30 Hz, faults injected into the inputs, and every check made on the command stream itself
+//! ([`brake`] defines what braking at once means; [`reasons`] drives all 17 trip reasons,
+//! [`fallback`] the stop that needs no ruckig).
 
-use super::config::{ControlSection, RobotSection, validate};
-use super::controller::{ControlInputs, Controller, WorldModel};
-use crate::motion::JointLimits;
-use crate::robot::{DOF, JointCommand, JointState, from_array};
-use crate::telemetry::record::{ArmState, CommandRequest, CycleRecord, OperatorCommand, Phase};
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use rt_core::hand_pose::ContactPose;
-use rt_core::hsr_kinematics::{HsrJoints, head_camera_pose};
-use rt_core::interlock::{InterlockConfig, TripReason};
-use rt_core::path::PathSample;
+mod brake;
+mod fallback;
+mod reasons;
+mod rig;
+
+use super::ControlSection;
+use super::config::RobotSection;
+use crate::telemetry::record::{ArmState, CycleRecord, OperatorCommand, Phase};
+use brake::assert_stops_from;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rig::{Fault, Rig, auto, bowing, still};
+use rt_core::interlock::TripReason;
 use rt_core::progress::StrokeConfig;
-use rt_core::track_sample::TrackSample;
-use rt_core::whole_body_ik::ball_pose;
-use rt_core::{Point, Real, Vector};
-
-const CYCLE_NS: u64 = 10_000_000;
-
-/// A 0.2 m stroke along `dir` (unit, in the x-z plane; straight down in most tests) from 0.1 m
-/// above the ball of a reachable arm pose, the approach axis +x made perpendicular to it.
-fn reachable_model_along(cfg: &super::ControlConfig, dir: Vector) -> WorldModel {
-    let mid = HsrJoints { arm_lift: 0.35, arm_flex: -1.4, wrist_flex: -0.17, ..cfg.home };
-    let (c, _) = ball_pose(&mid, &cfg.ik.ball_in_hand);
-    // The approach axis: +x, made perpendicular to the stroke.
-    let axis = (Vector::x() - dir * dir.x).normalize();
-    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[dir, axis.cross(&dir), axis]));
-    let n = 41;
-    let step = 0.005;
-    let mut path = Vec::new();
-    let mut poses = Vec::new();
-    for i in 0..n {
-        let s = i as Real * step;
-        let centre = Point::new(c.x, c.y, c.z + 0.1) + dir * s;
-        path.push(PathSample { position: centre + axis * 0.04, normal: -axis, arc_length: s });
-        poses.push(ContactPose { centre, rotation: rot, contact: centre + axis * 0.05, arc_length: s });
-    }
-    let world_from_cam0 = head_camera_pose(&cfg.home, &cfg.mount);
-    let axis_s = path.iter().map(|p| p.arc_length).collect();
-    WorldModel { path, poses, world_from_cam0, centroid: Point::new(c.x + 0.05, c.y, c.z), axis_s }
-}
-
-/// How the simulated world answers this cycle.
-#[derive(Clone, Copy)]
-enum Fault {
-    None,
-    LowFitness,
-    NoSamples,
-}
-
-struct Rig {
-    ctl: Controller,
-    cfg: super::ControlConfig,
-    limits: JointLimits,
-    now: u64,
-    joints: HsrJoints,
-    seq: u64,
-    /// World motion of the back (applied to the model) as a function of time (s).
-    back: fn(Real) -> Isometry3<Real>,
-    records: Vec<CycleRecord>,
-    commands: Vec<JointCommand>,
-    next_id: u64,
-}
-
-fn still(_: Real) -> Isometry3<Real> {
-    Isometry3::identity()
-}
-
-/// The paper's quantitative pitch speed, 0.45 deg/s, about a waist axis 0.4 m below the path.
-fn bowing(t: Real) -> Isometry3<Real> {
-    let pivot = Vector3::new(0.8, 0.0, 0.45);
-    let r = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), (0.45 * t).to_radians());
-    Translation3::from(pivot) * r * Translation3::from(-pivot)
-}
-
-impl Rig {
-    fn new(control: ControlSection, back: fn(Real) -> Isometry3<Real>) -> Self {
-        Self::with_stroke(control, &StrokeConfig::default(), back, -Vector::z())
-    }
-
-    /// A rig with its own stroke timing and the stroke along `dir` ([`reachable_model_along`]).
-    fn with_stroke(
-        control: ControlSection,
-        stroke: &StrokeConfig,
-        back: fn(Real) -> Isometry3<Real>,
-        dir: Vector,
-    ) -> Self {
-        Self::with_robot(control, &RobotSection::default(), stroke, back, dir)
-    }
-
-    /// [`Rig::with_stroke`] with its own `[robot]` section.
-    fn with_robot(
-        control: ControlSection,
-        robot: &RobotSection,
-        stroke: &StrokeConfig,
-        back: fn(Real) -> Isometry3<Real>,
-        dir: Vector,
-    ) -> Self {
-        let cfg = validate(&control, robot).unwrap();
-        let limits = JointLimits::default();
-        let model = reachable_model_along(&cfg, dir);
-        let ctl =
-            Controller::new(&cfg, &InterlockConfig::default(), stroke, &limits, model, &cfg.home).unwrap();
-        Self {
-            ctl,
-            joints: cfg.home,
-            cfg,
-            limits,
-            now: 1_000_000_000,
-            seq: 0,
-            back,
-            records: Vec::new(),
-            commands: Vec::new(),
-            next_id: 1,
-        }
-    }
-
-    /// One cycle; a sample every third cycle (≈ 30 Hz).
-    fn step(&mut self, fault: Fault, command: Option<OperatorCommand>) -> super::ControlOutput {
-        self.now += CYCLE_NS;
-        let t_s = (self.now - 1_000_000_000) as Real * 1e-9;
-        let sample =
-            (self.records.len().is_multiple_of(3) && !matches!(fault, Fault::NoSamples)).then(|| {
-                self.seq += 1;
-                // What ICP would report: the back's world motion seen from the moving head camera.
-                let cam = head_camera_pose(&self.joints, &self.cfg.mount);
-                let cam0 = head_camera_pose(&self.cfg.home, &self.cfg.mount);
-                let t = cam.inverse() * (self.back)(t_s) * cam0;
-                let fitness = if matches!(fault, Fault::LowFitness) { 0.1 } else { 1.0 };
-                TrackSample {
-                    transform: t,
-                    fitness,
-                    rmse_m: 0.003,
-                    ..TrackSample::identity(self.seq, self.now - 20_000_000)
-                }
-            });
-        let command = command.map(|c| {
-            self.next_id += 1;
-            CommandRequest { id: self.next_id, command: c }
-        });
-        let inputs = ControlInputs {
-            now_ns: self.now,
-            state: Ok(JointState { t_ns: self.now, joints: self.joints, contact_force_n: 3.0 }),
-            sample,
-            frame: None,
-            deadline_misses: 0,
-            camera_lost: false,
-            shutdown: false,
-            command,
-        };
-        let mut rec = CycleRecord::default();
-        let out = self.ctl.step(&inputs, &mut rec);
-        self.joints = from_array(&out.command.position, &self.joints);
-        self.records.push(rec);
-        self.commands.push(out.command);
-        out
-    }
-
-    fn run_until(&mut self, max_cycles: usize, mut done: impl FnMut(&CycleRecord) -> bool) -> bool {
-        for _ in 0..max_cycles {
-            self.step(Fault::None, None);
-            if done(self.records.last().unwrap()) {
-                return true;
-            }
-        }
-        false
-    }
-
-    /// Every command within velocity, acceleration and (finite-difference) jerk limits.
-    fn assert_within_limits(&self) {
-        let dt = CYCLE_NS as Real * 1e-9;
-        for (i, c) in self.commands.iter().enumerate() {
-            for k in 0..DOF {
-                assert!(
-                    c.velocity[k].abs() <= self.limits.velocity[k] * (1.0 + 1e-6) + 1e-9,
-                    "cycle {i} joint {k} v"
-                );
-                assert!(
-                    c.acceleration[k].abs() <= self.limits.acceleration[k] * (1.0 + 1e-6) + 1e-9,
-                    "cycle {i} joint {k} a"
-                );
-                if i > 0 {
-                    let j = (c.acceleration[k] - self.commands[i - 1].acceleration[k]) / dt;
-                    assert!(
-                        j.abs() <= self.limits.jerk[k] * (1.0 + 1e-6) + 1e-6,
-                        "cycle {i} joint {k} jerk {j}"
-                    );
-                }
-            }
-        }
-    }
-}
-
-fn auto() -> ControlSection {
-    ControlSection { auto_arm: true, auto_start: true, ..ControlSection::default() }
-}
+use rt_core::{Real, Vector};
 
 #[test]
 fn a_stroke_on_a_still_back_completes_within_limits() {
@@ -250,37 +71,6 @@ fn a_bowing_back_is_followed() {
     rig.assert_within_limits();
 }
 
-/// The trip's cycle already brakes: every moving joint's acceleration is already opposing its
-/// velocity or turning towards it at the jerk limit, and no joint's speed leaves |v| + a²/(2j),
-/// the unavoidable excursion of a jerk-limited stop from (v, a).
-fn assert_brakes_from(rig: &Rig, trip: usize) {
-    let before = &rig.commands[trip - 1];
-    let first = &rig.commands[trip];
-    let dt = CYCLE_NS as Real * 1e-9;
-    for k in 0..DOF {
-        let v = before.velocity[k];
-        if v.abs() < 1e-4 {
-            continue;
-        }
-        let jerk = (first.acceleration[k] - before.acceleration[k]) / dt;
-        let braking = first.acceleration[k] * v.signum() < 0.0 || jerk * v.signum() < 0.0;
-        assert!(
-            braking,
-            "joint {k}: v {v} a {} jerk {jerk} at the first command after the trip",
-            first.acceleration[k]
-        );
-        // Accelerating: the speed still grows by a²/(2j) while a is turned round; braking hard:
-        // it overshoots zero by as much, since a cannot drop to zero faster than the jerk allows.
-        let a = before.acceleration[k].abs();
-        let overshoot = a * a / (2.0 * rig.limits.jerk[k]);
-        let peak = rig.commands[trip..].iter().map(|c| c.velocity[k].abs()).fold(0.0, Real::max);
-        assert!(
-            peak <= v.abs() + overshoot + 1e-9,
-            "joint {k}: speed grew from {v} to {peak} after the trip"
-        );
-    }
-}
-
 #[test]
 fn a_trip_brakes_at_once_latches_and_rearm_resumes() {
     let mut rig = Rig::new(auto(), still);
@@ -291,7 +81,7 @@ fn a_trip_brakes_at_once_latches_and_rearm_resumes() {
     let trip = rig.records.len();
     let mut tripped = None;
     for _ in 0..6 {
-        let out = rig.step(Fault::LowFitness, None);
+        let out = rig.step(Fault::LOW_FITNESS, None);
         if out.verdict.tripped_now {
             tripped = Some(rig.records.len() - 1);
             break;
@@ -304,11 +94,11 @@ fn a_trip_brakes_at_once_latches_and_rearm_resumes() {
     assert!((r.trip.value - 0.1).abs() < 1e-12 && r.trip.limit == 0.4);
     // Healthy again, but latched: the stop runs to rest and then holds, without moving.
     assert!(rig.run_until(1000, |r| r.phase == Phase::Hold), "comes to rest");
-    assert_brakes_from(&rig, trip_at);
     let hold_q = rig.commands.last().unwrap().position;
     for _ in 0..200 {
-        rig.step(Fault::None, None);
+        rig.step(Fault::NONE, None);
     }
+    assert_stops_from(&rig, trip_at);
     let r = rig.records.last().unwrap();
     assert_eq!((r.phase, r.arm), (Phase::Hold, ArmState::Tripped), "the stop latches");
     let drift = rig
@@ -323,11 +113,11 @@ fn a_trip_brakes_at_once_latches_and_rearm_resumes() {
     assert!(drift < 1e-9, "no motion while latched ({drift})");
     let s_at_stop = r.s_m;
     // A start without re-arming is refused; a re-arm after the healthy streak is accepted.
-    let out = rig.step(Fault::None, Some(OperatorCommand::Start));
+    let out = rig.step(Fault::NONE, Some(OperatorCommand::Start));
     assert!(!out.reply.unwrap().ok);
-    let out = rig.step(Fault::None, Some(OperatorCommand::Arm));
+    let out = rig.step(Fault::NONE, Some(OperatorCommand::Arm));
     assert!(out.reply.unwrap().ok, "{:?}", out.reply);
-    let out = rig.step(Fault::None, Some(OperatorCommand::Start));
+    let out = rig.step(Fault::NONE, Some(OperatorCommand::Start));
     assert!(out.reply.unwrap().ok, "{:?}", out.reply);
     assert!(rig.run_until(8000, |r| r.phase == Phase::Done), "the stroke resumes and completes");
     let resumed = rig.records.iter().rev().find(|r| r.phase == Phase::Follow).unwrap();
@@ -341,7 +131,7 @@ fn stale_samples_operator_stop_and_unauthorised_start_stop_the_stream() {
     assert!(rig.run_until(6000, |r| r.phase == Phase::Descend));
     let mut at = None;
     for _ in 0..40 {
-        if rig.step(Fault::NoSamples, None).verdict.tripped_now {
+        if rig.step(Fault::NO_SAMPLES, None).verdict.tripped_now {
             at = Some(rig.records.len() - 1);
             break;
         }
@@ -349,15 +139,16 @@ fn stale_samples_operator_stop_and_unauthorised_start_stop_the_stream() {
     let at = at.expect("no samples for 0.2 s trips frame_stale");
     assert_eq!(rig.records[at].trip.reason_code, TripReason::FrameStale.code());
     assert!(rig.run_until(1000, |r| r.phase == Phase::Hold));
-    assert_brakes_from(&rig, at);
+    assert_stops_from(&rig, at);
 
     let mut rig = Rig::new(auto(), still);
     assert!(rig.run_until(6000, |r| r.phase == Phase::Follow));
-    let out = rig.step(Fault::None, Some(OperatorCommand::Stop));
+    let out = rig.step(Fault::NONE, Some(OperatorCommand::Stop));
     assert!(out.verdict.tripped_now && out.reply.unwrap().ok);
     assert_eq!(rig.records.last().unwrap().trip.reason_code, TripReason::OperatorStop.code());
-    assert_brakes_from(&rig, rig.records.len() - 1);
+    let at = rig.records.len() - 1;
     assert!(rig.run_until(1000, |r| r.phase == Phase::Hold));
+    assert_stops_from(&rig, at);
     rig.assert_within_limits();
 }
 
@@ -365,11 +156,11 @@ fn stale_samples_operator_stop_and_unauthorised_start_stop_the_stream() {
 fn nothing_moves_before_arm_and_start() {
     let mut rig = Rig::new(ControlSection::default(), still);
     for _ in 0..300 {
-        rig.step(Fault::None, None);
+        rig.step(Fault::NONE, None);
     }
     assert_eq!(rig.records.last().unwrap().phase, Phase::Idle);
     assert!(rig.commands.iter().all(|c| c.velocity.iter().all(|v| *v == 0.0)));
-    let out = rig.step(Fault::None, Some(OperatorCommand::Start));
+    let out = rig.step(Fault::NONE, Some(OperatorCommand::Start));
     assert_eq!(out.reply.unwrap().code, super::controller::reply_code::NOT_ARMED);
 }
 
