@@ -57,6 +57,8 @@ pub fn temp_dir(name: &str) -> PathBuf {
 pub struct Row {
     pub cycle: u64,
     pub phase: String,
+    /// The interlock's state name ("disarmed", "armed", "tripped").
+    pub arm: String,
     pub trip_code: u16,
     pub tripped_now: bool,
     /// The gates failing this cycle (bit `code − 1` per trip reason).
@@ -73,7 +75,7 @@ pub fn read_rows(p: &Path) -> Vec<Row> {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let (ci, cp, ct, cn, cq) = (col("cycle"), col("phase"), col("trip_code"), col("tripped_now"), col("q0"));
-    let cf = col("failing");
+    let (cf, ca) = (col("failing"), col("arm"));
     lines
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
@@ -81,6 +83,7 @@ pub fn read_rows(p: &Path) -> Vec<Row> {
             Row {
                 cycle: f[ci].parse().unwrap(),
                 phase: f[cp].to_string(),
+                arm: f[ca].to_string(),
                 trip_code: f[ct].parse().unwrap(),
                 tripped_now: f[cn] == "1",
                 failing: f[cf].parse().unwrap(),
@@ -97,8 +100,20 @@ pub fn limits() -> strokerd::motion::JointLimits {
     strokerd::motion::JointLimits::default()
 }
 
-/// Every row within the velocity, acceleration and finite-difference jerk limits.
+/// The record has every cycle from 0, in order: no check below can skip a gap (the record
+/// queues drop their oldest entries when full, which would hide a jump in the stream).
+pub fn assert_contiguous(rows: &[Row]) {
+    assert!(!rows.is_empty(), "an empty record");
+    assert_eq!(rows[0].cycle, 0, "the record starts at cycle 0");
+    let gaps: Vec<(u64, u64)> =
+        rows.windows(2).filter(|w| w[1].cycle != w[0].cycle + 1).map(|w| (w[0].cycle, w[1].cycle)).collect();
+    assert!(gaps.is_empty(), "{} gaps in the record (after, next): {gaps:?}", gaps.len());
+}
+
+/// Every row within the velocity, acceleration and finite-difference jerk limits, on a
+/// contiguous record ([`assert_contiguous`]).
 pub fn assert_within_limits(rows: &[Row], dt: f64) {
+    assert_contiguous(rows);
     let l = limits();
     for w in rows.windows(2) {
         let (p, r) = (&w[0], &w[1]);
@@ -110,16 +125,97 @@ pub fn assert_within_limits(rows: &[Row], dt: f64) {
                 r.v[k]
             );
             assert!(r.a[k].abs() <= l.acceleration[k] * (1.0 + 1e-6) + 1e-9, "cycle {} joint {k} a", r.cycle);
-            if r.cycle == p.cycle + 1 {
-                let j = (r.a[k] - p.a[k]) / dt;
-                assert!(j.abs() <= l.jerk[k] * (1.0 + 1e-6) + 1e-6, "cycle {} joint {k} jerk {j}", r.cycle);
-            }
+            let j = (r.a[k] - p.a[k]) / dt;
+            assert!(j.abs() <= l.jerk[k] * (1.0 + 1e-6) + 1e-6, "cycle {} joint {k} jerk {j}", r.cycle);
         }
     }
 }
 
+/// Some joint of `r` moving faster than 1 mm/s (or mrad/s).
+pub fn moving(r: &Row) -> bool {
+    r.v.iter().any(|v| v.abs() > 1e-3)
+}
+
+fn state_of(r: &Row) -> strokerd::motion::MotionState {
+    strokerd::motion::MotionState { position: r.q, velocity: r.v, acceleration: r.a }
+}
+
+fn at_rest(r: &Row) -> bool {
+    r.v.iter().chain(&r.a).all(|x| x.abs() <= 1e-9)
+}
+
+/// The stream brakes from row `trip` on, as `daemon/src/control/tests/brake.rs` defines it:
+/// every row from `trip` until rest is the time-optimal jerk-limited stop's next sample from
+/// the row before (`strokerd::motion::fallback_stop`, within 1e-6), so the trip's own row
+/// already brakes as hard as the jerk limit lets the acceleration turn; no joint's speed ever
+/// exceeds |v₀| + max(a₀·sign v₀, 0)²/(2j) of the row before the trip, nor grows once its
+/// acceleration no longer speeds it up (a swing back past zero at most a₀²/(2j)). Returns the
+/// index of the first row at rest (velocity and acceleration zero to 1e-9). Needs a contiguous
+/// record.
+pub fn assert_stops_from(rows: &[Row], trip: usize, dt: f64) -> usize {
+    assert_contiguous(rows);
+    assert!(trip >= 1, "no row before the trip");
+    let l = limits();
+    let rest = (trip..rows.len()).find(|&i| at_rest(&rows[i])).expect("comes to rest");
+    for i in trip..=rest {
+        let want = strokerd::motion::fallback_stop::step(&state_of(&rows[i - 1]), &l, dt);
+        let got = state_of(&rows[i]);
+        for k in 0..8 {
+            let d = [
+                got.position[k] - want.position[k],
+                got.velocity[k] - want.velocity[k],
+                got.acceleration[k] - want.acceleration[k],
+            ];
+            assert!(
+                d.iter().all(|x| x.abs() <= 1e-6),
+                "cycle {} joint {k}: recorded {got:?}, the time-optimal stop {want:?}",
+                rows[i].cycle
+            );
+        }
+    }
+    let start = &rows[trip - 1];
+    for k in 0..8 {
+        let (v0, a0, j) = (start.v[k], start.a[k], l.jerk[k]);
+        let sign = if v0 != 0.0 { v0.signum() } else { -a0.signum() };
+        let speeding = (a0 * sign).max(0.0);
+        let envelope = v0.abs() + speeding * speeding / (2.0 * j);
+        let swing = if a0 * sign < 0.0 { a0 * a0 / (2.0 * j) } else { 0.0 };
+        let mut turned = a0 * sign <= 0.0;
+        for i in trip..=rest {
+            let (v, pv) = (rows[i].v[k], rows[i - 1].v[k]);
+            let cycle = rows[i].cycle;
+            if v * sign >= 0.0 {
+                assert!(v.abs() <= envelope + 1e-9, "cycle {cycle} joint {k}: speed {v} above {envelope}");
+                if turned && pv * sign >= 0.0 {
+                    assert!(v.abs() <= pv.abs() + 1e-9, "cycle {cycle} joint {k}: speed grew {pv} → {v}");
+                }
+            } else {
+                assert!(v.abs() <= swing + 1e-9, "cycle {cycle} joint {k}: reversed to {v}");
+            }
+            turned |= rows[i].a[k] * sign <= 0.0;
+        }
+    }
+    rest
+}
+
+/// From row `trip` to the end the trip stays latched with its code, the interlock tripped, and
+/// the phase stopping or holding; from row `rest` on the command never moves.
+pub fn assert_latched(rows: &[Row], trip: usize, rest: usize) {
+    let code = rows[trip].trip_code;
+    for r in &rows[trip..] {
+        assert_eq!((r.trip_code, r.arm.as_str()), (code, "tripped"), "latched at cycle {}: {r:?}", r.cycle);
+        assert!(r.phase == "stopping" || r.phase == "hold", "cycle {}: phase {}", r.cycle, r.phase);
+    }
+    let q = rows[rest].q;
+    for r in &rows[rest..] {
+        let moved = r.q.iter().zip(q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(moved <= 1e-12 && at_rest(r), "moved {moved} while latched at cycle {}", r.cycle);
+    }
+}
+
 /// The trip row already brakes: each moving joint's acceleration opposes its velocity or turns
-/// towards it; no joint's speed leaves |v| + a²/(2j) afterwards.
+/// towards it; no joint's speed leaves |v| + a²/(2j) afterwards. (The weaker check of the
+/// hardware-backend tests; [`assert_stops_from`] is the exact one.)
 pub fn assert_brakes_from(rows: &[Row], trip: usize, dt: f64) {
     let l = limits();
     let (before, first) = (&rows[trip - 1], &rows[trip]);

@@ -4,7 +4,8 @@
 mod common_run;
 
 use common_run::*;
-use std::os::unix::net::UnixDatagram;
+use std::io::{BufRead, BufReader, Write};
+use std::os::unix::net::{UnixDatagram, UnixStream};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -12,6 +13,29 @@ const DT: f64 = 0.01;
 
 fn strokerd() -> Command {
     Command::new(env!("CARGO_BIN_EXE_strokerd"))
+}
+
+/// A telemetry-socket client asking for `status`.
+struct TelemetryClient {
+    reader: BufReader<UnixStream>,
+}
+
+impl TelemetryClient {
+    /// None while the daemon has not bound its socket yet.
+    fn connect(path: &std::path::Path) -> Option<Self> {
+        let s = UnixStream::connect(path).ok()?;
+        s.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+        Some(Self { reader: BufReader::new(s) })
+    }
+
+    /// The stroke phase `status` reports (None on an error or a closed socket).
+    fn phase(&mut self) -> Option<String> {
+        self.reader.get_mut().write_all(b"{\"cmd\": \"status\"}\n").ok()?;
+        let mut line = String::new();
+        self.reader.read_line(&mut line).ok().filter(|n| *n > 0)?;
+        let v: serde_json::Value = serde_json::from_str(&line).ok()?;
+        v["phase"].as_str().map(str::to_string)
+    }
 }
 
 #[test]
@@ -71,20 +95,22 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
         rows[trip]
     );
     assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the stroke had started");
-    assert!(rows[trip].phase == "stopping" || rows[trip].phase == "idle", "{:?}", rows[trip]);
-    assert_brakes_from(&rows, trip, DT);
+    assert_eq!(rows[trip].phase, "stopping", "{:?}", rows[trip]);
+    // The brake is tested only if the arm is moving when the object comes: it must be (a
+    // failure here means the towel came before the stroke did; see the timing above).
+    assert!(moving(&rows[trip - 1]), "the arm must be moving at the trip: {:?}", rows[trip - 1]);
     assert_within_limits(&rows, DT);
-    // Latched: once at rest the command never moves again, and the trip stays latched.
-    let rest = rows[trip..].iter().position(|r| r.phase == "hold").map(|i| i + trip).expect("comes to rest");
-    let q = rows[rest].q;
-    for r in &rows[rest..] {
-        assert_eq!(r.trip_code, rows[trip].trip_code, "the first trip stays latched");
-        assert!(
-            r.q.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-9),
-            "moved while latched at cycle {}",
-            r.cycle
-        );
-    }
+    let rest = assert_stops_from(&rows, trip, DT);
+    // Latched, on the record itself: the trip's code and the tripped interlock to the end, and
+    // once at rest the command never moves again.
+    assert_latched(&rows, trip, rest);
+    println!(
+        "{} rows, contiguous; stop {} cycles from the trip to rest, then {} cycles latched at rest",
+        rows.len(),
+        rest - trip,
+        rows.len() - rest
+    );
+    assert!(rows.len() - rest >= 100, "the record shows the latch for at least 1 s");
     assert!(summary["trips"].as_array().unwrap().len() == 1, "one trip, latched");
     // The tracker thread's CPU time per step is measured for every frame (a positive figure,
     // never more than the frame's whole capture → sample latency).
@@ -123,6 +149,8 @@ fn systemd_sees_ready_watchdog_and_stopping_and_sigterm_stops_through_the_brake(
     let start = Instant::now();
     let mut ready_at = None;
     let mut signalled = false;
+    let mut status = None;
+    let mut phases: Vec<String> = Vec::new();
     while start.elapsed() < Duration::from_secs(90) {
         if let Ok(n) = sock.recv(&mut buf) {
             let m = String::from_utf8_lossy(&buf[..n]).to_string();
@@ -135,27 +163,46 @@ fn systemd_sees_ready_watchdog_and_stopping_and_sigterm_stops_through_the_brake(
                 break;
             }
         }
-        // SIGTERM 8 s after READY: the arm is on its way to the back.
-        if !signalled && ready_at.is_some_and(|t| t.elapsed() > Duration::from_secs(8)) {
-            // SAFETY: kill(2) on our own child's pid with a valid signal number.
-            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-            signalled = true;
+        // SIGTERM once the telemetry socket reports the stroke's Follow phase: the ball is
+        // moving along the back (0.2 m at 5 cm/s: seconds of it), so the stop brakes a moving
+        // arm; the record shows whether it was.
+        if !signalled && ready_at.is_some() {
+            if status.is_none() {
+                status = TelemetryClient::connect(&dir.join("telemetry.sock"));
+            }
+            let phase = status.as_mut().and_then(TelemetryClient::phase);
+            if let Some(p) = phase {
+                if phases.last() != Some(&p) {
+                    phases.push(p.clone());
+                }
+                if p == "follow" {
+                    // SAFETY: kill(2) on our own child's pid with a valid signal number.
+                    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+                    signalled = true;
+                }
+            }
         }
     }
-    let status = child.wait().unwrap();
-    println!("notifications: {got:?}");
+    let exit = child.wait().unwrap();
+    println!("notifications: {got:?}; phases seen on the socket before the signal: {phases:?}");
     assert!(got.iter().any(|m| m.contains("READY=1")), "READY=1");
     assert!(got.iter().any(|m| m.contains("WATCHDOG=1")), "WATCHDOG=1 while the loop is healthy");
     assert!(got.iter().any(|m| m.contains("STOPPING=1")), "STOPPING=1");
-    assert!(signalled);
-    assert!(status.success(), "a signalled stop exits 0: {status:?}");
+    assert!(signalled, "the stroke never reached Follow: {phases:?}");
+    assert!(exit.success(), "a signalled stop exits 0: {exit:?}");
     let rows = read_rows(&csv);
     let trip = rows.iter().position(|r| r.tripped_now).expect("the shutdown trips the interlock");
-    let last = rows.last().unwrap();
-    assert_eq!(last.trip_code, 15, "the latched trip is the shutdown");
-    assert!(last.v.iter().chain(&last.a).all(|x| x.abs() < 1e-6), "at rest before exit: {last:?}");
-    if rows[trip].trip_code == 15 && rows[trip - 1].v.iter().any(|v| v.abs() > 1e-4) {
-        assert_brakes_from(&rows, trip, DT);
-    }
+    assert_eq!(rows[trip].trip_code, 15, "the first trip is the shutdown: {:?}", rows[trip]);
+    assert_eq!(rows[trip - 1].phase, "follow", "signalled in Follow");
+    assert!(moving(&rows[trip - 1]), "the arm is moving at the trip: {:?}", rows[trip - 1]);
     assert_within_limits(&rows, DT);
+    let rest = assert_stops_from(&rows, trip, DT);
+    assert_latched(&rows, trip, rest);
+    let last = rows.last().unwrap();
+    assert!(last.v.iter().chain(&last.a).all(|x| x.abs() < 1e-9), "at rest before exit: {last:?}");
+    println!(
+        "{} rows, contiguous; SIGTERM in Follow, at rest {} cycles after the trip",
+        rows.len(),
+        rest - trip
+    );
 }
