@@ -18,7 +18,7 @@
 //! Open3D's `voxel_down_sample` (`model_vs_open3d`); the fixture's point counts check it.
 //!
 //! Both stop on the same rule (|Δ fitness| and |Δ RMSE| < 1e-6 after an update, or 30 updates),
-//! so the iteration counts are compared too (printed). What residual difference remains comes
+//! so the iteration counts are compared too (asserted equal). What residual difference remains comes
 //! from the association alone: exact distance ties (the synthetic depth is quantised to 1 mm)
 //! broken differently, and the index choosing among candidates in single precision (a nearest
 //! and second-nearest within ~1e-7 m of each other may swap); either moves T by ~1e-3° at most.
@@ -35,9 +35,14 @@ use scenario_tests::{fixture_dir, read_json, testdata_dir};
 use serde_json::Value;
 use std::path::Path;
 
-/// Same T as Open3D: rotation (deg) and translation (mm) of T_ours · T_o3d⁻¹ ...
-const MAX_ROT_DEG: f64 = 0.05;
-const MAX_TRANS_MM: f64 = 0.5;
+/// Same T as Open3D: rotation (deg) and translation (mm) of T_ours · T_o3d⁻¹, at the README's
+/// figures ("within 0.0011° and 0.013 mm"; measured worst 0.001093° and 0.01318 mm, so the
+/// translation bound is the claim's last digit, 0.0132 mm) ...
+const MAX_ROT_DEG: f64 = 0.0011;
+const MAX_TRANS_MM: f64 = 0.0132;
+/// ... on this many bench cases (README: "on 74 bench cases"), every one with Open3D's
+/// iteration count ("with equal iteration counts") ...
+const CASES: usize = 74;
 /// ... and fitness N_K / N_Q.
 const MAX_FITNESS: f64 = 0.005;
 /// "No worse than Open3D" on the chains' mean rotation error vs ground truth, allowing only
@@ -218,6 +223,13 @@ fn icp_matches_open3d_reference_and_tracks_as_well() {
         chains.len()
     );
     assert!(failures.is_empty(), "differs from Open3D:\n{}", failures.join("\n"));
+    assert_eq!(rows.len(), CASES, "bench cases in the fixture");
+    let unequal: Vec<String> = rows
+        .iter()
+        .filter(|r| r.rep.iterations as u64 != r.it_o3d)
+        .map(|r| format!("{}: {} vs {}", r.name, r.rep.iterations, r.it_o3d))
+        .collect();
+    assert!(unequal.is_empty(), "iteration counts differ from Open3D's: {unequal:?}");
     assert!(
         ours <= o3d + MEAN_ROT_SLACK_DEG,
         "chains: mean rotation error {ours:.4} deg is worse than Open3D's {o3d:.4} deg"

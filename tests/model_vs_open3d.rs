@@ -74,7 +74,8 @@ fn voxel_centroids_match_open3d() {
             .map(|(a, b)| (a.x - b[0]).abs().max((a.y - b[1]).abs()).max((a.z - b[2]).abs()))
             .fold(0.0, f64::max);
         println!("{mm} mm: {} centroids, worst deviation from Open3D {worst:e} m", ours.len());
-        assert!(worst <= 1e-6, "{mm} mm: worst centroid deviation {worst:e} m");
+        // README: "voxel centroids equal Open3D's": equal, not close.
+        assert!(worst == 0.0, "{mm} mm: worst centroid deviation {worst:e} m");
     }
 }
 
@@ -105,7 +106,7 @@ fn normals_match_open3d_within_one_degree_for_99_percent() {
 }
 
 #[test]
-fn ball_pivoting_matches_open3d_triangle_count_and_area_within_5_percent() {
+fn ball_pivoting_gives_open3d_s_triangles_on_our_own_downsample_and_normals() {
     let p = bench_p();
     for mm in [5u64, 10] {
         let c = case(mm);
@@ -128,7 +129,27 @@ fn ball_pivoting_matches_open3d_triangle_count_and_area_within_5_percent() {
             100.0 * da,
             rep.vertices_used
         );
-        assert!(dt.abs() <= 0.05 && da.abs() <= 0.05, "{mm} mm: triangles {dt:+.4}, area {da:+.4}");
+        // The very triangles Open3D's Ball-Pivoting made on its own downsample and normals
+        // (the fixture; our voxel centroids equal Open3D's, so the indices mean the same
+        // points): identical, as README's benchmark table says, not only close in count.
+        let raw =
+            std::fs::read(scenario_tests::fixture_dir().join(format!("open3d/bpa_{mm}mm.u32"))).unwrap();
+        let theirs: Vec<[u32; 3]> = raw
+            .chunks_exact(12)
+            .map(|c| [0, 4, 8].map(|k| u32::from_le_bytes(c[k..k + 4].try_into().unwrap())))
+            .collect();
+        let canon = |t: &[u32; 3]| {
+            let k = (0..3).min_by_key(|&k| t[k]).unwrap();
+            [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+        };
+        let mut ours: Vec<[u32; 3]> = mesh.triangles().iter().map(canon).collect();
+        ours.sort_unstable();
+        let mut theirs: Vec<[u32; 3]> = theirs.iter().map(canon).collect();
+        theirs.sort_unstable();
+        let common = ours.iter().filter(|t| theirs.binary_search(t).is_ok()).count();
+        println!("{mm} mm: {common} of Open3D's {} triangles also ours", theirs.len());
+        assert_eq!(theirs.len() as f64, tri, "{mm} mm: the fixture's mesh is the summary's");
+        assert!(ours == theirs, "{mm} mm: triangles {dt:+.4}, area {da:+.2e}, {common} in common");
         // Manifold edges and normals that agree with the points'.
         let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
         for t in mesh.triangles() {

@@ -43,7 +43,8 @@ fn open3d_cloud_comparison() {
 
 /// The acceptance figure, on the fixture made by Open3D 0.20 itself (`tests/fixtures/open3d`:
 /// voxel-downsampled synthetic back, KNN-30 normals oriented to −z, its Ball-Pivoting mesh with
-/// radii v, 2v, 4v): triangle count and area within 5 %. Skipped when the fixture is absent.
+/// radii v, 2v, 4v): the same triangles as Open3D's, every one (the README's "identical"), so
+/// the same count and area. The fixture is committed: without it the test fails.
 #[test]
 fn matches_open3d_on_the_bench_back() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/open3d");
@@ -54,8 +55,7 @@ fn matches_open3d_on_the_bench_back() {
             read(format!("normals_knn30_{mm}mm.f32")),
             read(format!("bpa_{mm}mm.u32")),
         ) else {
-            eprintln!("fixture {} absent: skipped", dir.display());
-            return;
+            panic!("fixture {} incomplete (it is committed: scripts/open3d_fixtures.sh)", dir.display());
         };
         let f64s: Vec<Real> = p.chunks_exact(8).map(|c| Real::from_le_bytes(c.try_into().unwrap())).collect();
         let f32s: Vec<f32> = n.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
@@ -88,6 +88,13 @@ fn matches_open3d_on_the_bench_back() {
             out.len(),
             theirs.len()
         );
-        assert!(dt < 0.05 && da < 0.05, "{mm} mm: triangles off by {dt:.3}, area by {da:.3}");
+        assert!(same, "{mm} mm: not Open3D's triangles (count off by {dt:.4}, area by {da:.2e})");
+        // (The areas then agree to summation order: 1e-15 m² here.)
+        assert!(
+            out.len() == theirs.len() && da < 1e-12,
+            "{mm} mm: {} vs {}, area {da:e}",
+            out.len(),
+            theirs.len()
+        );
     }
 }
