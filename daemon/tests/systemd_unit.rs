@@ -70,7 +70,7 @@ fn verify_catches_a_misspelt_key() {
 }
 
 #[test]
-fn security_exposure_is_printed() {
+fn security_exposure_is_at_most_readme_s_2_0() {
     let path = write_unit("security", &unit_for_built_binary());
     let out = analyze(&["security", "--offline=true", "--no-pager", path.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -85,7 +85,8 @@ fn security_exposure_is_printed() {
         .and_then(|rest| rest.split_whitespace().next())
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("unparsable score line: {score}"));
-    assert!((0.0..=10.0).contains(&value), "{score}");
+    // README: "exposure 2.0 \"OK\" by systemd-analyze security": no worse than that.
+    assert!((0.0..=2.0).contains(&value) && score.contains("OK"), "{score}");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 

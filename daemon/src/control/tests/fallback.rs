@@ -74,3 +74,50 @@ fn a_ruckig_failure_mid_stroke_stops_within_the_limits_and_the_stroke_resumes_on
     assert!(rig.records.iter().rev().find(|r| r.phase == Phase::Follow).unwrap().s_m > s_at_stop);
     rig.assert_within_limits();
 }
+
+/// The counting allocator for this crate's unit-test binary (per-thread counts, so the other
+/// tests running in parallel do not disturb a count). The only `#[global_allocator]` of
+/// `strokerd`'s lib tests.
+#[global_allocator]
+static COUNTING: alloc_counter::Counting = alloc_counter::Counting;
+
+#[test]
+fn the_controller_on_the_closed_form_stop_allocates_nothing() {
+    use crate::control::controller::ControlInputs;
+    use crate::robot::{JointState, from_array};
+    use crate::telemetry::record::CycleRecord;
+    let mut rig = Rig::new(auto(), still);
+    assert!(rig.run_until(6000, |r| r.phase == Phase::Follow && r.s_m > 0.05));
+    rig.ctl.inject_motion_failure(BROKEN);
+    // Stepped by hand, without the rig's recording (its Vecs grow): 300 cycles from the
+    // failure through the closed-form stop to its hold.
+    let (mut now, mut joints) = (rig.now, rig.joints);
+    let mut rec = CycleRecord::default();
+    let ((fallback_cycles, at_rest), allocs) = alloc_counter::count_in(|| {
+        let mut fallback_cycles = 0;
+        let mut at_rest = false;
+        for _ in 0..300 {
+            now += super::rig::CYCLE_NS;
+            let inputs = ControlInputs {
+                now_ns: now,
+                state: Ok(JointState { t_ns: now, joints, contact_force_n: 3.0 }),
+                sample: None,
+                frame: None,
+                deadline_misses: 0,
+                camera_lost: false,
+                shutdown: false,
+                command: None,
+            };
+            let out = rig.ctl.step(&inputs, &mut rec);
+            joints = from_array(&out.command.position, &joints);
+            fallback_cycles += usize::from(rig.ctl.on_fallback_stop());
+            at_rest = out.command.velocity.iter().chain(&out.command.acceleration).all(|x| *x == 0.0);
+        }
+        (fallback_cycles, at_rest)
+    });
+    assert!(
+        fallback_cycles == 300 && at_rest && rec.phase == Phase::Hold,
+        "{fallback_cycles} {at_rest} {rec:?}"
+    );
+    assert_eq!(allocs, 0, "allocations in 300 controller cycles on the closed-form stop");
+}

@@ -233,7 +233,7 @@ impl Rig {
         let cam = head_camera_pose(&self.joints, &self.cfg.mount);
         let cam0 = head_camera_pose(&self.cfg.home, &self.cfg.mount);
         let mut shift = fault.offset.unwrap_or_else(Vector::zeros);
-        if let Some(j) = fault.jump_m.filter(|_| self.seq % 2 == 0) {
+        if let Some(j) = fault.jump_m.filter(|_| self.seq.is_multiple_of(2)) {
             shift.y += j;
         }
         let t = cam.inverse() * Translation3::from(shift) * (self.back)(t_s) * cam0;
