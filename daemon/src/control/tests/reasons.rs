@@ -138,6 +138,10 @@ fn run(c: &Case) -> String {
     for _ in 0..100 {
         rig.step(fault, None);
     }
+    if c.rearm == WhileInjected::Forever {
+        let out = rig.step(fault, None);
+        assert!(out.shutdown_complete, "{name}: at rest after a shutdown, the daemon may exit");
+    }
     if matches!(c.rearm, WhileInjected::Refused | WhileInjected::Forever) {
         let out = rig.step(fault, Some(OperatorCommand::Arm));
         assert_eq!(
