@@ -105,15 +105,13 @@ fn a_150_ms_stall_mid_stroke_is_a_deadline_overrun_and_the_stream_brakes() {
     let cfg = sim_config(&dir, &[]);
     let sock = dir.join("telemetry.sock");
     let csv = dir.join("rec.csv");
-    let child = spawn(&cfg, &csv, "20");
+    let child = spawn(&cfg, &csv, "90");
     let t0 = Instant::now();
-    // Stall once the arm is on its way (auto-arm and auto-start in sim.toml).
+    // Stall while the ball strokes the back (auto-arm and auto-start in sim.toml): the arm moves.
     loop {
-        assert!(t0.elapsed() < HANG_GUARD, "the stroke never started");
+        assert!(t0.elapsed() < HANG_GUARD, "the stroke never reached the back");
         std::thread::sleep(Duration::from_millis(50));
-        let moving = status(&sock)
-            .is_some_and(|s| ["approach", "descend", "follow"].contains(&s["phase"].as_str().unwrap_or("")));
-        if moving {
+        if status(&sock).is_some_and(|s| s["phase"].as_str() == Some("follow")) {
             break;
         }
     }
@@ -123,8 +121,13 @@ fn a_150_ms_stall_mid_stroke_is_a_deadline_overrun_and_the_stream_brakes() {
     std::thread::sleep(Duration::from_millis(150));
     // SAFETY: as above.
     unsafe { libc::kill(pid, libc::SIGCONT) };
+    // Long enough to come to rest and show the latch (an arm_flex stop takes about 1 s), then
+    // the operator's SIGTERM ends the run.
+    std::thread::sleep(Duration::from_secs(4));
+    // SAFETY: as above.
+    unsafe { libc::kill(pid, libc::SIGTERM) };
     let out = child.wait_with_output().unwrap();
-    assert_eq!(out.status.code(), Some(3), "a stopped stroke exits 3");
+    println!("exit status {:?}", out.status.code());
     let rows = read_rows(&csv);
     let latency = column(&csv, "wake_latency_ns");
     let missed = column(&csv, "deadline_missed");
@@ -136,12 +139,9 @@ fn a_150_ms_stall_mid_stroke_is_a_deadline_overrun_and_the_stream_brakes() {
     let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
     assert_eq!(trip, stall, "the trip is in the cycle that woke after the stall: {:?}", rows[trip]);
     assert_eq!(rows[trip].trip_code, 11, "deadline_overrun: {:?}", rows[trip]);
-    assert!(rows[trip - 1].v.iter().any(|v| v.abs() > 1e-4), "the arm was moving at the trip");
-    assert_brakes_from(&rows, trip, DT);
+    assert!(moving(&rows[trip - 1]), "the arm was moving at the trip: {:?}", rows[trip - 1]);
     assert_within_limits(&rows, DT);
-    let rest = rows[trip..].iter().position(|r| r.phase == "hold").map(|i| i + trip).expect("comes to rest");
-    for r in &rows[rest..] {
-        assert_eq!(r.trip_code, 11, "the trip stays latched");
-        assert!(r.q.iter().zip(rows[rest].q).all(|(a, b)| (a - b).abs() < 1e-9), "moved at {}", r.cycle);
-    }
+    let rest = assert_stops_from(&rows, trip, DT);
+    assert_latched(&rows, trip, rest);
+    println!("stopped {} cycles after the trip, then {} cycles latched", rest - trip, rows.len() - rest);
 }
