@@ -8,7 +8,7 @@ use std::net::IpAddr;
 use std::path::PathBuf;
 
 /// `[camera]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraSection {
     /// "sim", "bag" or "realsense".
@@ -42,7 +42,7 @@ impl Default for CameraSection {
 }
 
 /// `[ros1]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Ros1Section {
     /// The master.
@@ -134,72 +134,39 @@ pub fn validate(
     ros: &Ros1Section,
 ) -> Result<BackendChoice, rt_core::Error> {
     let bad = |key, allowed| rt_core::Error::InvalidConfig { key, value: f64::NAN, allowed };
+    // The recording's pacing and the RealSense's mode are checked whatever camera is chosen.
+    let speed =
+        ReplaySpeed::parse(&cam.bag_speed).ok_or(bad("camera.bag_speed", "\"recorded\" or \"fast\""))?;
+    if !matches!((cam.width, cam.height), (848, 480) | (640, 480) | (1280, 720) | (424, 240)) {
+        let key = if [848, 640, 1280, 424].contains(&cam.width) { "camera.height" } else { "camera.width" };
+        return Err(bad(key, "a D435 depth mode: 848x480, 640x480, 1280x720 or 424x240"));
+    }
+    if ![6, 15, 30, 60, 90].contains(&cam.fps) {
+        return Err(bad("camera.fps", "6, 15, 30, 60 or 90"));
+    }
     let camera = match cam.backend.as_str() {
         "sim" => CameraChoice::Sim,
         "bag" => {
             if cam.bag.is_empty() {
                 return Err(bad("camera.bag", "the recording's path (camera.backend = \"bag\")"));
             }
-            let speed = ReplaySpeed::parse(&cam.bag_speed)
-                .ok_or(bad("camera.bag_speed", "\"recorded\" or \"fast\""))?;
             CameraChoice::Bag { path: cam.bag.clone().into(), speed }
         }
         "realsense" => {
-            if !matches!((cam.width, cam.height), (848, 480) | (640, 480) | (1280, 720) | (424, 240)) {
-                return Err(bad("camera.width", "a D435 depth mode: 848x480, 640x480, 1280x720 or 424x240"));
-            }
-            if ![6, 15, 30, 60, 90].contains(&cam.fps) {
-                return Err(bad("camera.fps", "6, 15, 30, 60 or 90"));
-            }
             let (serial, width, height, fps) = (cam.serial.clone(), cam.width, cam.height, cam.fps);
             CameraChoice::RealSense { serial, width, height, fps }
         }
         _ => return Err(bad("camera.backend", "\"sim\", \"bag\" or \"realsense\"")),
     };
+    // Every section is checked whatever backend is chosen: a value that would be dangerous on
+    // the day the backend is switched must not wait until then to be found.
+    let bind_ip = validate_ros1(ros)?;
     let ros1 = match robot_backend {
         "sim" => None,
         "ros1" if !cfg!(feature = "ros1") => {
             return Err(bad("robot.backend", "\"sim\" (built without the ros1 feature)"));
         }
-        "ros1" => {
-            let bind_ip: IpAddr =
-                ros.bind_ip.parse().map_err(|_| bad("ros1.bind_ip", "an IP address (e.g. 127.0.0.1)"))?;
-            if bind_ip.is_unspecified() {
-                return Err(bad(
-                    "ros1.bind_ip",
-                    "one interface's address, not 0.0.0.0 / :: (the network is shared)",
-                ));
-            }
-            let hostport = ros.master_uri.strip_prefix("http://").map(|r| r.split('/').next().unwrap_or(""));
-            if !hostport
-                .and_then(|h| h.rsplit_once(':'))
-                .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok())
-            {
-                return Err(bad("ros1.master_uri", "http://host:port/"));
-            }
-            for (key, t) in [
-                ("ros1.arm_command_topic", &ros.arm_command_topic),
-                ("ros1.base_command_topic", &ros.base_command_topic),
-                ("ros1.joint_states_topic", &ros.joint_states_topic),
-                ("ros1.wrench_topic", &ros.wrench_topic),
-            ] {
-                if !t.starts_with('/') || t.contains(char::is_whitespace) {
-                    return Err(bad(key, "a global topic name (/ns/name)"));
-                }
-            }
-            if !ros.odom_topic.is_empty() && !ros.odom_topic.starts_with('/') {
-                return Err(bad(
-                    "ros1.odom_topic",
-                    "a global topic name, or \"\" (odom joints in the joint states)",
-                ));
-            }
-            if ros.node_name.is_empty() || ros.node_name.contains(['/', ' ']) {
-                return Err(bad("ros1.node_name", "a node name without '/' or spaces"));
-            }
-            check_range("ros1.time_from_start_s", ros.time_from_start_s, 0.01, 0.5, "0.01..=0.5 s")?;
-            check_range("ros1.connect_timeout_s", ros.connect_timeout_s, 0.1, 60.0, "0.1..=60 s")?;
-            Some(Ros1Choice { bind_ip, section: ros.clone() })
-        }
+        "ros1" => Some(Ros1Choice { bind_ip, section: ros.clone() }),
         _ => return Err(bad("robot.backend", "\"sim\" or \"ros1\"")),
     };
     if camera == CameraChoice::Sim && ros1.is_some() {
@@ -209,4 +176,36 @@ pub fn validate(
         ));
     }
     Ok(BackendChoice { camera, ros1 })
+}
+
+/// Checks `[ros1]` (whichever robot backend is chosen) and parses its bind address.
+fn validate_ros1(ros: &Ros1Section) -> Result<IpAddr, rt_core::Error> {
+    let bad = |key, allowed| rt_core::Error::InvalidConfig { key, value: f64::NAN, allowed };
+    let bind_ip = crate::bind_ip::parse(&ros.bind_ip).map_err(|why| bad("ros1.bind_ip", why))?;
+    let hostport = ros.master_uri.strip_prefix("http://").map(|r| r.split('/').next().unwrap_or(""));
+    if !hostport
+        .and_then(|h| h.rsplit_once(':'))
+        .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok())
+    {
+        return Err(bad("ros1.master_uri", "http://host:port/"));
+    }
+    for (key, t) in [
+        ("ros1.arm_command_topic", &ros.arm_command_topic),
+        ("ros1.base_command_topic", &ros.base_command_topic),
+        ("ros1.joint_states_topic", &ros.joint_states_topic),
+        ("ros1.wrench_topic", &ros.wrench_topic),
+    ] {
+        if !t.starts_with('/') || t.contains(char::is_whitespace) {
+            return Err(bad(key, "a global topic name (/ns/name)"));
+        }
+    }
+    if !ros.odom_topic.is_empty() && !ros.odom_topic.starts_with('/') {
+        return Err(bad("ros1.odom_topic", "a global topic name, or \"\" (odom joints in the joint states)"));
+    }
+    if ros.node_name.is_empty() || ros.node_name.contains(['/', ' ']) {
+        return Err(bad("ros1.node_name", "a node name without '/' or spaces"));
+    }
+    check_range("ros1.time_from_start_s", ros.time_from_start_s, 0.01, 0.5, "0.01..=0.5 s")?;
+    check_range("ros1.connect_timeout_s", ros.connect_timeout_s, 0.1, 60.0, "0.1..=60 s")?;
+    Ok(bind_ip)
 }

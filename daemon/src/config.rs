@@ -24,6 +24,18 @@ use rt_core::voxel::VoxelConfig;
 use serde::Deserialize;
 use std::path::Path;
 
+/// Largest ball radius of `[model.bpa] radii_voxels` (voxels): five times Open3D's customary
+/// largest (4); a ball that size bridges the back's own features.
+const MAX_BPA_RADIUS_VOXELS: Real = 20.0;
+
+/// `[model.stroke] start` coordinate by coordinate, for the error message.
+const STROKE_START_KEYS: [&str; 3] =
+    ["model.stroke.start[0] (x)", "model.stroke.start[1] (y)", "model.stroke.start[2] (z)"];
+
+/// `[model.stroke] goal` coordinate by coordinate.
+const STROKE_GOAL_KEYS: [&str; 3] =
+    ["model.stroke.goal[0] (x)", "model.stroke.goal[1] (y)", "model.stroke.goal[2] (z)"];
+
 /// Why a configuration was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -44,13 +56,31 @@ pub enum ConfigError {
         message: String,
     },
     /// A value is out of range.
-    #[error("{path}: {source}")]
+    #[error("{path}: {}", describe(source, written.as_deref()))]
     Invalid {
         /// The file.
         path: String,
-        /// The range error, naming the key.
+        /// The range error, naming the key as the file spells it.
         source: rt_core::Error,
+        /// The value as written in the file (TOML text), when the key is in it.
+        written: Option<String>,
     },
+}
+
+/// An out-of-range error with the value as written in the file when it is there (a string, or
+/// a number as the file spells it rather than as an f32 widens), else the value checked.
+fn describe(e: &rt_core::Error, written: Option<&str>) -> String {
+    match *e {
+        rt_core::Error::InvalidConfig { key, value, allowed } => {
+            let shown = match written {
+                Some(w) => w.to_string(),
+                None if value.is_nan() => "(not set in the file: its default)".into(),
+                None => value.to_string(),
+            };
+            format!("invalid config value {key} = {shown}: {allowed}")
+        }
+        other => other.to_string(),
+    }
 }
 
 impl ConfigError {
@@ -65,7 +95,7 @@ impl ConfigError {
 }
 
 /// The file as written: every section optional, every key defaulted.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct FileConfig {
     /// `[mask]`: which pixels become points.
@@ -97,7 +127,7 @@ pub struct FileConfig {
 }
 
 /// `[tracker]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackerSection {
     /// Cap on the points of Q (thinned deterministically beyond).
@@ -228,7 +258,7 @@ impl Default for TrackerSection {
 }
 
 /// `[interlock]` (field for field rt_core's `InterlockConfig`).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct InterlockConfigSection {
     /// Stop below this fitness (N_K / N_Q).
@@ -279,7 +309,7 @@ impl Default for InterlockConfigSection {
 }
 
 /// `[stroke]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct StrokeMotionSection {
     /// Speed of the ball along the path (m/s), 0.01..=0.10.
@@ -296,7 +326,7 @@ impl Default for StrokeMotionSection {
 }
 
 /// `[mask]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct MaskSection {
     /// BodyPix part ids kept (default [13], torso_back).
@@ -347,7 +377,7 @@ impl Default for MaskSection {
 }
 
 /// `[model]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelSection {
     /// Voxel edge (m).
@@ -385,7 +415,7 @@ impl Default for ModelSection {
 }
 
 /// `[model.normals]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct NormalsSection {
     /// "knn" or "hybrid".
@@ -417,7 +447,7 @@ impl Default for NormalsSection {
 }
 
 /// `[model.bpa]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct BpaSection {
     /// Ball radii as multiples of the voxel size (default [1, 2, 4], Open3D's usage).
@@ -433,7 +463,7 @@ impl Default for BpaSection {
 }
 
 /// `[model.stroke]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct StrokeSection {
     /// S below the top of the back, as a fraction of its height.
@@ -453,7 +483,7 @@ impl Default for StrokeSection {
 }
 
 /// `[model.path]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct PathSection {
     /// Arc-length step (m).
@@ -479,7 +509,7 @@ impl Default for PathSection {
 }
 
 /// `[model.contact]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ContactSection {
     /// Ball radius (m).
@@ -540,8 +570,16 @@ impl Config {
     /// Parses and validates TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let file: FileConfig = toml::from_str(text)
-            .map_err(|e| ConfigError::Parse { path: origin.into(), message: e.to_string() })?;
-        file.validate().map_err(|source| ConfigError::Invalid { path: origin.into(), source })
+            .map_err(|e| ConfigError::Parse { path: origin.into(), message: parse_message(text, &e) })?;
+        file.validate().map_err(|source| {
+            let written = match source {
+                rt_core::Error::InvalidConfig { key, .. } => toml::from_str::<toml::Table>(text)
+                    .ok()
+                    .and_then(|t| crate::config_keys::written_value(&t, key)),
+                _ => None,
+            };
+            ConfigError::Invalid { path: origin.into(), source, written }
+        })
     }
 
     /// The defaults (what an empty file gives).
@@ -550,9 +588,30 @@ impl Config {
     }
 }
 
+/// A TOML error with the `[section] key` it is in, and for an integer that does not fit its
+/// type (negative, too large, a float) the range the type allows.
+fn parse_message(text: &str, e: &toml::de::Error) -> String {
+    let entry = e.span().and_then(|s| crate::config_keys::entry_at(text, s.start));
+    let range = crate::config_keys::integer_range(e.message());
+    match (entry, range) {
+        (Some(k), Some(r)) => format!("in {k}: {} (allowed: {r})\n{e}", e.message().trim()),
+        (Some(k), None) => format!("in {k}: {e}"),
+        (None, Some(r)) => format!("{e} (allowed: {r})"),
+        (None, None) => e.to_string(),
+    }
+}
+
 impl FileConfig {
-    /// Converts to stage configs and validates every value.
+    /// Converts to stage configs and validates every value; errors name the key as the file
+    /// spells it (rt_core's own names are translated, `config_keys`).
     pub fn validate(&self) -> Result<Config, rt_core::Error> {
+        self.validate_stages().map_err(crate::config_keys::in_file_terms)
+    }
+
+    fn validate_stages(&self) -> Result<Config, rt_core::Error> {
+        // The safety ceilings first: a value beyond one is reported with the ceiling's range,
+        // not with the wider range the algorithm itself would take.
+        crate::interlock_ceilings::check(&self.interlock)?;
         let m = &self.model;
         let search = match m.normals.search.as_str() {
             "knn" => NeighbourSearch::Knn { k: m.normals.k },
@@ -573,8 +632,40 @@ impl FileConfig {
                 allowed: "at most 8 radii",
             });
         }
-        for r in &m.bpa.radii_voxels {
+        let mut prev = 0.0;
+        for &r in &m.bpa.radii_voxels {
+            if !(r.is_finite() && r > prev && r <= MAX_BPA_RADIUS_VOXELS) {
+                return Err(rt_core::Error::InvalidConfig {
+                    key: "model.bpa.radii_voxels",
+                    value: r,
+                    allowed: "each > 0, increasing, at most 20 (multiples of model.voxel_size_m)",
+                });
+            }
+            prev = r;
             let _ = radii.push(r * m.voxel_size_m);
+        }
+        // Both neighbour searches and both ways of choosing S and G are checked, whichever is
+        // chosen: a key the file sets is a key the file means (and may switch to).
+        for search in [
+            NeighbourSearch::Knn { k: m.normals.k },
+            NeighbourSearch::Hybrid { radius: m.normals.radius_m, max_nn: m.normals.max_nn },
+        ] {
+            NormalConfig { search, ..NormalConfig::default() }.validate()?;
+        }
+        StrokeEnds::CentreLine {
+            start_fraction: m.stroke.start_fraction,
+            goal_fraction: m.stroke.goal_fraction,
+        }
+        .validate()?;
+        for (keys, point) in [(STROKE_START_KEYS, m.stroke.start), (STROKE_GOAL_KEYS, m.stroke.goal)] {
+            for (i, v) in point.into_iter().flatten().enumerate() {
+                let (lo, hi, allowed) = if i < 2 {
+                    (-2.0, 2.0, "-2..=2 m (camera frame, across the image)")
+                } else {
+                    (0.1, 5.0, "0.1..=5 m in front of the camera")
+                };
+                rt_core::error::check_range(keys[i], v, lo, hi, allowed)?;
+            }
         }
         let ends = match (m.stroke.start, m.stroke.goal) {
             (None, None) => StrokeEnds::CentreLine {
@@ -920,7 +1011,7 @@ mod tests {
         let e = Config::from_toml("[stroke]\nspeed_m_s = 0.5\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("stroke.speed_m_s"), "{e}");
         let e = Config::from_toml("[tracker]\nmax_correspondence_m = 0.0\n", "f.toml").unwrap_err();
-        assert!(e.to_string().contains("icp.max_correspondence_m"), "{e}");
+        assert!(e.to_string().contains("tracker.max_correspondence_m = 0.0"), "the file's key: {e}");
         let e = Config::from_toml("[sim]\nfps = 25.0\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("sim.fps"), "{e}");
         let e = Config::from_toml("[sim]\nsudden = [[1.0, 45.0, 0.0]]\n", "f.toml").unwrap_err();
@@ -941,18 +1032,40 @@ mod tests {
         let e = Config::from_toml("[robot]\nrate_axis_weight = 0.0\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("robot.rate_axis_weight"), "{e}");
         let e = Config::from_toml("[tracker]\nsegment_spatial_smoothing = 1.5\n", "f.toml").unwrap_err();
-        assert!(e.to_string().contains("segmented.spatial_smoothing"), "{e}");
+        assert!(e.to_string().contains("tracker.segment_spatial_smoothing = 1.5"), "{e}");
         let c = Config::from_toml("[tracker]\nsegment_spatial_smoothing = 0.5\n", "f.toml").unwrap();
         assert_eq!(c.tracker.segmented.spatial_smoothing, 0.5);
         for (toml, key) in [
-            ("segment_photo_weight = -0.1", "segmented.photo_weight"),
-            ("segment_photo_min_gradient = 2.0", "segmented.photo_min_gradient"),
-            ("segment_photo_max_points = 0", "segmented.photo_max_points"),
+            ("segment_photo_weight = -0.1", "tracker.segment_photo_weight"),
+            ("segment_photo_min_gradient = 2.0", "tracker.segment_photo_min_gradient"),
+            ("segment_photo_max_points = 0", "tracker.segment_photo_max_points"),
         ] {
             let e = Config::from_toml(&format!("[tracker]\n{toml}\n"), "f.toml").unwrap_err();
             assert!(e.to_string().contains(key), "{e}");
         }
         let c = Config::from_toml("[tracker]\nsegment_photo_weight = 0.0\n", "f.toml").unwrap();
         assert_eq!(c.tracker.segmented.photo_weight, 0.0);
+    }
+
+    #[test]
+    fn errors_name_the_key_as_the_file_spells_it() {
+        for (toml, shown) in [
+            ("[mask]\ndepth_scale = -1", "mask.depth_scale = -1: "),
+            ("[tracker]\nsegments = 1", "tracker.segments = 1: 2..=8"),
+            ("[tracker]\nmax_iterations = 0", "tracker.max_iterations = 0: "),
+            ("[robot]\nik_weights = [1, 1, 1, 1, 1, 1, 1, -1]", "robot.ik_weights = "),
+            ("[model.bpa]\nradii_voxels = [1.0, 0.5]", "model.bpa.radii_voxels = [1.0, 0.5]: "),
+            ("[model.normals]\nradius_m = nan", "model.normals.radius_m = nan: "),
+        ] {
+            let e = Config::from_toml(&format!("{toml}\n"), "f.toml").unwrap_err();
+            assert!(e.to_string().contains(shown), "{toml}: {e}");
+            for (internal, _) in crate::config_keys::FILE_KEYS {
+                assert!(!e.to_string().contains(&format!(" {internal} ")), "{toml}: {e}");
+            }
+        }
+        let e = Config::from_toml("[model.normals]\nk = -1\n", "f.toml").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("[model.normals] k") && msg.contains("-1") && msg.contains("0..="), "{msg}");
+        assert_eq!(e.code(), 501);
     }
 }

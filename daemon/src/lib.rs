@@ -1,11 +1,14 @@
 //! `strokerd`: the service around rt_core — configuration, I/O backends, the command line.
 
 pub mod backend_config;
+pub mod bind_ip;
 pub mod camera;
 pub mod config;
+pub mod config_keys;
 pub mod control;
 pub mod eval;
 pub mod input;
+pub mod interlock_ceilings;
 pub mod model_job;
 pub mod motion;
 pub mod pipeline;

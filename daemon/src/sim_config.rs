@@ -10,7 +10,7 @@ use rt_core::error::check_range;
 use serde::Deserialize;
 
 /// `[sim]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimSection {
     /// Body shape seed (the sensor noise derives its own).

@@ -7,10 +7,12 @@ use rt_core::error::check_range;
 use rt_core::hsr_kinematics::{HsrJoints, WHOLE_BODY_LIMITS, XTION_MOUNT, origin};
 use rt_core::resolved_rate::RateGains;
 use rt_core::whole_body_ik::IkConfig;
+
+use super::controller::LIMIT_MARGIN;
 use serde::Deserialize;
 
 /// `[control]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlSection {
     /// Control rate (Hz); 100 = the HSR controllers' own rate.
@@ -56,7 +58,7 @@ impl Default for ControlSection {
 pub const DEFAULT_IK_WEIGHTS: [Real; 8] = [100.0, 100.0, 300.0, 10.0, 1.0, 1.0, 1.0, 1.0];
 
 /// `[robot]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotSection {
     /// "sim" (the simulated HSR) or "ros1" (the HSR-B over ROS 1, `[ros1]`).
@@ -155,32 +157,79 @@ impl ControlConfig {
     }
 }
 
-/// The allowed range of each `robot.home` entry (URDF limits), for the error message.
-const HOME_ALLOWED: [&str; 8] = [
-    "odom_x: finite (m)",
-    "odom_y: finite (m)",
-    "odom_t: finite (rad)",
-    "arm_lift: 0..=0.69 m",
-    "arm_flex: -2.62..=0 rad",
-    "arm_roll: -2.09..=3.84 rad",
-    "wrist_flex: -1.92..=1.22 rad",
-    "wrist_roll: -1.92..=3.67 rad",
+/// `robot.home` entry by entry, for the error message: each names its joint.
+const HOME_KEYS: [&str; 8] = [
+    "robot.home[0] (odom_x)",
+    "robot.home[1] (odom_y)",
+    "robot.home[2] (odom_t)",
+    "robot.home[3] (arm_lift)",
+    "robot.home[4] (arm_flex)",
+    "robot.home[5] (arm_roll)",
+    "robot.home[6] (wrist_flex)",
+    "robot.home[7] (wrist_roll)",
 ];
+
+/// Largest |odom_x|, |odom_y| of the home pose (m): the base starts inside the workspace's own
+/// horizontal bound ([`WORKSPACE_XY_M`]).
+const HOME_ODOM_XY_M: Real = 2.0;
+
+/// The allowed range of each `robot.home` entry: the HSR-B's URDF joint limits less the
+/// controller's [`LIMIT_MARGIN`] (every commanded target stays that far inside), so that the
+/// robot starts from a pose it is allowed to command; the base within [`HOME_ODOM_XY_M`] and
+/// its heading within one turn.
+const HOME_ALLOWED: [&str; 8] = [
+    "odom_x: -2..=2 m",
+    "odom_y: -2..=2 m",
+    "odom_t: -3.1416..=3.1416 rad",
+    "arm_lift: 0.005..=0.685 m (URDF 0..=0.69 less the controller's 0.005 margin)",
+    "arm_flex: -2.615..=-0.005 rad (URDF -2.62..=0 less the controller's 0.005 margin)",
+    "arm_roll: -2.085..=3.835 rad (URDF -2.09..=3.84 less the controller's 0.005 margin)",
+    "wrist_flex: -1.915..=1.215 rad (URDF -1.92..=1.22 less the controller's 0.005 margin)",
+    "wrist_roll: -1.915..=3.665 rad (URDF -1.92..=3.67 less the controller's 0.005 margin)",
+];
+
+/// Horizontal bound of the workspace box in `odom` (m): the base starts at the origin, the arm
+/// reaches about 0.7 m from it (HSR-B data sheet: arm_flex to hand_palm 0.345 + 0.1405 m, plus
+/// the 0.141 m offset and the ball), and a stroke needs no more than a metre of base travel.
+const WORKSPACE_XY_M: Real = 2.0;
+
+/// Highest the ball's centre can be (m): the HSR-B's arm_lift_joint at 0.34 m plus its 0.69 m
+/// travel, the arm (0.345 m) and the hand (0.1405 m) straight up, and the ball (~0.06 m) ≈ 1.58.
+const WORKSPACE_TOP_M: Real = 1.6;
+
+/// Longest `control.camera_timeout_s` and `robot.joint_state_timeout_s` (s): what the robot may
+/// run on without fresh eyes or without hearing its own joints. The camera's matches
+/// `[interlock] stale_max_s`'s ceiling (15 frames at 30 fps); the link's is the HSR's own omni
+/// base command_timeout (0.5 s, after which its controller stops the base).
+pub const TIMEOUT_CEILING_S: Real = 0.5;
+
+/// The home pose's range of joint `k` (see [`HOME_ALLOWED`]).
+fn home_range(k: usize) -> (Real, Real) {
+    match k {
+        0 | 1 => (-HOME_ODOM_XY_M, HOME_ODOM_XY_M),
+        2 => (-std::f64::consts::PI, std::f64::consts::PI),
+        _ => (WHOLE_BODY_LIMITS[k].1 + LIMIT_MARGIN, WHOLE_BODY_LIMITS[k].2 - LIMIT_MARGIN),
+    }
+}
 
 /// Validates both sections, naming the key of the first bad value.
 pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, rt_core::Error> {
-    let bad = |key, value, allowed| rt_core::Error::InvalidConfig { key, value, allowed };
     check_range("control.rate_hz", c.rate_hz, 10.0, 1000.0, "10..=1000 Hz")?;
     check_range("control.approach_offset_m", c.approach_offset_m, 0.02, 0.3, "0.02..=0.3 m")?;
     check_range("control.approach_speed_m_s", c.approach_speed_m_s, 0.01, 0.25, "0.01..=0.25 m/s")?;
     check_range("control.descend_speed_m_s", c.descend_speed_m_s, 0.005, 0.1, "0.005..=0.1 m/s")?;
     check_range("control.arrive_tolerance_m", c.arrive_tolerance_m, 1e-4, 0.05, "1e-4..=0.05 m")?;
     check_range("control.frame_pool", c.frame_pool as f64, 2.0, 64.0, "2..=64")?;
-    check_range("control.camera_timeout_s", c.camera_timeout_s, 0.05, 5.0, "0.05..=5 s")?;
-    for (k, ((_, lo, hi, _), v)) in WHOLE_BODY_LIMITS.iter().zip(r.home).enumerate() {
-        if !(v.is_finite() && v >= *lo && v <= *hi) {
-            return Err(bad("robot.home", v, HOME_ALLOWED[k]));
-        }
+    check_range(
+        "control.camera_timeout_s",
+        c.camera_timeout_s,
+        0.05,
+        TIMEOUT_CEILING_S,
+        "0.05..=0.5 s (15 frames at 30 fps)",
+    )?;
+    for (k, v) in r.home.into_iter().enumerate() {
+        let (lo, hi) = home_range(k);
+        check_range(HOME_KEYS[k], v, lo, hi, HOME_ALLOWED[k])?;
     }
     check_range("robot.head_pan_rad", r.head_pan_rad, -3.84, 1.75, "-3.84..=1.75 rad")?;
     check_range("robot.head_tilt_rad", r.head_tilt_rad, -1.57, 0.52, "-1.57..=0.52 rad")?;
@@ -191,16 +240,34 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
         check_range("robot.camera_mount_rpy", v, -7.0, 7.0, "-7..=7 rad")?;
     }
     for i in 0..3 {
-        check_range("robot.workspace_min", r.workspace_min[i], -5.0, 5.0, "-5..=5 m")?;
-        check_range(
-            "robot.workspace_max",
-            r.workspace_max[i],
-            r.workspace_min[i] + 0.01,
-            5.0,
-            "above workspace_min ..= 5 m",
-        )?;
+        let (lo, hi, key_min, key_max) = if i < 2 {
+            (
+                -WORKSPACE_XY_M,
+                WORKSPACE_XY_M,
+                ["robot.workspace_min[0] (x)", "robot.workspace_min[1] (y)"][i],
+                ["robot.workspace_max[0] (x)", "robot.workspace_max[1] (y)"][i],
+            )
+        } else {
+            (0.0, WORKSPACE_TOP_M, "robot.workspace_min[2] (z)", "robot.workspace_max[2] (z)")
+        };
+        let (range_min, range_max) = if i < 2 {
+            ("-2..=2 m (the arm's reach and a metre of base travel)", "above workspace_min, ..=2 m")
+        } else {
+            (
+                "0..=1.6 m (the floor up to the ball's highest reach)",
+                "above workspace_min, ..=1.6 m (the ball's highest reach)",
+            )
+        };
+        check_range(key_min, r.workspace_min[i], lo, hi, range_min)?;
+        check_range(key_max, r.workspace_max[i], r.workspace_min[i] + 0.01, hi, range_max)?;
     }
-    check_range("robot.joint_state_timeout_s", r.joint_state_timeout_s, 0.01, 2.0, "0.01..=2 s")?;
+    check_range(
+        "robot.joint_state_timeout_s",
+        r.joint_state_timeout_s,
+        0.01,
+        TIMEOUT_CEILING_S,
+        "0.01..=0.5 s (the HSR base's own command timeout)",
+    )?;
     check_range("robot.ik_posture_gain", r.ik_posture_gain, 0.0, 1.0, "0..=1")?;
     let rate =
         RateGains { error: r.rate_error_gain, posture: r.rate_posture_gain, axis_weight: r.rate_axis_weight };

@@ -5,7 +5,7 @@ use serde::Deserialize;
 
 /// `[rt]` as written in the TOML file. Integers are signed so that a negative or oversized
 /// value reaches [`RtSection::validate`] and is reported with its key, not as a type error.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RtSection {
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start (default true).

@@ -8,8 +8,14 @@ use std::path::PathBuf;
 /// Longest socket path the kernel accepts (`sockaddr_un.sun_path` is 108 bytes with the NUL).
 const MAX_SOCKET_PATH: usize = 107;
 
+/// The permission bits a socket's mode may have: read and write for owner, group and others.
+/// Connecting needs write permission, so these decide who may read telemetry and send `stop`
+/// (arm and start are gated by SO_PEERCRED). Execute, setuid, setgid and sticky mean nothing on
+/// a socket: a mode with them (0o777, 0o1777) is a directory's mode copied by mistake.
+pub const SOCKET_MODE_BITS: u32 = 0o666;
+
 /// `[telemetry]` as written in the TOML file; every key defaulted.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct TelemetrySection {
     /// Where the socket is bound. Under systemd its directory comes from `RuntimeDirectory=`.
@@ -56,7 +62,7 @@ impl Default for TelemetrySection {
 pub struct TelemetryConfig {
     /// Socket path.
     pub socket_path: PathBuf,
-    /// Socket file permission bits (0..=0o777).
+    /// Socket file permission bits (within [`SOCKET_MODE_BITS`]).
     pub socket_mode: u32,
     /// Clients served at once (1..=64).
     pub max_clients: usize,
@@ -105,7 +111,14 @@ impl TelemetrySection {
                 allowed: "a path of 1..=107 bytes without NUL (the value shown is its length)",
             });
         }
-        check_range("telemetry.socket_mode", f64::from(self.socket_mode), 0.0, 511.0, "0..=0o777")?;
+        if self.socket_mode & !SOCKET_MODE_BITS != 0 {
+            return Err(Error::InvalidConfig {
+                key: "telemetry.socket_mode",
+                value: f64::from(self.socket_mode),
+                allowed: "read/write bits only, within 0o666 (execute, setuid, setgid and sticky mean \
+                          nothing on a socket; the value shown is decimal)",
+            });
+        }
         check_range("telemetry.max_clients", f64::from(self.max_clients), 1.0, 64.0, "1..=64")?;
         check_range(
             "telemetry.max_request_bytes",
@@ -182,6 +195,13 @@ mod tests {
             key_of(s.validate().unwrap_err())
         };
         assert_eq!(bad(|s| s.socket_mode = 0o1777), "telemetry.socket_mode");
+        assert_eq!(bad(|s| s.socket_mode = 0o777), "telemetry.socket_mode");
+        assert_eq!(bad(|s| s.socket_mode = 0o667), "telemetry.socket_mode");
+        assert_eq!(bad(|s| s.socket_mode = 0o4666), "telemetry.socket_mode");
+        for ok in [0o666, 0o660, 0o600, 0o644, 0o0] {
+            let s = TelemetrySection { socket_mode: ok, ..TelemetrySection::default() };
+            assert_eq!(s.validate().map(|c| c.socket_mode), Ok(ok), "{ok:o}");
+        }
         assert_eq!(bad(|s| s.max_clients = 0), "telemetry.max_clients");
         assert_eq!(bad(|s| s.max_clients = 65), "telemetry.max_clients");
         assert_eq!(bad(|s| s.max_request_bytes = 63), "telemetry.max_request_bytes");
