@@ -573,9 +573,11 @@ impl Config {
             .map_err(|e| ConfigError::Parse { path: origin.into(), message: parse_message(text, &e) })?;
         file.validate().map_err(|source| {
             let written = match source {
-                rt_core::Error::InvalidConfig { key, .. } => toml::from_str::<toml::Table>(text)
-                    .ok()
-                    .and_then(|t| crate::config_keys::written_value(&t, key)),
+                rt_core::Error::InvalidConfig { key, value, .. } => crate::config_keys::raw_scalar(text, key)
+                    .or_else(|| {
+                        let t = toml::from_str::<toml::Table>(text).ok()?;
+                        crate::config_keys::written_value_of(&t, key, value)
+                    }),
                 _ => None,
             };
             ConfigError::Invalid { path: origin.into(), source, written }
@@ -1053,8 +1055,14 @@ mod tests {
             ("[mask]\ndepth_scale = -1", "mask.depth_scale = -1: "),
             ("[tracker]\nsegments = 1", "tracker.segments = 1: 2..=8"),
             ("[tracker]\nmax_iterations = 0", "tracker.max_iterations = 0: "),
-            ("[robot]\nik_weights = [1, 1, 1, 1, 1, 1, 1, -1]", "robot.ik_weights = "),
-            ("[model.bpa]\nradii_voxels = [1.0, 0.5]", "model.bpa.radii_voxels = [1.0, 0.5]: "),
+            (
+                "[robot]\nik_weights = [1, 1, 1, 1, 1, 1, 1, -1]",
+                "robot.ik_weights = [1, 1, 1, 1, 1, 1, 1, -1] ([7] = -1): ",
+            ),
+            (
+                "[model.bpa]\nradii_voxels = [1.0, 0.5]",
+                "model.bpa.radii_voxels = [1.0, 0.5] ([1] = 0.5): each > 0",
+            ),
             ("[model.normals]\nradius_m = nan", "model.normals.radius_m = nan: "),
         ] {
             let e = Config::from_toml(&format!("{toml}\n"), "f.toml").unwrap_err();

@@ -62,6 +62,12 @@ pub fn in_file_terms(e: Error) -> Error {
 /// The value of `key` (dotted, possibly with a `[i] (name)` suffix) as written in `file`, as
 /// TOML text: a string quoted, an array element by its index when the key names one.
 pub fn written_value(file: &toml::Table, key: &str) -> Option<String> {
+    written_value_of(file, key, f64::NAN)
+}
+
+/// [`written_value`], pointing at the element of an array key that holds `value` (the one
+/// rt_core refused, when its key names the array but not the element): `[1, -1] ([1] = -1)`.
+pub fn written_value_of(file: &toml::Table, key: &str, value: f64) -> Option<String> {
     let (path, index) = match key.split_once('[') {
         Some((p, rest)) => (p, rest.split(']').next().and_then(|i| i.parse::<usize>().ok())),
         None => (key.split(' ').next().unwrap_or(key), None),
@@ -77,8 +83,42 @@ pub fn written_value(file: &toml::Table, key: &str) -> Option<String> {
     }
     match (v, index) {
         (toml::Value::Array(a), Some(i)) => a.get(i).map(toml_text),
+        (toml::Value::Array(a), None) if !value.is_nan() => {
+            let num = |e: &toml::Value| e.as_float().or_else(|| e.as_integer().map(|i| i as f64));
+            let hit = a.iter().position(|e| num(e) == Some(value));
+            Some(match hit {
+                Some(i) => format!("{} ([{i}] = {})", toml_text(v), toml_text(&a[i])),
+                None => toml_text(v),
+            })
+        }
         (v, _) => Some(toml_text(v)),
     }
+}
+
+/// The text of a number or boolean `key` (dotted, without index) as it stands in `text`: its
+/// spelling kept (`0o777`, `1e-300`), which the parsed value loses. None for anything else
+/// (strings, arrays, inline tables), which [`written_value`] renders instead.
+pub fn raw_scalar(text: &str, key: &str) -> Option<String> {
+    let (section, name) = key.rsplit_once('.').unwrap_or(("", key));
+    let mut current = String::new();
+    for line in text.lines() {
+        let l = line.trim();
+        if l.starts_with('[') {
+            current = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            continue;
+        }
+        if current != section {
+            continue;
+        }
+        let Some((k, rest)) = l.split_once('=') else { continue };
+        if k.trim() != name {
+            continue;
+        }
+        let v = rest.split('#').next().unwrap_or("").trim();
+        let scalar = !v.is_empty() && !v.starts_with(['"', '\'', '[', '{']);
+        return scalar.then(|| v.to_string());
+    }
+    None
 }
 
 /// A value the way a person writes it in TOML: floats in their shortest form (`1e300`, not its
@@ -113,10 +153,10 @@ pub fn entry_at(text: &str, offset: usize) -> Option<String> {
                 None => format!("[{section}]"),
             });
         }
-        if key.is_none() {
-            if let Some((k, _)) = l.split_once('=') {
-                key = Some(k.trim().to_string());
-            }
+        if key.is_none()
+            && let Some((k, _)) = l.split_once('=')
+        {
+            key = Some(k.trim().to_string());
         }
     }
     key
@@ -162,10 +202,20 @@ mod tests {
         assert_eq!(written_value(&t, "a.b.v").as_deref(), Some("[1, -2.5]"));
         assert_eq!(written_value(&t, "a.missing"), None);
         assert_eq!(written_value(&t, "a.b.v.y").as_deref(), Some("[1, -2.5]"));
+        assert_eq!(written_value_of(&t, "a.b.v", -2.5).as_deref(), Some("[1, -2.5] ([1] = -2.5)"));
         let t: toml::Table = toml::from_str("x = nan\ny = -inf\nz = [0.5, nan]\n").unwrap();
         assert_eq!(written_value(&t, "x").as_deref(), Some("nan"));
         assert_eq!(written_value(&t, "y").as_deref(), Some("-inf"));
         assert_eq!(written_value(&t, "z").as_deref(), Some("[0.5, nan]"));
+    }
+
+    #[test]
+    fn scalars_keep_their_spelling() {
+        let text = "[telemetry]\nsocket_mode = 0o777 # x\n[motion]\njerk = [1e-300]\n[a.b]\nc = 1e300\n";
+        assert_eq!(raw_scalar(text, "telemetry.socket_mode").as_deref(), Some("0o777"));
+        assert_eq!(raw_scalar(text, "a.b.c").as_deref(), Some("1e300"));
+        assert_eq!(raw_scalar(text, "motion.jerk"), None);
+        assert_eq!(raw_scalar(text, "telemetry.max_clients"), None);
     }
 
     #[test]

@@ -181,8 +181,7 @@ fn home_stays_inside_the_joint_limits_less_the_controllers_margin() {
         let toml = |v: f64| if v.is_nan() { "nan".to_string() } else { format!("{v:?}") };
         format!("[robot]\nhome = [{}]\n", h.map(toml).join(", "))
     };
-    for k in 3..8 {
-        let (_, lo, hi, _) = WHOLE_BODY_LIMITS[k];
+    for (k, &(_, lo, hi, _)) in WHOLE_BODY_LIMITS.iter().enumerate().skip(3) {
         for (x, ok) in [
             (lo + LIMIT_MARGIN, true),
             (hi - LIMIT_MARGIN, true),
@@ -229,7 +228,8 @@ fn the_workspace_is_above_the_floor_and_within_reach() {
 fn the_telemetry_socket_mode_has_read_and_write_bits_only() {
     for bad in ["0o777", "0o1666", "0o4666", "0o2660", "0o667", "0o766"] {
         let e = load(&format!("[telemetry]\nsocket_mode = {bad}\n")).unwrap_err();
-        assert!(e.to_string().contains("telemetry.socket_mode") && e.to_string().contains("0o666"), "{e}");
+        let msg = e.to_string();
+        assert!(msg.contains(&format!("telemetry.socket_mode = {bad}")) && msg.contains("0o666"), "{msg}");
     }
     for ok in ["0o666", "0o660", "0o600"] {
         accepted("telemetry", "socket_mode", ok);

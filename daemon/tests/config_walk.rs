@@ -119,12 +119,12 @@ fn with_examples(text: &str) -> (toml::Table, Vec<String>) {
         let l = line.trim();
         if l.starts_with('[') {
             section = l.trim_matches(|c| c == '[' || c == ']').split('.').map(str::to_string).collect();
-        } else if let Some(body) = l.strip_prefix("# ") {
-            if let Ok(entry) = toml::from_str::<toml::Table>(body) {
-                if entry.len() == 1 && !section.is_empty() {
-                    candidates.push((section.clone(), entry));
-                }
-            }
+        } else if let Some(body) = l.strip_prefix("# ")
+            && let Ok(entry) = toml::from_str::<toml::Table>(body)
+            && entry.len() == 1
+            && !section.is_empty()
+        {
+            candidates.push((section.clone(), entry));
         }
     }
     // Together first (start and goal only go together), then one by one.

@@ -74,9 +74,10 @@ fn a_stroke_runs_on_masks_from_the_external_segmenter() {
         &dir.join("standin.log"),
     );
     // The stand-in labels 848x480 in JavaScript on this shared 2-core machine: frames wait up to
-    // 0.5 s for their masks and the tracker may go 1 s without a sample before the interlock
-    // calls it stale, so that a stall of the machine does not stop the stroke the test is about.
-    let widened = [("mask", "external_wait_s = 0.5"), ("interlock", "stale_max_s = 1.0")];
+    // 0.3 s for their masks and the tracker may go 0.5 s (the ceiling a file may set) without a
+    // sample before the interlock calls it stale, so that a stall of the machine does not stop
+    // the stroke the test is about.
+    let widened = [("mask", "external_wait_s = 0.3"), ("interlock", "stale_max_s = 0.5")];
     let (code, summary, rows, stderr) = run(&dir, "60", &widened);
     println!("summary: {summary}");
     assert_eq!(code, Some(0), "the stroke completes: {summary}\n{stderr}");

@@ -222,8 +222,9 @@ fn paper_mode(c: &mut Config) {
     c.interlock.fitness_min = 0.4;
     c.interlock.fitness_gate = FitnessGate::Raw;
     // The paper's safety mode looks at fitness only: the other tracking gates are opened wide
-    // (to the widest values the config accepts; the robot's own limits, force, camera and link
-    // checks stay as they are).
+    // (to the widest values rt_core's interlock accepts, wider than a config file may set: see
+    // daemon/src/interlock_ceilings.rs; the robot's own limits, force, camera and link checks
+    // stay as they are).
     c.interlock.rmse_max_m = 0.1;
     c.interlock.max_unconverged_frames = 100;
     c.interlock.max_speed_m_s = 5.0;

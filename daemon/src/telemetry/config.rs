@@ -115,8 +115,8 @@ impl TelemetrySection {
             return Err(Error::InvalidConfig {
                 key: "telemetry.socket_mode",
                 value: f64::from(self.socket_mode),
-                allowed: "read/write bits only, within 0o666 (execute, setuid, setgid and sticky mean \
-                          nothing on a socket; the value shown is decimal)",
+                allowed: "read/write bits only, within 0o666 (e.g. 0o660; execute, setuid, setgid and \
+                          sticky mean nothing on a socket)",
             });
         }
         check_range("telemetry.max_clients", f64::from(self.max_clients), 1.0, 64.0, "1..=64")?;
