@@ -296,6 +296,16 @@ fn every_numeric_key_of_the_shipped_configs_refuses_out_of_range_values_in_the_f
         in_range.len()
     );
     assert!(failures.is_empty(), "{} of {checked} cases wrong:\n{}", failures.len(), failures.join("\n"));
+    // Every in-range entry was met: the list holds no stale exemption that could hide a key.
+    for (key, kinds, why) in IN_RANGE {
+        for kind in *kinds {
+            let met = in_range.iter().any(|n: &String| {
+                let (name, k) = n.rsplit_once(':').unwrap();
+                k == *kind && (name == *key || name.split('[').next() == Some(key))
+            });
+            assert!(met, "{key}:{kind} ({why}) listed in range but never walked");
+        }
+    }
     assert!(keys.len() > 150 && checked > 500, "the walk found the keys: {} / {checked}", keys.len());
 }
 

@@ -10,7 +10,8 @@ pub enum Error {
     /// A configuration value is outside its allowed range.
     #[error("invalid config value {key} = {value}: {allowed}")]
     InvalidConfig {
-        /// The key, as written in the TOML file.
+        /// The key, by rt_core's name for it (`icp.max_correspondence_m`); a loader whose file
+        /// spells it otherwise translates it before showing it (the daemon's `config_keys`).
         key: &'static str,
         /// The rejected value.
         value: f64,
