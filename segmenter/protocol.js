@@ -10,6 +10,11 @@
 //  16  u64 the frame's capture time, CLOCK_MONOTONIC ns (a mask echoes it; the daemon matches
 //      masks to depth frames by it)
 //  24  u32 width   28 u32 height   32 u32 payload bytes   36 u32 reserved (0)
+// The daemon serves one segmenter at a time and drops one that holds the slot without
+// answering: a mask message must arrive whole within [mask] external_message_s (0.5 s) of its
+// first byte, and a segmenter that answers none of the frames sent to it for external_stall_s
+// (5 s) is disconnected. A segmenter connecting meanwhile waits until the slot is free; so
+// connect only once the model is loaded and can answer (bodypix.js does).
 
 const net = require('net');
 

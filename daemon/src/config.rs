@@ -324,6 +324,10 @@ pub struct MaskSection {
     pub external_wait_s: f64,
     /// How long the first frame waits for the segmenter to connect and answer (s).
     pub external_connect_wait_s: f64,
+    /// Longest one mask message may take from its first byte to its last (s).
+    pub external_message_s: f64,
+    /// A segmenter answering none of the frames sent to it for this long is dropped (s).
+    pub external_stall_s: f64,
 }
 
 impl Default for MaskSection {
@@ -342,6 +346,8 @@ impl Default for MaskSection {
             external_tolerance_s: 0.05,
             external_wait_s: 0.15,
             external_connect_wait_s: 20.0,
+            external_message_s: crate::camera::external_masks::DEFAULT_MESSAGE_S,
+            external_stall_s: crate::camera::external_masks::DEFAULT_STALL_S,
         }
     }
 }
@@ -811,11 +817,15 @@ impl MaskSection {
             });
         }
         let ns = |s: f64| (s * 1e9) as u64;
+        let (message_ns, stall_ns) =
+            crate::camera::external_masks::check_bounds(self.external_message_s, self.external_stall_s)?;
         let external = crate::camera::external_masks::ExternalConfig {
             socket_path: sock.into(),
             tolerance_ns: ns(self.external_tolerance_s),
             wait_ns: ns(self.external_wait_s),
             connect_wait_ns: ns(connect),
+            message_ns,
+            stall_ns,
         };
         let step = self.geometric_max_step_m as f64;
         rt_core::error::check_range("mask.geometric_max_step_m", step, 0.001, 0.5, "0.001..=0.5 m")?;

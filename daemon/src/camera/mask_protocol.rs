@@ -14,6 +14,12 @@
 //! | 28 | 4 | height |
 //! | 32 | 4 | payload bytes: width × height × (3 for RGB8, 1 for part ids) |
 //! | 36 | 4 | reserved, 0 |
+//!
+//! Timing: one segmenter is served at a time. A mask message must arrive whole within
+//! `[mask] external_message_s` (default 0.5 s) of its first byte, and a segmenter that answers
+//! none of the frames sent to it for `[mask] external_stall_s` (default 5 s) is dropped (the
+//! connection is closed; errors 1706 and 1707). A segmenter connecting meanwhile waits, and is
+//! served when the slot frees; a newer one waiting replaces an older one waiting.
 
 /// Header size (bytes).
 pub const HEADER_LEN: usize = 40;
@@ -86,6 +92,18 @@ pub enum MaskError {
         /// Row.
         y: u32,
     },
+    /// A mask message began but did not arrive whole within `[mask] external_message_s`.
+    #[error("a mask message took over {after_ms} ms from its first byte (bound: external_message_s)")]
+    MessageTimeout {
+        /// How long it had taken when given up.
+        after_ms: u64,
+    },
+    /// The segmenter answered none of the frames sent to it for `[mask] external_stall_s`.
+    #[error("no mask for the frames sent for {after_ms} ms (bound: external_stall_s); segmenter dropped")]
+    Stalled {
+        /// How long the oldest unanswered frame had waited.
+        after_ms: u64,
+    },
 }
 
 impl MaskError {
@@ -98,6 +116,8 @@ impl MaskError {
             MaskError::Size { .. } => 1703,
             MaskError::Payload(..) => 1704,
             MaskError::PartId { .. } => 1705,
+            MaskError::MessageTimeout { .. } => 1706,
+            MaskError::Stalled { .. } => 1707,
         }
     }
 }
