@@ -6,6 +6,11 @@
 //! has passed. The interlock's stop stays latched meanwhile: motion resumes only when an
 //! operator re-arms and starts (the interlock refuses a re-arm until it has seen enough healthy
 //! cycles).
+//!
+//! The trusted pose is kept with the camera's pose when it was seen (looked up while the
+//! tracker's pose history still held it): after an outage longer than that history (the camera
+//! or the segmenter delivered nothing while the robot braked from its approach), the warm start
+//! still takes out all of the camera's motion since, not only the history's last 0.64 s.
 
 use nalgebra::Isometry3;
 use rt_core::Real;
@@ -22,6 +27,8 @@ pub struct Recovery {
     healthy_min: Real,
     gate: FitnessGate,
     last_good: Option<(u64, Isometry3<Real>)>,
+    /// world ← camera when `last_good` was captured, when known.
+    last_good_cam: Option<Isometry3<Real>>,
     bad_streak: u32,
     resets: u64,
 }
@@ -39,7 +46,7 @@ impl Recovery {
     /// Frames scoring below `healthy_min` on the fitness `gate` reads (the interlock's gate)
     /// count as bad; `enabled` = false never resets (the paper's method).
     pub fn new(healthy_min: Real, gate: FitnessGate, enabled: bool) -> Self {
-        Self { enabled, healthy_min, gate, last_good: None, bad_streak: 0, resets: 0 }
+        Self { enabled, healthy_min, gate, last_good: None, last_good_cam: None, bad_streak: 0, resets: 0 }
     }
 
     /// The recovery `cfg` asks for: the interlock's fitness gate, `[tracker] reacquire`.
@@ -47,14 +54,20 @@ impl Recovery {
         Self::new(cfg.interlock.fitness_min, cfg.interlock.fitness_gate, cfg.reacquire)
     }
 
-    /// Records one tracked frame.
+    /// Records one tracked frame (its camera pose unknown).
     pub fn observe(&mut self, s: &TrackSample) {
+        self.observe_with_camera(s, None);
+    }
+
+    /// Records one tracked frame and world ← camera at its capture time, when known.
+    pub fn observe_with_camera(&mut self, s: &TrackSample, world_from_cam: Option<&Isometry3<Real>>) {
         let fitness = match self.gate {
             FitnessGate::Raw => s.fitness,
             FitnessGate::Visible => s.fitness_visible,
         };
         if s.finite && fitness.is_finite() && fitness >= self.healthy_min {
             self.last_good = Some((s.t_capture_ns, s.transform));
+            self.last_good_cam = world_from_cam.copied();
             self.bad_streak = 0;
         } else {
             self.bad_streak = self.bad_streak.saturating_add(1);
@@ -76,6 +89,11 @@ impl Recovery {
             }
             _ => WarmStart::Previous,
         }
+    }
+
+    /// world ← camera when the last trusted pose was captured, when it was given.
+    pub fn last_good_camera(&self) -> Option<Isometry3<Real>> {
+        self.last_good_cam
     }
 
     /// Warm-start resets so far.
@@ -120,5 +138,17 @@ mod tests {
         assert_eq!(r.resets(), 2);
         r.observe(&at(50, 0.9, &good));
         assert_eq!(r.warm_start(), WarmStart::Previous, "healthy again");
+        assert_eq!(r.last_good_camera(), None, "observed without a camera pose");
+    }
+
+    #[test]
+    fn the_trusted_pose_keeps_its_camera_pose_and_a_bad_frame_does_not_replace_it() {
+        let cam = Isometry3::translation(0.0, 0.0, 0.2);
+        let s = |fitness_visible: f64| TrackSample { fitness_visible, ..TrackSample::identity(1, 1) };
+        let mut r = Recovery::new(0.4, FitnessGate::Visible, true);
+        r.observe_with_camera(&s(0.9), Some(&cam));
+        assert_eq!(r.last_good_camera(), Some(cam));
+        r.observe_with_camera(&s(0.1), Some(&Isometry3::identity()));
+        assert_eq!(r.last_good_camera(), Some(cam), "a bad frame's camera is not the trusted one's");
     }
 }

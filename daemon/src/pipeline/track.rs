@@ -121,6 +121,8 @@ pub fn predicted_warm_start(
 
 /// The warm start of the frame captured at `t_ns`: the previous T, or while re-acquiring the
 /// last trusted one, either moved by the camera's own motion since ([`predicted_warm_start`]).
+/// Both poses are looked up in `poses` now: after a gap longer than the history (0.64 s) the
+/// motion before its oldest pose is missed; [`anchored_warm_start`] does not miss it.
 pub fn warm_start_for(
     recovery: &mut Recovery,
     poses: &PoseHistory,
@@ -131,6 +133,37 @@ pub fn warm_start_for(
     match recovery.warm_start() {
         WarmStart::Previous => predicted_warm_start(poses, t_prev_ns, t_ns, t_prev),
         WarmStart::LastGood(t_good_ns, t_good) => predicted_warm_start(poses, Some(t_good_ns), t_ns, &t_good),
+    }
+}
+
+/// A tracked frame's capture time with world ← camera then, looked up when it was tracked.
+pub type FrameCamera = (u64, Isometry3<Real>);
+
+/// As [`warm_start_for`], with the camera pose of the previous frame (`prev`) and of the last
+/// trusted one ([`Recovery::last_good_camera`]) remembered from when they were tracked rather
+/// than looked up now: only the current frame's pose must be in `poses`, so a gap of any length
+/// — an outage of the camera or of the segmenter during which the robot moved and braked —
+/// is bridged by the camera's whole motion over it (T = cam_now⁻¹ · cam_then · T_then; the
+/// back is taken to have stayed where it was in the world). Without a remembered pose, as
+/// [`warm_start_for`]. O(history) per frame, no allocation.
+pub fn anchored_warm_start(
+    recovery: &mut Recovery,
+    poses: &PoseHistory,
+    prev: Option<FrameCamera>,
+    t_ns: u64,
+    t_prev: &Isometry3<Real>,
+) -> Isometry3<Real> {
+    let now = poses.at(t_ns).map(|p| p.world_from_cam);
+    let moved = |then: Option<Isometry3<Real>>, t_then_ns: Option<u64>, t: &Isometry3<Real>| match (then, now)
+    {
+        (Some(c), Some(n)) => n.inverse() * c * t,
+        _ => predicted_warm_start(poses, t_then_ns, t_ns, t),
+    };
+    match recovery.warm_start() {
+        WarmStart::Previous => moved(prev.map(|p| p.1), prev.map(|p| p.0), t_prev),
+        WarmStart::LastGood(t_good_ns, t_good) => {
+            moved(recovery.last_good_camera(), Some(t_good_ns), &t_good)
+        }
     }
 }
 
@@ -163,7 +196,7 @@ pub fn run_tracker(
     let intr = tracker.intrinsics();
     let blank = CameraPose { t_ns: 0, world_from_cam: Isometry3::identity(), joints: HsrJoints::default() };
     let mut poses = PoseHistory::new(blank);
-    let mut t_prev_ns = None;
+    let mut prev: Option<FrameCamera> = None;
     while !stop.load(Ordering::Acquire) {
         let Some((mut slot, info)) = pool.take_newest() else {
             // Idle until the next frame: 1 ms is a thirtieth of a frame period.
@@ -178,8 +211,9 @@ pub fn run_tracker(
             let cleared = clear_robot_marked(&mut slot.depth, labels, i, &p.joints, &p.world_from_cam, f);
             counters.self_filtered.fetch_add(cleared as u64, Ordering::Relaxed);
         }
-        tracker.reset(warm_start_for(recovery, &poses, t_prev_ns, info.t_capture_ns, &tracker.warm_start()));
-        t_prev_ns = Some(info.t_capture_ns);
+        let cam = poses.at(info.t_capture_ns).map(|p| p.world_from_cam);
+        tracker.reset(anchored_warm_start(recovery, &poses, prev, info.t_capture_ns, &tracker.warm_start()));
+        prev = cam.map(|c| (info.t_capture_ns, c));
         let frame = DepthFrame {
             depth: &slot.depth,
             labels: if info.has_labels { Some(&slot.labels) } else { None },
@@ -204,12 +238,79 @@ pub fn run_tracker(
                 }
                 let mut tracked = sample_of(info.seq, info.t_capture_ns, &rep, now_ns());
                 tracked.record.track_cpu_ns = cpu_ns;
-                recovery.observe(&tracked.sample);
+                recovery.observe_with_camera(&tracked.sample, cam.as_ref());
                 let _ = out.force_push(tracked);
             }
             Err(_) => {
                 counters.errors.fetch_add(1, Ordering::Relaxed);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rt_core::interlock::FitnessGate;
+
+    fn pose(t_ns: u64, x: Real) -> CameraPose {
+        CameraPose { t_ns, world_from_cam: Isometry3::translation(x, 0.0, 0.0), joints: HsrJoints::default() }
+    }
+
+    #[test]
+    fn a_gap_longer_than_the_pose_history_is_bridged_by_the_remembered_camera_pose() {
+        // The camera at x = 0 when the previous frame was tracked (t = 1 ms), then it moved
+        // on to x = 0.3 m over a gap of 2 s: the history keeps only its last 64 poses (all
+        // near x = 0.3), not the pose at the previous frame.
+        let mut poses = PoseHistory::new(pose(0, 0.0));
+        poses.push(1_000_000, pose(1_000_000, 0.0));
+        for k in 0..200u64 {
+            let t = 1_000_000_000 + k * 10_000_000;
+            poses.push(t, pose(t, 0.3 * (k as Real / 199.0).min(1.0)));
+        }
+        let t_now = 1_000_000_000 + 199 * 10_000_000;
+        let t_prev = Isometry3::translation(0.0, 0.0, 1.0);
+        let mut r = Recovery::new(0.4, FitnessGate::Visible, true);
+        let anchored =
+            anchored_warm_start(&mut r, &poses, Some((1_000_000, Isometry3::identity())), t_now, &t_prev);
+        // The back stayed put in the world: seen from 0.3 m further on, it is 0.3 m back.
+        let want = Isometry3::translation(-0.3, 0.0, 1.0);
+        assert!((anchored.translation.vector - want.translation.vector).norm() < 1e-9, "{anchored}");
+        // Looking both poses up now misses most of that motion (the oldest pose held is near
+        // the end of it).
+        let looked_up = warm_start_for(&mut r, &poses, Some(1_000_000), t_now, &t_prev);
+        assert!((looked_up.translation.vector - want.translation.vector).norm() > 0.1, "{looked_up}");
+        // Without a remembered pose: as before.
+        let fallback = anchored_warm_start(&mut r, &poses, None, t_now, &t_prev);
+        assert_eq!(fallback, t_prev);
+    }
+
+    #[test]
+    fn re_acquiring_starts_from_the_trusted_pose_moved_by_the_camera_since_it_was_seen() {
+        let mut poses = PoseHistory::new(pose(0, 0.0));
+        for k in 0..100u64 {
+            poses.push(k * 10_000_000, pose(k * 10_000_000, 0.002 * k as Real));
+        }
+        let good = Isometry3::translation(0.0, 0.0, 1.0);
+        let mut r = Recovery::new(0.4, FitnessGate::Visible, true);
+        let s = |t_ns: u64, fitness_visible: Real, t: Isometry3<Real>| TrackSample {
+            transform: t,
+            fitness_visible,
+            ..TrackSample::identity(t_ns, t_ns)
+        };
+        // Trusted at x = 0 (long out of the history by now), then lost.
+        r.observe_with_camera(&s(1, 0.9, good), Some(&Isometry3::identity()));
+        let lost = Isometry3::translation(0.5, 0.0, 1.0);
+        for k in 0..crate::pipeline::recovery::RESET_AFTER_FRAMES {
+            r.observe_with_camera(&s(2 + u64::from(k), 0.0, lost), None);
+        }
+        let t_now = 99 * 10_000_000;
+        let w = anchored_warm_start(&mut r, &poses, Some((t_now - 1, Isometry3::identity())), t_now, &lost);
+        let want = -0.002 * 99.0;
+        assert!(
+            (w.translation.vector.x - want).abs() < 1e-9 && (w.translation.vector.z - 1.0).abs() < 1e-9,
+            "{w}"
+        );
+        assert_eq!(r.resets(), 1);
     }
 }
