@@ -58,6 +58,9 @@ pub struct SimSection {
     /// what the segmenter gives its pixels (13 = torso_back: taken for the back, −1 = not a
     /// person).
     pub drop_object: Option<[f64; 7]>,
+    /// The camera delivers no frame for a while (fault injection, `strokerd run`):
+    /// `[at_s, for_s]`, `at_s` counted from start-up (the model built).
+    pub camera_outage: Option<[f64; 2]>,
     /// The simulated HSR's controller link fails from this simulated time on (s).
     pub robot_link_lost_at_s: Option<f64>,
     /// The segmenter labels the robot's arm and ball as the body part they cover (BodyPix has
@@ -90,6 +93,7 @@ impl Default for SimSection {
             label_grow_px: 0,
             label_blobs: 0,
             drop_object: None,
+            camera_outage: None,
             robot_link_lost_at_s: None,
             segmenter_labels_robot: true,
         }
@@ -124,6 +128,14 @@ impl SimSection {
         }))
     }
 
+    /// The camera outage, validated.
+    pub fn camera_outage(&self) -> Result<Option<crate::camera::sim_live::CameraOutage>, rt_core::Error> {
+        let Some([at_s, for_s]) = self.camera_outage else { return Ok(None) };
+        check_range("sim.camera_outage.at_s", at_s, 0.0, 3600.0, "0..=3600 s")?;
+        check_range("sim.camera_outage.for_s", for_s, 0.0, 3600.0, "0..=3600 s")?;
+        Ok(Some(crate::camera::sim_live::CameraOutage { at_s, for_s }))
+    }
+
     /// Validates every value (naming the key) and builds the simulator's config.
     pub fn to_config(&self) -> Result<SimConfig, rt_core::Error> {
         let bad = |key, value: f64, allowed| rt_core::Error::InvalidConfig { key, value, allowed };
@@ -154,6 +166,7 @@ impl SimSection {
         check_range("sim.label_grow_px", self.label_grow_px as f64, -20.0, 20.0, "-20..=20 px")?;
         check_range("sim.label_blobs", self.label_blobs as f64, 0.0, 100.0, "0..=100")?;
         self.drop_object()?;
+        self.camera_outage()?;
         if let Some(t) = self.robot_link_lost_at_s {
             check_range("sim.robot_link_lost_at_s", t, 0.0, 3600.0, "0..=3600 s")?;
         }
@@ -231,5 +244,22 @@ impl SimSection {
             let _ = cfg.occluders.push(Primitive::Sphere { centre, radius: s[3], label: -1 });
         }
         Ok(cfg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_camera_outage_out_of_range_names_its_key() {
+        let s = |o: [f64; 2]| SimSection { camera_outage: Some(o), ..SimSection::default() };
+        assert_eq!(SimSection::default().camera_outage(), Ok(None));
+        let o = s([5.0, 2.0]).camera_outage().unwrap().unwrap();
+        assert_eq!((o.at_s, o.for_s), (5.0, 2.0));
+        let e = s([-1.0, 2.0]).to_config().unwrap_err().to_string();
+        assert!(e.contains("sim.camera_outage.at_s"), "{e}");
+        let e = s([1.0, f64::NAN]).to_config().unwrap_err().to_string();
+        assert!(e.contains("sim.camera_outage.for_s"), "{e}");
     }
 }

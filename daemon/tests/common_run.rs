@@ -139,3 +139,123 @@ pub fn assert_brakes_from(rows: &[Row], trip: usize, dt: f64) {
         assert!(peak <= v.abs() + a * a / (2.0 * l.jerk[k]) + 1e-9, "joint {k}: {v} → {peak}");
     }
 }
+
+/// `strokectl --socket S ARGS…`: whether it succeeded, and what it printed.
+pub fn ctl(socket: &Path, args: &[&str]) -> (bool, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_strokectl"))
+        .arg("--socket")
+        .arg(socket)
+        .args(args)
+        .output();
+    match out {
+        Ok(o) => (o.status.success(), String::from_utf8_lossy(&o.stdout).to_string()),
+        Err(_) => (false, String::new()),
+    }
+}
+
+/// The daemon's `status` (strokectl --json status), or Null while it does not answer.
+pub fn daemon_status(socket: &Path) -> serde_json::Value {
+    let (ok, out) = ctl(socket, &["--json", "status"]);
+    if ok { serde_json::from_str(&out).unwrap_or(serde_json::Value::Null) } else { serde_json::Value::Null }
+}
+
+/// Polls `f` every 50 ms until it returns Some, for at most `secs` (a hang guard only: how long
+/// it took is never asserted).
+pub fn poll_until<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < secs {
+        if let Some(x) = f() {
+            return Some(x);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    None
+}
+
+/// The daemon under test; killed if the test fails before it exits.
+struct Daemon(Option<std::process::Child>);
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// What an outage run left: exit code, summary, the recorded stream, the daemon's log.
+pub struct OutageRun {
+    pub code: Option<i32>,
+    pub summary: serde_json::Value,
+    pub rows: Vec<Row>,
+    pub log: String,
+}
+
+/// `strokerd run --config cfg` (telemetry socket `dir/telemetry.sock`, as [`sim_config`] sets
+/// it) with an outage: `outage(telemetry)` injects it (or waits for the one the config
+/// scripts) and returns once it is over. The stop must then have latched (interlock tripped),
+/// and the operator re-arms as soon as the interlock allows it and starts the stroke again.
+pub fn outage_then_rearm(dir: &Path, cfg: &Path, outage: impl FnOnce(&Path)) -> OutageRun {
+    let telemetry = dir.join("telemetry.sock");
+    let (csv, log) = (dir.join("rec.csv"), dir.join("strokerd.log"));
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_strokerd"))
+        .args([
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--max-seconds",
+            "55",
+            "--record",
+            csv.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let mut daemon = Daemon(Some(child));
+    let text = |p: &Path| std::fs::read_to_string(p).unwrap_or_default();
+    outage(&telemetry);
+    let during = daemon_status(&telemetry);
+    println!("after the outage: {during}");
+    assert_eq!(during["interlock"], "tripped", "the outage tripped the interlock: {during}\n{}", text(&log));
+    let armed = poll_until(30.0, || ctl(&telemetry, &["arm"]).0.then_some(()));
+    let after = daemon_status(&telemetry);
+    println!("re-armed: {after}");
+    assert!(armed.is_some(), "re-arm never accepted after the outage: {after}\n{}", text(&log));
+    // Accepted = nothing failing for the interlock's healthy streak, the fitness gate included.
+    assert_eq!(after["failing"], serde_json::json!([]), "tracking recovered: {after}");
+    assert!(ctl(&telemetry, &["start"]).0, "start refused after the re-arm");
+    let out = daemon.0.take().unwrap().wait_with_output().unwrap();
+    let log = text(&log);
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}\n{log}", String::from_utf8_lossy(&out.stdout)));
+    println!("summary: {summary}");
+    OutageRun { code: out.status.code(), summary, rows: read_rows(&csv), log }
+}
+
+/// The outage run stopped once during the approach (`trip_codes`), braked, held, and after the
+/// re-arm a whole stroke followed the back within the limits.
+pub fn assert_recovered_stroke(r: &OutageRun, trip_codes: &[u16], dt: f64) {
+    assert_eq!(r.code, Some(0), "the restarted stroke completes: {}\n{}", r.summary, r.log);
+    let rows = &r.rows;
+    let trip = rows.iter().position(|r| r.tripped_now).expect("the interlock tripped");
+    assert!(
+        trip_codes.contains(&rows[trip].trip_code),
+        "trip {:?}, expected one of {trip_codes:?}",
+        rows[trip]
+    );
+    assert!(rows[..trip].iter().any(|r| r.phase == "approach"), "the outage came during the approach");
+    assert!(!rows[..trip].iter().any(|r| r.phase == "descend"), "… before the descent");
+    // The stop (up to the hold), not the restarted stroke after it, brakes.
+    let hold = trip + rows[trip..].iter().position(|r| r.phase == "hold").expect("held after the trip");
+    assert_brakes_from(&rows[..=hold], trip, dt);
+    assert!(rows[hold..].iter().any(|r| r.phase == "follow"), "the ball followed the back after re-arming");
+    assert_within_limits(rows, dt);
+    assert_eq!(
+        r.summary["trips"].as_array().unwrap().len(),
+        1,
+        "one trip, then a clean stroke: {}",
+        r.summary
+    );
+}

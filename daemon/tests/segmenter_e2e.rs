@@ -104,3 +104,28 @@ fn a_segmenter_that_stops_answering_trips_the_interlock_on_the_stale_sample() {
     assert_within_limits(&rows, DT);
     assert_eq!(summary["trips"].as_array().unwrap().len(), 1, "one trip, latched");
 }
+
+#[test]
+fn tracking_comes_back_after_a_segmenter_outage_mid_approach_and_rearm_resumes() {
+    let dir = temp_dir("seg-outage");
+    let socket = dir.join("seg.sock");
+    let mask = format!("segmenter = \"external\"\nexternal_socket = \"{}\"", socket.display());
+    let cfg = sim_config(&dir, &[("mask", mask.as_str())]);
+    let mut seg = Some(standin(&socket, &[], &dir.join("standin-1.log")));
+    let run = outage_then_rearm(&dir, &cfg, |telemetry| {
+        // The fault: the segmenter dies while the robot is on its way to the back (the
+        // auto-start's approach), and a new one comes up 2 s later.
+        let approaching =
+            poll_until(30.0, || (daemon_status(telemetry)["phase"] == "approach").then_some(()));
+        assert!(approaching.is_some(), "never reached the approach");
+        // Well into it (the approach from home takes ~8 s): the robot, and with it the head
+        // camera, is moving fast when the masks stop, and brakes for a while after the trip.
+        std::thread::sleep(std::time::Duration::from_millis(4500));
+        drop(seg.take());
+        std::thread::sleep(std::time::Duration::from_secs(2));
+        seg = Some(standin(&socket, &[], &dir.join("standin-2.log")));
+    });
+    drop(seg);
+    // frame_stale, or camera_lost (no frame leaves the backend without its mask).
+    assert_recovered_stroke(&run, &[3, 12], DT);
+}

@@ -38,6 +38,18 @@ pub struct LiveSimCamera {
     prims: heapless::Vec<Primitive, 4>,
     all: heapless::Vec<Primitive, MAX_ROBOT_PRIMITIVES>,
     colour_from_labels: bool,
+    outage: Option<CameraOutage>,
+    started_ns: Option<u64>,
+}
+
+/// A stretch of time the camera delivers nothing (a USB reset, a driver hiccup): every frame
+/// due in it times out (fault injection).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraOutage {
+    /// When it starts, seconds after start-up (the model built, [`CameraBackend::startup_done`]).
+    pub at_s: Real,
+    /// How long it lasts (s).
+    pub for_s: Real,
 }
 
 impl LiveSimCamera {
@@ -54,6 +66,25 @@ impl LiveSimCamera {
             prims: heapless::Vec::new(),
             all: heapless::Vec::new(),
             colour_from_labels: false,
+            outage: None,
+            started_ns: None,
+        }
+    }
+
+    /// Frames due within `outage` (timed from start-up) are not delivered.
+    pub fn with_outage(mut self, outage: Option<CameraOutage>) -> Self {
+        self.outage = outage;
+        self
+    }
+
+    /// Whether the frame captured at `t_ns` falls into the outage.
+    fn in_outage(&self, t_ns: u64) -> bool {
+        match (self.outage, self.started_ns) {
+            (Some(o), Some(s0)) => {
+                let t = t_ns.saturating_sub(s0) as Real * 1e-9;
+                (o.at_s..o.at_s + o.for_s).contains(&t)
+            }
+            _ => false,
         }
     }
 
@@ -90,6 +121,10 @@ impl CameraBackend for LiveSimCamera {
         self.cam.depth_scale()
     }
 
+    fn startup_done(&mut self) {
+        self.started_ns = Some(now_ns());
+    }
+
     fn next_frame(&mut self, slot: &mut FrameSlot) -> Result<FrameInfo, CameraError> {
         let mut seq = self.cam.next_seq();
         let now = now_ns();
@@ -104,6 +139,11 @@ impl CameraBackend for LiveSimCamera {
         if self.paced && now_ns() < t_ns {
             // The capture thread is not the control loop: a relative sleep is precise enough.
             std::thread::sleep(std::time::Duration::from_nanos(t_ns.saturating_sub(now_ns())));
+        }
+        if self.in_outage(t_ns) {
+            // This frame is lost: the next call waits for the one after it.
+            self.cam.skip_to(seq + 1);
+            return Err(CameraError::Timeout { after_ms: (1e3 / self.fps) as u64 });
         }
         while let Some(v) = self.world.view.pop() {
             self.view = Some(v);

@@ -47,6 +47,7 @@ pub fn build_at(cfg: &Config, t0_ns: u64, paced: bool) -> Result<SimBackends, rt
         robot_label: if cfg.sim.segmenter_labels_robot { INHERIT_LABEL } else { -1 },
     };
     let robot = SimRobot::new(world.clone(), c.home, cfg.sim.robot_link_lost_at_s);
-    let camera = LiveSimCamera::new(scene, world.clone(), sim.fps, paced, drop);
+    let camera =
+        LiveSimCamera::new(scene, world.clone(), sim.fps, paced, drop).with_outage(cfg.sim.camera_outage()?);
     Ok(SimBackends { camera, robot, world })
 }
