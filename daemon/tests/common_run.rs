@@ -172,6 +172,11 @@ pub fn poll_until<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     None
 }
 
+/// For the outage runs (two strokes' worth of a daemon on this shared 2-core machine, with
+/// others compiling): the deadline budget is widened from 5 to 50 misses in 100 cycles, so
+/// that only the outage the test injects stops the robot (a retreat once tripped on 11).
+pub const LOADED_MACHINE: (&str, &str) = ("interlock", "deadline_overrun_budget = 50");
+
 /// The daemon under test; killed if the test fails before it exits.
 struct Daemon(Option<std::process::Child>);
 
