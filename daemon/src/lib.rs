@@ -5,6 +5,8 @@ pub mod camera;
 pub mod config;
 pub mod control;
 pub mod eval;
+#[doc(hidden)]
+pub mod fuzz_entry;
 pub mod input;
 pub mod model_job;
 pub mod motion;

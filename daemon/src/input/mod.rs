@@ -12,7 +12,7 @@
 
 mod bag;
 mod bag_check;
-mod bag_image;
+pub(crate) mod bag_image;
 mod bag_stream;
 #[cfg(test)]
 mod bag_tests;
