@@ -6,6 +6,7 @@ use crate::abort_guard;
 use crate::mutate::mutate;
 use crate::outcome::{Outcome, normalise};
 use std::cell::{Cell, RefCell};
+use std::collections::hash_map::Entry;
 use std::collections::{HashMap, HashSet};
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::panic::{self, AssertUnwindSafe};
@@ -166,10 +167,10 @@ pub fn run_with_progress(
             Err(message) => {
                 crashing_inputs += 1;
                 let sig = signature(&message);
-                if !crashes.contains_key(&sig) {
+                if let Entry::Vacant(e) = crashes.entry(sig) {
                     let saved = cfg.crash_dir.as_deref().and_then(|d| save(d, target.name, "crash", &buf));
-                    crash_order.push(sig.clone());
-                    crashes.insert(sig, Crash { message, input: buf.clone(), saved });
+                    crash_order.push(e.key().clone());
+                    e.insert(Crash { message, input: buf.clone(), saved });
                 }
             }
         }

@@ -33,7 +33,7 @@ fn key(kind: &str, what: &str) -> Outcome {
     Outcome(h.finish())
 }
 
-/// The message with digit runs as `#`, quoted and `{...}`/`[...]` spans as `…`, and file paths
+/// The message with digit runs as `#`, quoted (" or `), `{...}`, `[...]` and `<...>` spans as `…`, and file paths
 /// (which carry the per-process temp name) dropped.
 pub fn normalise(message: &str) -> String {
     let mut out = String::with_capacity(message.len());
@@ -46,10 +46,11 @@ pub fn normalise(message: &str) -> String {
                 }
                 out.push('#');
             }
-            '"' | '[' | '{' => {
+            '"' | '`' | '[' | '{' | '<' => {
                 let close = match c {
-                    '"' => '"',
+                    '"' | '`' => c,
                     '[' => ']',
+                    '<' => '>',
                     _ => '}',
                 };
                 let mut escaped = false;
@@ -87,6 +88,7 @@ mod tests {
         assert_ne!(err(0, "field of 9 bytes, 3 left"), err(0, "field \"a\" has no '='"));
         assert_ne!(err(810, "x"), err(811, "x"));
         assert_eq!(normalise("/dev/shm/f-12.bag: bad"), "…: bad");
+        assert_eq!(err(0, "expected <value>, found <x y>"), err(0, "expected <data>, found <>"));
         assert_ne!(ok("a"), ok("b"));
     }
 }

@@ -20,9 +20,12 @@ fn run(input: &[u8]) -> Outcome {
     match Config::from_toml(text, "fuzz.toml") {
         Ok(_) => outcome::ok("valid"),
         Err(e) => {
-            // toml's messages quote the input line; the first line names the problem.
+            // toml's messages quote the input line between the position (first line) and the
+            // problem (last line): the quote is left out.
             let msg = e.to_string();
-            outcome::err(e.code().into(), msg.lines().take(2).collect::<Vec<_>>().join(" ").as_str())
+            let mut lines = msg.lines().filter(|l| !l.trim().is_empty());
+            let (first, last) = (lines.next().unwrap_or(""), lines.next_back().unwrap_or(""));
+            outcome::err(e.code().into(), &format!("{first} {last}"))
         }
     }
 }
