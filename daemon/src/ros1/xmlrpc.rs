@@ -185,7 +185,11 @@ impl<'a> Parser<'a> {
         let rest = &self.s[self.pos..];
         let end = rest.find('<').unwrap_or(rest.len());
         self.pos += end;
-        unescape(&rest[..end]).ok_or_else(|| format!("XML-RPC: bad entity in {:?}", &rest[..end.min(40)]))
+        // The quote is cut by characters: a byte cut could split one (a panic).
+        unescape(&rest[..end]).ok_or_else(|| {
+            let quote: String = rest[..end].chars().take(40).collect();
+            format!("XML-RPC: bad entity in {quote:?}")
+        })
     }
 
     fn peek_tag(&mut self) -> Result<&'a str, String> {
@@ -393,5 +397,9 @@ mod tests {
             assert!(parse_response(bad).is_err() || parse_call(bad).is_err(), "{bad}");
         }
         assert!(parse_call("<methodCall><methodName>m</methodName><params><param><value>&bogus;</value></param></params></methodCall>").is_err());
+        // A bad entity whose quote would end inside a multi-byte character (found by the fuzzer,
+        // tests/fuzz/crashes/xmlrpc_call/).
+        let wide = format!("<methodCall><methodName>a{}&bogus;</methodName></methodCall>", "é".repeat(30));
+        assert!(parse_call(&wide).unwrap_err().contains("bad entity"));
     }
 }

@@ -57,7 +57,7 @@ pub fn normalise(message: &str) -> String {
                 for d in chars.by_ref() {
                     if escaped {
                         escaped = false;
-                    } else if d == '\\' {
+                    } else if d == '\\' && close == '"' {
                         escaped = true;
                     } else if d == close {
                         break;
