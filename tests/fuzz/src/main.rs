@@ -107,6 +107,7 @@ fn child(args: &Args) -> ExitCode {
     }
     let cfg = RunConfig { inputs: args.inputs, seed: args.seed, crash_dir: Some(args.crashes.clone()) };
     let r = engine::run_with_progress(&target, &corpus, &cfg, PROGRESS_EVERY, |n| println!("progress {n}"));
+    targets::bag::remove_scratch();
     for c in &r.crashes {
         let saved = c.saved.as_deref().map_or("-".to_string(), |p| p.display().to_string());
         println!("crash {saved} {}", c.message.replace('\n', " "));

@@ -36,26 +36,41 @@ pub fn bag_seeds() -> Vec<Vec<u8>> {
     ]
 }
 
+/// A thread's scratch file, removed when the thread ends (test threads) or by
+/// [`remove_scratch`] (the main thread, whose thread-locals are not dropped at exit).
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 thread_local! {
-    static FILE: RefCell<Option<PathBuf>> = const { RefCell::new(None) };
+    static FILE: RefCell<Option<Scratch>> = const { RefCell::new(None) };
+}
+
+/// Removes this thread's scratch file, if it made one.
+pub fn remove_scratch() {
+    FILE.with(|f| f.borrow_mut().take());
 }
 
 /// Writes `input` to this thread's scratch file and returns its path.
 fn scratch(input: &[u8]) -> PathBuf {
     FILE.with(|f| {
         let mut f = f.borrow_mut();
-        let p = f.get_or_insert_with(|| {
+        let Scratch(p) = f.get_or_insert_with(|| {
             let dir = if std::path::Path::new("/dev/shm").is_dir() {
                 PathBuf::from("/dev/shm")
             } else {
                 std::env::temp_dir()
             };
             let tid = format!("{:?}", std::thread::current().id()).replace(|c: char| !c.is_ascii_digit(), "");
-            dir.join(format!("strokerd-fuzz-{}-{tid}.bag", std::process::id()))
+            Scratch(dir.join(format!("strokerd-fuzz-{}-{tid}.bag", std::process::id())))
         });
         // A failed write leaves the file as it was: the reader then sees the previous input,
         // which is no crash; it is reported so a full tmpfs does not pass silently.
-        if let Err(e) = std::fs::write(&*p, input) {
+        if let Err(e) = std::fs::write(&p, input) {
             eprintln!("strokerd-fuzz: writing {}: {e}", p.display());
         }
         p.clone()

@@ -103,6 +103,8 @@ fn response(input: &[u8]) -> Outcome {
             assert_eq!(encode_response(&v2), again, "a parsed response round-trips");
             outcome::ok(kind(&v))
         }
+        // A fault's message is the whole fault value's Debug text: one outcome.
+        Err(e) if e.starts_with("XML-RPC fault:") => outcome::err(0, "XML-RPC fault"),
         Err(e) => outcome::err(0, &e),
     }
 }
