@@ -15,7 +15,22 @@ pub fn all() -> Vec<Target> {
         .concat()
 }
 
-/// The target called `name`.
+/// The target called `name` (the harness's own self-test target included).
 pub fn by_name(name: &str) -> Option<Target> {
-    all().into_iter().find(|t| t.name == name)
+    all().into_iter().chain([SELFTEST_ABORT]).find(|t| t.name == name)
 }
+
+/// Not a parser: aborts on inputs starting with `abort`, so the tests can check that the
+/// supervisor keeps an aborting input and carries on. Not in [`all`].
+pub const SELFTEST_ABORT: Target = Target {
+    name: "selftest_abort",
+    about: "the harness's abort self-test",
+    run: |b| {
+        if b.starts_with(b"abort") {
+            std::process::abort();
+        }
+        crate::outcome::ok("fine")
+    },
+    max_len: 64,
+    seeds: || vec![b"fine".to_vec(), b"abort: the second seed".to_vec()],
+};
