@@ -119,7 +119,7 @@ fn child(args: &Args) -> ExitCode {
         r.crashing_inputs,
         r.crashes.len(),
         r.corpus,
-        r.elapsed.as_millis()
+        r.elapsed.as_micros()
     );
     ExitCode::SUCCESS
 }
@@ -131,7 +131,7 @@ struct Totals {
     crashing: u64,
     unique: usize,
     aborts: u32,
-    millis: u128,
+    micros: u128,
     messages: Vec<String>,
 }
 
@@ -155,7 +155,7 @@ fn supervise(args: &Args) -> ExitCode {
     let mut any_crash = false;
     for t in chosen {
         let tot = run_target(&exe, args, t.name);
-        let secs = tot.millis as f64 / 1000.0;
+        let secs = tot.micros as f64 / 1e6;
         println!(
             "| {} | {} | {} | {} | {} | {} | {:.1} | {:.0} |",
             t.name,
@@ -165,7 +165,7 @@ fn supervise(args: &Args) -> ExitCode {
             tot.unique,
             tot.aborts,
             secs,
-            tot.inputs as f64 / secs.max(1e-3)
+            tot.inputs as f64 / secs.max(1e-6)
         );
         for m in &tot.messages {
             println!("    {} {m}", t.name);
@@ -223,14 +223,14 @@ fn run_target(exe: &Path, args: &Args, name: &str) -> Totals {
                 tot.outcomes = tot.outcomes.max(r[1] as usize);
                 tot.crashing += r[2] as u64;
                 tot.unique += r[3] as usize;
-                tot.millis += r[5];
+                tot.micros += r[5];
             }
             _ => {
                 // Died: count the inputs it reported (conservatively) and keep the input.
                 tot.inputs += progress + 1;
                 tot.crashing += 1;
                 tot.aborts += 1;
-                tot.millis += started.elapsed().as_millis();
+                tot.micros += started.elapsed().as_micros();
                 let input = std::fs::read(&abort_file).unwrap_or_default();
                 let saved = engine::save(&args.crashes, name, "abort", &input)
                     .map_or("-".to_string(), |p| p.display().to_string());
