@@ -7,6 +7,8 @@ pub mod config;
 pub mod config_keys;
 pub mod control;
 pub mod eval;
+#[doc(hidden)]
+pub mod fuzz_entry;
 pub mod input;
 pub mod interlock_ceilings;
 pub mod model_job;
