@@ -7,7 +7,8 @@ use crate::engine::Target;
 use crate::outcome::{self, Outcome};
 use std::io::Write as _;
 use std::os::unix::net::UnixStream;
-use strokerd::telemetry::client::Client;
+use std::time::Instant;
+use strokerd::telemetry::client::{Client, LineStatus};
 use strokerd::telemetry::protocol::{RequestKind, parse_request};
 
 /// The two telemetry targets.
@@ -55,6 +56,19 @@ fn expected_lines(data: &[u8]) -> Vec<Vec<u8>> {
     v
 }
 
+/// One server iteration of the reader: every complete line into `got`; true on a too-long one.
+fn read_lines(c: &mut Client, got: &mut Vec<Vec<u8>>) -> bool {
+    c.begin_iteration();
+    let mut line = Vec::new();
+    loop {
+        match c.read_line_into(&mut line, Instant::now()) {
+            LineStatus::Line => got.push(line.clone()),
+            LineStatus::TooLong => return true,
+            LineStatus::Pending => return false,
+        }
+    }
+}
+
 fn lines(input: &[u8]) -> Outcome {
     let [a, b, data @ ..] = input else { return outcome::ok("no parameters") };
     let max_line = 1 + usize::from(*a);
@@ -63,7 +77,7 @@ fn lines(input: &[u8]) -> Outcome {
     if ours.set_nonblocking(true).is_err() || peer.set_nonblocking(true).is_err() {
         return outcome::ok("no socket pair");
     }
-    let mut c = Client::new(ours, 1, None, max_line, 1 << 16);
+    let mut c = Client::new(ours, 1, None, max_line, 1 << 16, Instant::now());
     let (mut got, mut too_long) = (Vec::new(), false);
     // Both ends nonblocking: a write the socket cannot take now waits for a read, and writing
     // stops once the reader has stopped (as the server then closes the connection).
@@ -74,9 +88,7 @@ fn lines(input: &[u8]) -> Outcome {
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
                 Err(_) => break 'feed,
             }
-            let o = c.read();
-            got.extend(o.lines);
-            too_long |= o.too_long;
+            too_long |= read_lines(&mut c, &mut got);
         }
     }
     drop(peer);
@@ -84,9 +96,7 @@ fn lines(input: &[u8]) -> Outcome {
         if c.read_done {
             break;
         }
-        let o = c.read();
-        got.extend(o.lines);
-        too_long |= o.too_long;
+        too_long |= read_lines(&mut c, &mut got);
     }
     assert!(c.read_done, "the reader stops at EOF");
     assert!(got.iter().all(|l| l.len() <= max_line), "a line longer than {max_line} bytes passed the reader");
