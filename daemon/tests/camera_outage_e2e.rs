@@ -14,7 +14,7 @@ const DT: f64 = 0.01;
 fn tracking_comes_back_after_a_camera_outage_mid_approach_and_rearm_resumes() {
     let dir = temp_dir("cam-outage");
     // 5 s after start-up: the auto-start's approach began ~0.6 s after it and takes ~8 s.
-    let cfg = sim_config(&dir, &[("sim", "camera_outage = [5.0, 2.0]"), LOADED_MACHINE]);
+    let cfg = sim_config(&dir, &[("sim", "camera_outage = [5.0, 2.0]")]);
     let run = outage_then_rearm(&dir, &cfg, |telemetry| {
         let tripped = poll_until(40.0, || (daemon_status(telemetry)["interlock"] == "tripped").then_some(()));
         assert!(tripped.is_some(), "the camera outage never tripped the interlock");

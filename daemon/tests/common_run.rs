@@ -8,11 +8,15 @@ use std::path::{Path, PathBuf};
 /// config/sim.toml with the telemetry socket moved into `dir` and each `(table, line)` of
 /// `extra` added to its table (the table is created when sim.toml has none); a line for a key
 /// sim.toml already sets in that table replaces it (TOML refuses a key given twice).
+///
+/// Every run gets [`LOADED_MACHINE`]'s deadline budget first (a test that is about deadlines
+/// sets its own after it): these tests run a simulator, a tracker and sometimes a Node.js
+/// segmenter beside other test binaries on a shared 2-core VM, whose stalls count as misses.
 pub fn sim_config(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml")).unwrap();
     let sock = dir.join("telemetry.sock");
     let mut text = base.replace("/tmp/strokerd-sim.sock", sock.to_str().unwrap());
-    for (table, line) in extra {
+    for (table, line) in std::iter::once(&LOADED_MACHINE).chain(extra) {
         let header = format!("[{table}]\n");
         if let Some(i) = text.find(&header) {
             let start = i + header.len();
@@ -268,11 +272,11 @@ pub fn poll_until<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     None
 }
 
-/// For the outage runs (two strokes' worth of a daemon on this shared 2-core machine, with
-/// others compiling): the deadline budget is widened from 5 misses in 100 cycles to 100 in
-/// 1000 (the most the config's ceiling, a tenth of the window, allows), so that only the
-/// outage the test injects stops the robot (a retreat once tripped on 11; a stall of k periods
-/// counts k misses).
+/// The deadline budget of the test runs ([`sim_config`] gives it to every run): widened from 5
+/// misses in 100 cycles to 100 in 1000 (the most the config's ceiling, a tenth of the window,
+/// allows), so that only the fault a test injects stops the robot on this shared machine (a
+/// stall of k periods counts k misses; runs here have tripped on 11 in a retreat and in a
+/// descent at load averages of 5 to 13).
 pub const LOADED_MACHINE: (&str, &str) =
     ("interlock", "deadline_window = 1000\ndeadline_overrun_budget = 100");
 

@@ -102,7 +102,8 @@ fn column(csv: &Path, name: &str) -> Vec<i64> {
 #[test]
 fn a_150_ms_stall_mid_stroke_is_a_deadline_overrun_and_the_stream_brakes() {
     let dir = temp_dir("rt-stall");
-    let cfg = sim_config(&dir, &[]);
+    // The shipped deadline budget (5 misses in 100 cycles), not the test runs' wider one.
+    let cfg = sim_config(&dir, &[("interlock", "deadline_window = 100\ndeadline_overrun_budget = 5")]);
     let sock = dir.join("telemetry.sock");
     let csv = dir.join("rec.csv");
     let child = spawn(&cfg, &csv, "90");

@@ -111,7 +111,7 @@ fn tracking_comes_back_after_a_segmenter_outage_mid_approach_and_rearm_resumes()
     let dir = temp_dir("seg-outage");
     let socket = dir.join("seg.sock");
     let mask = format!("segmenter = \"external\"\nexternal_socket = \"{}\"", socket.display());
-    let cfg = sim_config(&dir, &[("mask", mask.as_str()), LOADED_MACHINE]);
+    let cfg = sim_config(&dir, &[("mask", mask.as_str())]);
     let mut seg = Some(standin(&socket, &[], &dir.join("standin-1.log")));
     let run = outage_then_rearm(&dir, &cfg, |telemetry| {
         // The fault: the segmenter dies while the robot is on its way to the back (the
