@@ -15,7 +15,7 @@ use serde::Deserialize;
 pub struct SimSection {
     /// Body shape seed (the sensor noise derives its own).
     pub seed: u64,
-    /// "848x480" or "640x480".
+    /// "848x480", "640x480" or "424x240".
     pub resolution: String,
     /// 30, 60 or 90.
     pub fps: f64,
@@ -130,7 +130,8 @@ impl SimSection {
         let render = match self.resolution.as_str() {
             "848x480" => RenderConfig::d435_848x480(),
             "640x480" => RenderConfig::d435_640x480(),
-            _ => return Err(bad("sim.resolution", f64::NAN, "\"848x480\" or \"640x480\"")),
+            "424x240" => RenderConfig::d435_424x240(),
+            _ => return Err(bad("sim.resolution", f64::NAN, "\"848x480\", \"640x480\" or \"424x240\"")),
         };
         if ![30.0, 60.0, 90.0].contains(&self.fps) {
             return Err(bad("sim.fps", self.fps, "30, 60 or 90 (D435 depth modes)"));

@@ -124,6 +124,13 @@ enum Command {
         /// Run only these patterns or conditions (repeatable): C1..C6, pitch/lower, yaw/higher, ...
         #[arg(long)]
         only: Vec<String>,
+        /// Run the fault campaign instead (docs/fault_campaign.md): every fault class injected
+        /// `--injections` times over as many seeded sessions, and as many clean strokes.
+        #[arg(long)]
+        campaign: bool,
+        /// Injections per fault class in the campaign.
+        #[arg(long, default_value_t = 100)]
+        injections: u32,
     },
     /// Replay a RealSense .bag recording through the model and the tracker threads (no robot):
     /// the model from its first depth frame, then every later frame tracked; prints a summary
@@ -183,6 +190,27 @@ fn run_daemon(
         Err(e) => {
             eprintln!("strokerd: error {}: {e}", e.code());
             ExitCode::from(1)
+        }
+    }
+}
+
+/// `strokerd eval --campaign`: prints the table; exit 0 when every target is met, 3 when not.
+fn run_campaign(config: &PathBuf, opts: &strokerd::eval::campaign::CampaignOptions) -> ExitCode {
+    let cfg = match load(Some(config)) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    match strokerd::eval::campaign::run_campaign(&cfg, opts) {
+        Ok(r) => {
+            println!("{}", r.table);
+            for f in &r.files {
+                println!("  {}", f.display());
+            }
+            ExitCode::from(if r.failures.is_empty() { 0 } else { 3 })
+        }
+        Err(e) => {
+            eprintln!("strokerd: error {}: {e}", e.code());
+            ExitCode::from(if matches!(e, strokerd::eval::EvalError::Option { .. }) { 2 } else { 1 })
         }
     }
 }
@@ -273,7 +301,13 @@ fn main() -> ExitCode {
             jobs,
             only,
             through_retreat,
+            campaign,
+            injections,
         } => {
+            if campaign {
+                let opts = strokerd::eval::campaign::CampaignOptions { injections, seed, jobs, out };
+                return run_campaign(&config, &opts);
+            }
             use strokerd::eval::scenario::Mode;
             let modes = match mode.as_str() {
                 "paper" => vec![Mode::Paper],

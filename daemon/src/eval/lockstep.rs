@@ -190,6 +190,48 @@ struct Pending {
     frame: TrackedFrame,
 }
 
+/// What a trial's loop lets an observer do after a control cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// The trial's own rule decides (a stroke ends at its end phase or its stop).
+    Default,
+    /// Keep running even where the trial's own rule would end it (until `max_s`).
+    Continue,
+    /// End the trial now.
+    End,
+}
+
+/// Fault injection and observation points in a trial's loop (the fault campaign,
+/// [`super::faults`]): each sees the data where a fault of its kind enters the real daemon.
+/// The default methods change nothing, so a trial with [`NoHooks`] is exactly a plain trial.
+pub trait TrialHooks {
+    /// A frame just captured at `t_capture_ns` (before the self-filter and the tracker): may
+    /// change it; false drops it (the camera never delivered it).
+    fn frame(&mut self, _now_ns: u64, _t_capture_ns: u64, _slot: &mut FrameSlot) -> bool {
+        true
+    }
+    /// A tracked frame, before it waits for its delivery: may corrupt the sample.
+    fn sample(&mut self, _now_ns: u64, _frame: &mut TrackedFrame) {}
+    /// This cycle's inputs, just before the controller steps: may inject into them (the
+    /// operator's command included).
+    fn inputs(&mut self, _cycle: u64, _inputs: &mut ControlInputs, _controller: &crate::control::Controller) {}
+    /// After the step: what the cycle commanded and recorded.
+    fn after(
+        &mut self,
+        _cycle: u64,
+        _inputs: &ControlInputs,
+        _out: &crate::control::ControlOutput,
+        _rec: &CycleRecord,
+    ) -> Flow {
+        Flow::Default
+    }
+}
+
+/// No injection: a plain trial.
+pub struct NoHooks;
+
+impl TrialHooks for NoHooks {}
+
 /// Runs one trial with `cfg` (already specialised by [`super::scenario::trial_config`]).
 pub fn run_trial(cfg: &Config, spec: &TrialSpec, opts: &TrialOptions) -> Result<TrialResult, RunError> {
     run_trial_cached(cfg, spec, opts, None)
@@ -202,6 +244,17 @@ pub fn run_trial_cached(
     spec: &TrialSpec,
     opts: &TrialOptions,
     cache: Option<&StackCache>,
+) -> Result<TrialResult, RunError> {
+    run_trial_hooked(cfg, spec, opts, cache, &mut NoHooks)
+}
+
+/// [`run_trial_cached`] with `hooks` injecting faults and observing every cycle.
+pub fn run_trial_hooked(
+    cfg: &Config,
+    spec: &TrialSpec,
+    opts: &TrialOptions,
+    cache: Option<&StackCache>,
+    hooks: &mut dyn TrialHooks,
 ) -> Result<TrialResult, RunError> {
     let wall = Instant::now();
     let sim = build_at(cfg, T0_NS, false).map_err(RunError::Sim)?;
@@ -257,13 +310,22 @@ pub fn run_trial_cached(
     let (mut rec, mut phase, mut t_prev_ns) = (CycleRecord::default(), Phase::Starting, None);
     let (mut path_sum, mut path_n) = (0.0, 0u64);
     let mut last_frame_ns = init.t_capture_ns;
+    // The capture path's frozen-camera detector: a frame bit-identical to the one before is
+    // the camera repeating itself (sensor noise makes two real ones differ), reported as the
+    // camera lost in the cycle that captured it.
+    let mut freeze = crate::pipeline::freeze::FreezeDetector::default();
     let mut cycle = 0u64;
     loop {
         let now = T0_NS + cycle * period_ns;
         cycle += 1;
+        let mut frozen = false;
         // Frames captured by now: rendered with the arm where the robot is, tracked at once.
         while camera.capture_ns(camera.scene().next_seq()) <= now {
             let info = camera.next_frame(&mut slot).map_err(|e| RunError::Model(e.into()))?;
+            if !hooks.frame(now, info.t_capture_ns, &mut slot) {
+                continue;
+            }
+            frozen |= freeze.repeated(&slot.depth);
             last_frame_ns = info.t_capture_ns;
             let joints = robot.joints();
             let t0 = Instant::now();
@@ -292,7 +354,8 @@ pub fn run_trial_cached(
             let t1 = Instant::now();
             let Ok(rep) = tracker.step_coloured(&frame, colour, &MonotonicClock) else { continue };
             let track_ns = filter_ns + t1.elapsed().as_nanos() as u64;
-            let tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
+            let mut tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
+            hooks.sample(now, &mut tracked);
             recovery.observe(&tracked.sample);
             let t_s = world.sim_time_s(info.t_capture_ns);
             let surface = world.body.surface_at(t_s);
@@ -323,17 +386,18 @@ pub fn run_trial_cached(
         while pending.front().is_some_and(|p| p.due_ns <= now) {
             newest = pending.pop_front().map(|p| p.frame);
         }
-        let inputs = ControlInputs {
+        let mut inputs = ControlInputs {
             now_ns: now,
             state: robot.read_state(now),
             sample: newest.map(|f| f.sample),
             frame: newest.map(|f| f.record),
             deadline_misses: 0,
-            camera_lost: now.saturating_sub(last_frame_ns) as Real * 1e-9
-                > cfg.control.control.camera_timeout_s,
+            camera_lost: frozen
+                || now.saturating_sub(last_frame_ns) as Real * 1e-9 > cfg.control.control.camera_timeout_s,
             shutdown: false,
             command: operator(opts, &controller, phase, res.trip_code, cycle),
         };
+        hooks.inputs(cycle, &mut inputs, &controller);
         let out = controller.step(&inputs, &mut rec);
         if let (Some(reply), Some(c)) = (out.reply, inputs.command) {
             let t = world.sim_time_s(now);
@@ -377,7 +441,8 @@ pub fn run_trial_cached(
         res.sim_s = world.sim_time_s(now);
         res.completed |= phase == end_phase;
         let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == end_phase;
-        if (spec.strokes() && stopped) || res.sim_s >= end_s {
+        let flow = hooks.after(cycle, &inputs, &out, &rec);
+        if flow == Flow::End || (flow == Flow::Default && spec.strokes() && stopped) || res.sim_s >= end_s {
             break;
         }
     }

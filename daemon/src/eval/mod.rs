@@ -5,6 +5,8 @@
 //! paper's layout beside its numbers ([`tables`]), written as CSV/JSON ([`output`]) and drawn
 //! as PNG plots ([`plots`]).
 
+pub mod campaign;
+pub mod faults;
 pub mod lockstep;
 pub mod metrics;
 pub mod output;

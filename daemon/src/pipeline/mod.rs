@@ -3,6 +3,7 @@
 //! handed on to the control thread the same way.
 
 pub mod capture;
+pub mod freeze;
 pub mod pool;
 pub mod recovery;
 pub mod self_filter;

@@ -67,6 +67,12 @@ impl RenderConfig {
         Self::with_intrinsics(intrinsics(640, 480, 390.43, 331.39, 242.19))
     }
 
+    /// 424x240, the D435's low-resolution depth mode (848x480's intrinsics halved): a quarter
+    /// of the pixels to render and extract, for the fault campaign's many strokes.
+    pub fn d435_424x240() -> Self {
+        Self::with_intrinsics(intrinsics(424, 240, 212.5, 211.75, 119.75))
+    }
+
     /// Default tessellation and imperfections for the given camera.
     pub fn with_intrinsics(intrinsics: Intrinsics) -> Self {
         let (noise, labels) = (NoiseConfig::default(), LabelNoiseConfig::default());
