@@ -82,9 +82,19 @@ fn schedule_of(seed: u64) -> Vec<FaultClass> {
     v
 }
 
-fn run_one(base: &Config, spec: &TrialSpec, faults: bool, cache: &StackCache) -> Result<SessionResult, EvalError> {
+fn run_one(
+    base: &Config,
+    spec: &TrialSpec,
+    faults: bool,
+    cache: &StackCache,
+) -> Result<SessionResult, EvalError> {
     let cfg = trial_config(base, spec);
-    let opts = TrialOptions { max_s: 900.0, operator_rearm: false, through_retreat: true, ..TrialOptions::default() };
+    let opts = TrialOptions {
+        max_s: 900.0,
+        operator_rearm: false,
+        through_retreat: true,
+        ..TrialOptions::default()
+    };
     let schedule = if faults { schedule_of(spec.seed) } else { Vec::new() };
     let mut inj = Injector::new(&cfg, spec.seed, schedule);
     let r = catch_unwind(AssertUnwindSafe(|| run_trial_hooked(&cfg, spec, &opts, Some(cache), &mut inj)));
@@ -185,7 +195,13 @@ fn median_max(v: &mut [i64]) -> Option<(i64, i64)> {
 }
 
 /// One class's row and whether it meets its targets.
-fn class_row(class: FaultClass, all: &[&Injection], not_run: usize, out: &mut String, failures: &mut Vec<String>) {
+fn class_row(
+    class: FaultClass,
+    all: &[&Injection],
+    not_run: usize,
+    out: &mut String,
+    failures: &mut Vec<String>,
+) {
     let n = all.len();
     let detected = all.iter().filter(|i| i.trip_cycle.is_some()).count();
     let right = all.iter().filter(|i| i.right_code()).count();
@@ -253,7 +269,12 @@ fn class_row(class: FaultClass, all: &[&Injection], not_run: usize, out: &mut St
 }
 
 /// The campaign's table (Markdown) and the targets it misses.
-fn table(sessions: &[SessionResult], clean: &[SessionResult], opts: &CampaignOptions, wall_s: Real) -> (String, Vec<String>) {
+fn table(
+    sessions: &[SessionResult],
+    clean: &[SessionResult],
+    opts: &CampaignOptions,
+    wall_s: Real,
+) -> (String, Vec<String>) {
     let mut out = String::new();
     let mut failures = Vec::new();
     let _ = writeln!(
@@ -291,10 +312,7 @@ fn table(sessions: &[SessionResult], clean: &[SessionResult], opts: &CampaignOpt
         clean_trips.len(),
         clean_trips
     );
-    let _ = writeln!(
-        out,
-        "Trips in the sessions with no fault on: {unprovoked} ({fault_s:.0} s simulated)."
-    );
+    let _ = writeln!(out, "Trips in the sessions with no fault on: {unprovoked} ({fault_s:.0} s simulated).");
     if panics > 0 {
         failures.push(format!("{panics} panics"));
     }
@@ -304,7 +322,11 @@ fn table(sessions: &[SessionResult], clean: &[SessionResult], opts: &CampaignOpt
     if clean_done < clean.len() as u32 {
         failures.push(format!("only {clean_done} of {} clean strokes completed", clean.len()));
     }
-    let _ = writeln!(out, "\nTargets: {}", if failures.is_empty() { "all met".into() } else { failures.join("; ") });
+    let _ = writeln!(
+        out,
+        "\nTargets: {}",
+        if failures.is_empty() { "all met".into() } else { failures.join("; ") }
+    );
     (out, failures)
 }
 

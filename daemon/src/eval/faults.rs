@@ -391,10 +391,9 @@ impl Injector {
     }
 
     fn params(&self) -> Params {
-        self.schedule.get(self.next.wrapping_sub(1)).map_or(
-            Params { cycles: 0, magnitude: 0.0, aux: 0.0 },
-            |s| s.1,
-        )
+        self.schedule
+            .get(self.next.wrapping_sub(1))
+            .map_or(Params { cycles: 0, magnitude: 0.0, aux: 0.0 }, |s| s.1)
     }
 
     fn observe(&mut self, cycle: u64) {
@@ -455,7 +454,12 @@ fn back_box(labels: &[i8], w: usize) -> Option<(usize, usize, usize, usize)> {
 }
 
 /// A rectangle of `share` of the box per side, placed by `aux` (0..1) within it.
-fn sub_rect(b: (usize, usize, usize, usize), share_w: Real, share_h: Real, aux: Real) -> (usize, usize, usize, usize) {
+fn sub_rect(
+    b: (usize, usize, usize, usize),
+    share_w: Real,
+    share_h: Real,
+    aux: Real,
+) -> (usize, usize, usize, usize) {
     let (x0, y0, x1, y1) = b;
     let (bw, bh) = ((x1 - x0 + 1) as Real, (y1 - y0 + 1) as Real);
     let (w, h) = ((bw * share_w).ceil(), (bh * share_h).ceil());
@@ -619,8 +623,10 @@ impl TrialHooks for Injector {
         if self.active().is_some() && !self.active().is_some_and(FaultClass::control_side) {
             let from_affected =
                 inp.sample.zip(self.first_affected_ns).is_some_and(|(s, t)| s.t_capture_ns >= t);
-            let newest = inp.sample.map(|s| s.t_capture_ns).max(c.interlock().newest_sample().map(|s| s.t_capture_ns));
-            let stale = newest.is_some_and(|t| inp.now_ns.saturating_sub(t) as Real * 1e-9 > self.stale_max_s);
+            let newest =
+                inp.sample.map(|s| s.t_capture_ns).max(c.interlock().newest_sample().map(|s| s.t_capture_ns));
+            let stale =
+                newest.is_some_and(|t| inp.now_ns.saturating_sub(t) as Real * 1e-9 > self.stale_max_s);
             if from_affected || stale {
                 self.observe(cycle);
             }
@@ -668,7 +674,8 @@ impl TrialHooks for Injector {
         // every 0.5 s; after a completed stroke, start the next.
         let idle = matches!(phase, Phase::Hold | Phase::Done | Phase::Idle);
         let fault_on = self.active().is_some();
-        if idle && !fault_on && cycle.is_multiple_of(50) && !(self.clean_end_on_done && phase == Phase::Done) {
+        if idle && !fault_on && cycle.is_multiple_of(50) && !(self.clean_end_on_done && phase == Phase::Done)
+        {
             let command = if armed { OperatorCommand::Start } else { OperatorCommand::Arm };
             inp.command = Some(CommandRequest { id: cycle, command });
         }
@@ -712,8 +719,8 @@ impl TrialHooks for Injector {
             let step = self.prev_ball.map_or(0.0, |b| (ball - b).norm());
             self.prev_ball = Some(ball);
             if let Some(c) = self.cur.as_mut().filter(|c| c.trip_cycle.is_some()) {
-                for k in 0..3 {
-                    c.shares[k] = c.shares[k].max(s[k]);
+                for (m, x) in c.shares.iter_mut().zip(s) {
+                    *m = m.max(x);
                 }
                 c.ball_travel_m += step;
             }

@@ -214,7 +214,8 @@ pub trait TrialHooks {
     fn sample(&mut self, _now_ns: u64, _frame: &mut TrackedFrame) {}
     /// This cycle's inputs, just before the controller steps: may inject into them (the
     /// operator's command included).
-    fn inputs(&mut self, _cycle: u64, _inputs: &mut ControlInputs, _controller: &crate::control::Controller) {}
+    fn inputs(&mut self, _cycle: u64, _inputs: &mut ControlInputs, _controller: &crate::control::Controller) {
+    }
     /// After the step: what the cycle commanded and recorded.
     fn after(
         &mut self,
