@@ -35,6 +35,10 @@ pub struct SimSection {
     pub pitch_deg_s: f64,
     /// Waist yaw speed (deg/s, constant; 0 = still).
     pub yaw_deg_s: f64,
+    /// Turn the waist back and forth within ±this (deg) at `pitch_deg_s` / `yaw_deg_s` instead
+    /// of on and on: a session of many strokes (the fault campaign) would otherwise bow the
+    /// back far beyond anything one stroke sees (0.5 deg/s for 140 s is 70°).
+    pub sway_amplitude_deg: Option<f64>,
     /// Share of the waist yaw the shoulders turn by beyond the hips (1 = all of it).
     pub twist_gain: f64,
     /// Breathing amplitude (m) and rate (Hz).
@@ -80,6 +84,7 @@ impl Default for SimSection {
             spheres: Vec::new(),
             pitch_deg_s: 0.0,
             yaw_deg_s: 0.0,
+            sway_amplitude_deg: None,
             twist_gain: 1.0,
             breathing_m: 0.002,
             breathing_hz: 0.25,
@@ -146,6 +151,9 @@ impl SimSection {
         )?;
         check_range("sim.pitch_deg_s", self.pitch_deg_s, -10.0, 10.0, "-10..=10 deg/s")?;
         check_range("sim.yaw_deg_s", self.yaw_deg_s, -10.0, 10.0, "-10..=10 deg/s")?;
+        if let Some(a) = self.sway_amplitude_deg {
+            check_range("sim.sway_amplitude_deg", a, 0.5, 45.0, "0.5..=45 deg")?;
+        }
         check_range("sim.twist_gain", self.twist_gain, 0.0, 2.0, "0..=2")?;
         check_range("sim.breathing_m", self.breathing_m, 0.0, 0.02, "0..=0.02 m")?;
         check_range("sim.breathing_hz", self.breathing_hz, 0.0, 1.0, "0..=1 Hz")?;
@@ -202,8 +210,11 @@ impl SimSection {
         b.joint.twist_gain = self.twist_gain;
         b.breathing.amplitude_m = self.breathing_m;
         b.breathing.rate_hz = self.breathing_hz;
-        let profile =
-            |s: f64| if s == 0.0 { MotionProfile::Still } else { MotionProfile::Constant { speed_deg_s: s } };
+        let profile = |s: f64| match (s, self.sway_amplitude_deg) {
+            (0.0, _) => MotionProfile::Still,
+            (s, Some(a)) => MotionProfile::Triangle { amplitude_deg: a, speed_deg_s: s },
+            (s, None) => MotionProfile::Constant { speed_deg_s: s },
+        };
         b.motion = WaistMotion { pitch: profile(self.pitch_deg_s), yaw: profile(self.yaw_deg_s) };
         for &[t, pitch, yaw] in &self.sudden {
             check_range("sim.sudden[].time_s", t, 0.0, 3600.0, "0..=3600 s")?;

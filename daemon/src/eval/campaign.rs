@@ -65,6 +65,10 @@ pub struct CampaignReport {
     pub files: Vec<PathBuf>,
 }
 
+/// The waist's sway in the campaign (deg): about what a 30 s stroke at Table I's speeds turns
+/// by (15–32°), halved to a ± range.
+const SWAY_AMPLITUDE_DEG: Real = 10.0;
+
 /// Session `k`'s trial: a Table I pattern in turn, strokerd's tracker, through the retreat.
 fn spec_of(opts: &CampaignOptions, k: u32) -> TrialSpec {
     let pattern = Pattern::all()[k as usize % 9];
@@ -88,7 +92,10 @@ fn run_one(
     faults: bool,
     cache: &StackCache,
 ) -> Result<SessionResult, EvalError> {
-    let cfg = trial_config(base, spec);
+    let mut cfg = trial_config(base, spec);
+    // Sessions run minutes: the waist sways within what one stroke sees instead of turning on
+    // (clean strokes too, so both run the same world and share the model build).
+    cfg.sim.sway_amplitude_deg = Some(SWAY_AMPLITUDE_DEG);
     let opts = TrialOptions {
         max_s: 900.0,
         operator_rearm: false,
