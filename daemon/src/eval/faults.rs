@@ -428,7 +428,8 @@ impl Injector {
         self.first_affected_ns = None;
         self.held = None;
         self.offset_m = 0.0;
-        self.misses_left = self.budget + params.cycles as u32;
+        // Only the deadline class uses it (cycles ≤ 20 there); SIGTERM's "forever" saturates.
+        self.misses_left = self.budget.saturating_add(u32::try_from(params.cycles).unwrap_or(u32::MAX));
         self.stage = Stage::Active { until: self.cycle + params.cycles };
     }
 
@@ -654,7 +655,8 @@ impl TrialHooks for Injector {
                     inp.deadline_misses = n;
                     self.misses_left -= n;
                     // Observable once the injected misses exceed the budget.
-                    let injected = self.budget + p.cycles as u32 - self.misses_left;
+                    let total = self.budget.saturating_add(u32::try_from(p.cycles).unwrap_or(u32::MAX));
+                    let injected = total - self.misses_left;
                     if injected > self.budget {
                         self.observe(cycle);
                     }
