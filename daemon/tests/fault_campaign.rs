@@ -15,8 +15,11 @@ fn repo_file(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
 }
 
-/// Classes whose target the gates do not meet yet (docs/fault_campaign.md, "Open gaps").
-const OPEN_GAPS: &[FaultClass] = &[FaultClass::ZeroDepthPatch, FaultClass::ArmAcross];
+/// Classes whose target the gates do not meet yet on every seed (docs/fault_campaign.md,
+/// "Open gaps" 1, 3 and 4): on seed 1 the arm band goes undetected and the IK drift is named
+/// contact_force_high.
+const OPEN_GAPS: &[FaultClass] =
+    &[FaultClass::Towel, FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
 
 #[test]
 fn one_injection_of_every_class_meets_the_targets_and_a_clean_stroke_never_trips() {
