@@ -38,6 +38,11 @@ pub struct FramePool {
     pub last_frame_ns: AtomicU64,
     /// The backend reported the device gone, or the stream ended.
     pub camera_failed: AtomicBool,
+    /// The newest frame was a bit-identical repeat of the one before (a frozen camera,
+    /// [`super::freeze`]): the control thread takes the camera as lost while it is set.
+    pub camera_frozen: AtomicBool,
+    /// Frozen (repeated) frames seen and not tracked.
+    pub frozen_frames: AtomicU64,
 }
 
 impl FramePool {
@@ -55,6 +60,8 @@ impl FramePool {
             dropped: AtomicU64::new(0),
             last_frame_ns: AtomicU64::new(0),
             camera_failed: AtomicBool::new(false),
+            camera_frozen: AtomicBool::new(false),
+            frozen_frames: AtomicU64::new(0),
         }
     }
 

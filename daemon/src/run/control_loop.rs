@@ -144,6 +144,7 @@ pub fn run_control(
         }
         let last_frame = links.pool.last_frame_ns.load(Ordering::Acquire);
         let camera_lost = links.pool.camera_failed.load(Ordering::Acquire)
+            || links.pool.camera_frozen.load(Ordering::Acquire)
             || now.saturating_sub(last_frame) as Real * 1e-9 > camera_timeout_s;
         let timed_out = exit.max_seconds.is_some_and(|m| now.saturating_sub(t_start) as Real * 1e-9 > m);
         let shutdown = links.shutdown.load(Ordering::Acquire) || timed_out;
