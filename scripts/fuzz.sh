@@ -15,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 n="${1:-1000000}"
 shift || true
-recording="${STROKERD_RECORDING:-/work/shared/data/d435_single_depth_color_640x480.bag}"
+recording="${STROKERD_RECORDING:-$(pwd)/../shared/data/d435_single_depth_color_640x480.bag}"
 # The test profile (opt-level 2) shares its build with `cargo test`.
 cargo build -q --profile test -p strokerd-fuzz --bin strokerd-fuzz
 extra=()

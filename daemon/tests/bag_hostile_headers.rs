@@ -4,10 +4,9 @@
 //! abort on a multi-terabyte allocation (width or height 0xFFFFFFFF).
 //!
 //! librealsense writes LZ4 chunks, so the test first rewrites the real D435 recording with every
-//! chunk stored uncompressed (a valid bag: `compression=none`, same messages), then patches the
-//! first depth image's header in place.
+//! chunk stored uncompressed (`strokerd::input::uncompressed_bag`: a valid bag, same messages),
+//! then patches the first depth image's header in place.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -28,77 +27,6 @@ fn u32_at(b: &[u8], at: usize) -> usize {
     u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize
 }
 
-/// A record header's `len name=value` fields.
-fn fields(h: &[u8]) -> Vec<(Vec<u8>, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut at = 0;
-    while at < h.len() {
-        let len = u32_at(h, at);
-        let f = &h[at + 4..at + 4 + len];
-        let eq = f.iter().position(|&c| c == b'=').unwrap();
-        out.push((f[..eq].to_vec(), f[eq + 1..].to_vec()));
-        at += 4 + len;
-    }
-    out
-}
-
-fn record(header: &[(Vec<u8>, Vec<u8>)], data: &[u8]) -> Vec<u8> {
-    let mut h = Vec::new();
-    for (k, v) in header {
-        h.extend_from_slice(&((k.len() + 1 + v.len()) as u32).to_le_bytes());
-        h.extend_from_slice(k);
-        h.push(b'=');
-        h.extend_from_slice(v);
-    }
-    let mut r = (h.len() as u32).to_le_bytes().to_vec();
-    r.extend_from_slice(&h);
-    r.extend_from_slice(&(data.len() as u32).to_le_bytes());
-    r.extend_from_slice(data);
-    r
-}
-
-/// The bag with each LZ4 chunk decompressed and stored as `compression=none`; the bag header's
-/// index_pos moves with the chunks (the reader walks chunks in file order).
-fn uncompressed(bag: &[u8]) -> Vec<u8> {
-    let magic = b"#ROSBAG V2.0\n".len();
-    let head_len = 4 + u32_at(bag, magic);
-    let head_end = magic + head_len + 4 + u32_at(bag, magic + head_len);
-    let head = fields(&bag[magic + 4..magic + head_len]);
-    let index_pos = head
-        .iter()
-        .find(|(k, _)| k == b"index_pos")
-        .map(|(_, v)| u64::from_le_bytes(v[..8].try_into().unwrap()))
-        .unwrap() as usize;
-    let mut body = Vec::new();
-    let mut at = head_end;
-    while at < index_pos {
-        let hl = u32_at(bag, at);
-        let h = fields(&bag[at + 4..at + 4 + hl]);
-        let dl = u32_at(bag, at + 4 + hl);
-        let data = &bag[at + 8 + hl..at + 8 + hl + dl];
-        let lz4 = h.iter().any(|(k, v)| k == b"compression" && v == b"lz4");
-        if lz4 {
-            let mut plain = Vec::new();
-            lz4::Decoder::new(data).unwrap().read_to_end(&mut plain).unwrap();
-            let h: Vec<_> = h
-                .into_iter()
-                .map(|(k, v)| if k == b"compression" { (k, b"none".to_vec()) } else { (k, v) })
-                .collect();
-            body.extend(record(&h, &plain));
-        } else {
-            body.extend_from_slice(&bag[at..at + 8 + hl + dl]);
-        }
-        at += 8 + hl + dl;
-    }
-    let mut out = bag[..head_end].to_vec();
-    let new_index = (head_end + body.len()) as u64;
-    let field = out.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
-    out[field..field + 8].copy_from_slice(&new_index.to_le_bytes());
-    out.extend(body);
-    out.extend_from_slice(&bag[index_pos..]);
-    out
-}
-
 /// Byte offset of the first 640x480 depth image's width field (sensor_msgs/Image: height,
 /// width, then the encoding string; the stream-info message before it also names mono16).
 fn depth_width_at(bag: &[u8]) -> usize {
@@ -110,7 +38,7 @@ fn depth_width_at(bag: &[u8]) -> usize {
 #[test]
 fn lying_image_sizes_are_refused_before_allocating() {
     let real = std::fs::read(shared().join("data/d435_single_depth_color_640x480.bag")).unwrap();
-    let plain = uncompressed(&real);
+    let plain = strokerd::input::uncompressed_bag(&real).expect("the recording is a well-formed bag");
     let dir = tmp("sizes");
     let clean = dir.join("plain.bag");
     std::fs::write(&clean, &plain).unwrap();

@@ -95,3 +95,22 @@ fn check_config_accepts_the_shipped_file_and_names_bad_keys() {
     assert_eq!(o.status.code(), Some(2));
     assert!(err.contains("model.normals.k") && err.contains("1000") && err.contains("3..=256"), "{err}");
 }
+
+#[test]
+fn a_closed_stdout_ends_the_output_not_the_process() {
+    // `strokerd check-config FILE | head` panicked on the broken pipe (exit 101).
+    use std::process::Stdio;
+    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/strokerd.toml");
+    let mut child = strokerd()
+        .arg("check-config")
+        .arg(&good)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before anything is written
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(o.status.code(), Some(0), "{err}");
+}

@@ -2,6 +2,23 @@
 //! it out), `sim` (render a scene of the simulated world) and `check-config`.
 
 use clap::{Parser, Subcommand};
+
+/// `println!` that never panics: a closed stdout (`strokerd check-config FILE | head`) ends the
+/// output, not the process with a panic.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `eprintln!` that never panics when stderr is closed.
+macro_rules! err {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
 use std::path::PathBuf;
 use std::process::ExitCode;
 use strokerd::camera::sim::{Axes, SpeedLevel};
@@ -159,7 +176,7 @@ fn load(config: Option<&PathBuf>) -> Result<Config, ExitCode> {
     match config {
         None => Ok(Config::defaults()),
         Some(p) => Config::load(p).map_err(|e| {
-            eprintln!("strokerd: error {}: {e}", e.code());
+            err!("strokerd: error {}: {e}", e.code());
             ExitCode::from(2)
         }),
     }
@@ -178,17 +195,17 @@ fn run_daemon(
     if let Some(m) = max_seconds
         && !(m.is_finite() && m > 0.0)
     {
-        eprintln!("strokerd: error 502: --max-seconds {m}: expected a positive number of seconds");
+        err!("strokerd: error 502: --max-seconds {m}: expected a positive number of seconds");
         return ExitCode::from(2);
     }
-    eprintln!("strokerd: effective config from {}:\n{cfg:#?}", config.display());
+    err!("strokerd: effective config from {}:\n{cfg:#?}", config.display());
     match run(&cfg, &RunOptions { continuous, max_seconds, record_csv: record, alloc_probe: None }) {
         Ok(s) => {
-            println!("{}", s.json);
+            out!("{}", s.json);
             if s.completed || s.signalled || continuous { ExitCode::SUCCESS } else { ExitCode::from(3) }
         }
         Err(e) => {
-            eprintln!("strokerd: error {}: {e}", e.code());
+            err!("strokerd: error {}: {e}", e.code());
             ExitCode::from(1)
         }
     }
@@ -202,14 +219,14 @@ fn run_campaign(config: &PathBuf, opts: &strokerd::eval::campaign::CampaignOptio
     };
     match strokerd::eval::campaign::run_campaign(&cfg, opts) {
         Ok(r) => {
-            println!("{}", r.table);
+            out!("{}", r.table);
             for f in &r.files {
-                println!("  {}", f.display());
+                out!("  {}", f.display());
             }
             ExitCode::from(if r.failures.is_empty() { 0 } else { 3 })
         }
         Err(e) => {
-            eprintln!("strokerd: error {}: {e}", e.code());
+            err!("strokerd: error {}: {e}", e.code());
             ExitCode::from(if matches!(e, strokerd::eval::EvalError::Option { .. }) { 2 } else { 1 })
         }
     }
@@ -223,15 +240,15 @@ fn eval(config: &PathBuf, opts: strokerd::eval::EvalOptions) -> ExitCode {
     };
     match strokerd::eval::run_eval(&cfg, &opts) {
         Ok(r) => {
-            println!("{}", r.tables);
-            println!("eval: {} trials in {:.1} s wall time; wrote:", r.results.len(), r.wall_s);
+            out!("{}", r.tables);
+            out!("eval: {} trials in {:.1} s wall time; wrote:", r.results.len(), r.wall_s);
             for f in &r.files {
-                println!("  {}", f.display());
+                out!("  {}", f.display());
             }
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("strokerd: error {}: {e}", e.code());
+            err!("strokerd: error {}: {e}", e.code());
             ExitCode::from(if matches!(e, strokerd::eval::EvalError::Option { .. }) { 2 } else { 1 })
         }
     }
@@ -250,14 +267,14 @@ fn replay(
         Err(code) => return code,
     };
     let Some(speed) = ReplaySpeed::parse(speed) else {
-        eprintln!("strokerd: error 502: --speed {speed}: expected recorded or fast");
+        err!("strokerd: error 502: --speed {speed}: expected recorded or fast");
         return ExitCode::from(2);
     };
     match strokerd::replay_job::run_replay(&cfg, bag, speed, csv) {
         Ok(s) => {
             let (fit, vis) = s.fitness_min();
             let (med, max) = s.track_ms();
-            println!(
+            out!(
                 "replay {}: {} ({} depth frames, colour {}): model from frame 0, then {} delivered, {} tracked, \
                  {} dropped in {:.2} s; fitness min {fit:.3} (visible {vis:.3}); tracker median {med:.2} ms, \
                  worst {max:.2} ms",
@@ -273,7 +290,7 @@ fn replay(
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("strokerd: error {}: {e}", e.code());
+            err!("strokerd: error {}: {e}", e.code());
             ExitCode::from(1)
         }
     }
@@ -282,7 +299,7 @@ fn replay(
 fn main() -> ExitCode {
     // First: on a CPU older than the build's target, say so instead of dying of SIGILL.
     if let Some(m) = strokerd::rt::cpu::unsupported() {
-        eprintln!("strokerd: {m}");
+        err!("strokerd: {m}");
         return ExitCode::from(2);
     }
     let cli = Cli::parse();
@@ -314,7 +331,7 @@ fn main() -> ExitCode {
                 "strokerd" => vec![Mode::Strokerd],
                 "both" => Mode::ALL.to_vec(),
                 other => {
-                    eprintln!("strokerd: error 1400: --mode {other}: expected paper, strokerd or both");
+                    err!("strokerd: error 1400: --mode {other}: expected paper, strokerd or both");
                     return ExitCode::from(2);
                 }
             };
@@ -357,7 +374,7 @@ fn main() -> ExitCode {
             let mut scene = match sim.to_config() {
                 Ok(s) => s,
                 Err(e) => {
-                    eprintln!("strokerd: error {}: {e}", e.code());
+                    err!("strokerd: error {}: {e}", e.code());
                     return ExitCode::from(2);
                 }
             };
@@ -368,7 +385,7 @@ fn main() -> ExitCode {
                 Some("yaw") => Some(Some(Axes::Yaw)),
                 Some("both") => Some(Some(Axes::Both)),
                 Some(other) => {
-                    eprintln!("strokerd: error 502: --motion {other}: expected still, pitch, yaw or both");
+                    err!("strokerd: error 502: --motion {other}: expected still, pitch, yaw or both");
                     return ExitCode::from(2);
                 }
             };
@@ -380,7 +397,7 @@ fn main() -> ExitCode {
                     (Some(a), "higher") => SimMotion::Table1(a, SpeedLevel::Higher),
                     (Some(a), "evaluation") => SimMotion::Evaluation(a),
                     (_, other) => {
-                        eprintln!(
+                        err!(
                             "strokerd: error 502: --speed {other}: expected lower, middle, higher or evaluation"
                         );
                         return ExitCode::from(2);
@@ -389,27 +406,27 @@ fn main() -> ExitCode {
                 scene.body.motion = preset.waist();
             }
             if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
-                eprintln!("strokerd: error 502: --seconds {seconds}: expected (0, 3600]");
+                err!("strokerd: error 502: --seconds {seconds}: expected (0, 3600]");
                 return ExitCode::from(2);
             }
             let fps = scene.fps;
             match run_sim(&scene, seconds, &out) {
                 Ok(s) => {
-                    println!(
+                    out!(
                         "sim: {} frames ({seconds} s at {fps} fps) rendered in {:.2} s = {:.1} fps ({:.1}x real time)",
                         s.frames,
                         s.render_s,
                         s.frames as f64 / s.render_s,
                         seconds / s.render_s
                     );
-                    println!(
+                    out!(
                         "wrote {}/{{frames.bin, ground_truth.json, depth_*.png, labels_*.png}}",
                         out.display()
                     );
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
-                    eprintln!("strokerd: error {}: {e}", e.code());
+                    err!("strokerd: error {}: {e}", e.code());
                     ExitCode::from(1)
                 }
             }
@@ -417,12 +434,12 @@ fn main() -> ExitCode {
         Command::Replay { bag, config, speed, csv } => replay(config.as_ref(), &bag, &speed, csv.as_deref()),
         Command::CheckConfig { file } => match Config::load(&file) {
             Ok(c) => {
-                println!("{}: ok", file.display());
-                println!("{c:#?}");
+                out!("{}: ok", file.display());
+                out!("{c:#?}");
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprintln!("strokerd: error {}: {e}", e.code());
+                err!("strokerd: error {}: {e}", e.code());
                 ExitCode::from(2)
             }
         },
@@ -438,19 +455,19 @@ fn main() -> ExitCode {
                 match ModelInput::from_path(&path, frame) {
                     Ok(i) => i,
                     Err(e) => {
-                        eprintln!("strokerd: error {}: {e}", e.code());
+                        err!("strokerd: error {}: {e}", e.code());
                         return ExitCode::from(2);
                     }
                 }
             };
             match run_model(&input, &cfg, &out) {
                 Ok((summary, _)) => {
-                    println!("{summary}");
-                    println!("wrote {}/{{P.ply, mesh.ply, path.ply, contact_poses.csv}}", out.display());
+                    out!("{summary}");
+                    out!("wrote {}/{{P.ply, mesh.ply, path.ply, contact_poses.csv}}", out.display());
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
-                    eprintln!("strokerd: error {}: {e}", e.code());
+                    err!("strokerd: error {}: {e}", e.code());
                     ExitCode::from(1)
                 }
             }

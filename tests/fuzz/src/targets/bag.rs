@@ -28,12 +28,18 @@ pub const TARGETS: &[Target] = &[
     },
 ];
 
-/// The librealsense-written seed bags (tests/fuzz/seeds/make_bags.py).
+/// The librealsense-written seed bags (tests/fuzz/seeds/make_bags.py), each also rewritten with
+/// its LZ4 chunks stored uncompressed: librealsense compresses every chunk, so a byte mutation of
+/// the original breaks the LZ4 stream, while one of the rewrite reaches the image and
+/// camera_info fields (the width-0 and 0xFFFFFFFF image headers were found only field by field
+/// before these seeds).
 pub fn bag_seeds() -> Vec<Vec<u8>> {
-    vec![
+    let lz4 = [
         include_bytes!("../../seeds/bag/rs_depth_colour_8x6.bag").to_vec(),
         include_bytes!("../../seeds/bag/rs_depth_only_8x6.bag").to_vec(),
-    ]
+    ];
+    let plain = lz4.iter().filter_map(|b| strokerd::input::uncompressed_bag(b));
+    plain.chain(lz4.clone()).collect()
 }
 
 /// A thread's scratch file, removed when the thread ends (test threads) or by
