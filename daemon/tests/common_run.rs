@@ -165,13 +165,8 @@ pub fn assert_stops_from(rows: &[Row], trip: usize, dt: f64) -> usize {
         let want = strokerd::motion::fallback_stop::step(&state_of(&rows[i - 1]), &l, dt);
         let got = state_of(&rows[i]);
         for k in 0..8 {
-            let d = [
-                got.position[k] - want.position[k],
-                got.velocity[k] - want.velocity[k],
-                got.acceleration[k] - want.acceleration[k],
-            ];
             assert!(
-                d.iter().all(|x| x.abs() <= 1e-6),
+                strokerd::motion::fallback_stop::joint_deviation(&got, &want, k) <= 1e-6,
                 "cycle {} joint {k}: recorded {got:?}, the time-optimal stop {want:?}",
                 rows[i].cycle
             );

@@ -68,6 +68,14 @@ fn step_joint(s: Joint, a_max: f64, j: f64, dt: f64) -> Joint {
     Joint { x: s.x, v: 0.0, a: 0.0 }
 }
 
+/// Largest difference of joint `k`'s position, velocity and acceleration between two states:
+/// how far a recorded stop is from this stop's sample (the tests compare command streams so).
+pub fn joint_deviation(a: &MotionState, b: &MotionState, k: usize) -> f64 {
+    let d =
+        [a.position[k] - b.position[k], a.velocity[k] - b.velocity[k], a.acceleration[k] - b.acceleration[k]];
+    d.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
+}
+
 /// The stream's next sample, one cycle `dt` (s) along every joint's jerk-limited stop from
 /// `state` under `limits`. A joint at rest stays exactly where it is. A non-finite velocity or
 /// acceleration is taken as zero (nothing better is known), and an acceleration beyond its limit

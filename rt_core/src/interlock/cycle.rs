@@ -13,7 +13,7 @@ pub struct CycleInputs {
     pub sample: Option<TrackSample>,
     /// Whole-body IK found no solution for this cycle's target.
     pub ik_infeasible: bool,
-    /// A joint is at its limit.
+    /// A measured joint is beyond its limit (strictly: a joint held at its limit is within it).
     pub joint_limit: bool,
     /// The trajectory generator rejected the previous cycle's command.
     pub motion_infeasible: bool,

@@ -21,7 +21,8 @@ pub enum TripReason {
     IcpNonFinite = 6,
     /// Whole-body IK found no solution for the target pose.
     IkInfeasible = 7,
-    /// A joint is at or beyond its limit.
+    /// A measured joint is beyond its URDF limit (or not a number); the daemon keeps its
+    /// commands a margin inside, so reaching this means the robot went where it was not sent.
     JointLimit = 8,
     /// The target is outside the allowed workspace.
     WorkspaceLimit = 9,

@@ -53,13 +53,8 @@ pub fn assert_stops_from(rig: &Rig, first: usize) -> usize {
         let want = fallback_stop::step(&state_of(&cmds[i - 1]), l, DT);
         let got = state_of(&cmds[i]);
         for k in 0..DOF {
-            let d = [
-                got.position[k] - want.position[k],
-                got.velocity[k] - want.velocity[k],
-                got.acceleration[k] - want.acceleration[k],
-            ];
             assert!(
-                d.iter().all(|x| x.abs() <= 1e-6),
+                fallback_stop::joint_deviation(&got, &want, k) <= 1e-6,
                 "cycle {i} (stop cycle {}) joint {k}: commanded {got:?}, the time-optimal stop {want:?}",
                 i - first
             );
