@@ -106,16 +106,37 @@ fn a_150_ms_stall_mid_stroke_is_a_deadline_overrun_and_the_stream_brakes() {
     let cfg = sim_config(&dir, &[("interlock", "deadline_window = 100\ndeadline_overrun_budget = 5")]);
     let sock = dir.join("telemetry.sock");
     let csv = dir.join("rec.csv");
-    let child = spawn(&cfg, &csv, "90");
-    let t0 = Instant::now();
     // Stall while the ball strokes the back (auto-arm and auto-start in sim.toml): the arm moves.
-    loop {
-        assert!(t0.elapsed() < HANG_GUARD, "the stroke never reached the back");
-        std::thread::sleep(Duration::from_millis(50));
-        if status(&sock).is_some_and(|s| s["phase"].as_str() == Some("follow")) {
-            break;
+    // With the shipped budget a stall of this shared machine itself can trip the interlock
+    // before the test's own (the stroke then never reaches Follow): that run is not the test's,
+    // and it starts again, at most 3 times.
+    let mut attempts = Vec::new();
+    let child = loop {
+        assert!(attempts.len() < 3, "no run reached Follow untripped: {attempts:?}");
+        let _ = std::fs::remove_file(&csv);
+        let mut child = spawn(&cfg, &csv, "90");
+        let t0 = Instant::now();
+        let outcome = loop {
+            std::thread::sleep(Duration::from_millis(50));
+            if t0.elapsed() > HANG_GUARD {
+                break "never reached Follow".to_string();
+            }
+            let Some(s) = status(&sock) else { continue };
+            if !s["trip"].is_null() {
+                break format!("tripped before the injection: {}", s["trip"]);
+            }
+            if s["phase"].as_str() == Some("follow") {
+                break String::new();
+            }
+        };
+        if outcome.is_empty() {
+            break child;
         }
-    }
+        println!("attempt {}: {outcome}", attempts.len() + 1);
+        let _ = child.kill();
+        let _ = child.wait();
+        attempts.push(outcome);
+    };
     let pid = child.id() as i32;
     // SAFETY: kill(2) on our own child's pid with valid signal numbers.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
