@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::process::Command;
 use strokerd::config::{Config, ConfigError};
-use strokerd::control::config::TIMEOUT_CEILING_S;
+use strokerd::control::config::{RELEASE_MAX_CEILING_M, TIMEOUT_CEILING_S};
 use strokerd::interlock_ceilings as ceil;
 use strokerd::motion::limits::{ACCELERATION_CEILING, HARDWARE_VELOCITY, JERK_CEILING, JointLimits};
 
@@ -116,6 +116,18 @@ fn timeouts_are_bounded_by_what_a_person_may_be_exposed_to() {
     refused("robot", "joint_state_timeout_s", "2");
     refused("robot", "joint_state_timeout_s", &beyond(TIMEOUT_CEILING_S, true));
     accepted("robot", "joint_state_timeout_s", &format!("{TIMEOUT_CEILING_S:?}"));
+}
+
+#[test]
+fn the_release_after_a_stop_stays_short_and_slow() {
+    accepted("control", "release_max_m", &format!("{RELEASE_MAX_CEILING_M:?}"));
+    refused("control", "release_max_m", &beyond(RELEASE_MAX_CEILING_M, true));
+    refused("control", "release_max_m", "1.0");
+    accepted("control", "release_max_m", "0.0");
+    accepted("control", "release_speed_m_s", "0.1");
+    refused("control", "release_speed_m_s", &beyond(0.1, true));
+    refused("control", "release_speed_m_s", "nan");
+    refused("control", "release_clearance_m", &beyond(0.05, true));
 }
 
 #[test]

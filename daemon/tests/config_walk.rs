@@ -191,6 +191,8 @@ const IN_RANGE: &[(&str, &[&str], &str)] = &[
     ("tracker.segment_spatial_smoothing", &["zero"], "0 = off"),
     ("tracker.segment_photo_weight", &["zero"], "0 = off"),
     ("tracker.segment_photo_min_gradient", &["zero"], "0..=1: every textured point"),
+    ("control.release_max_m", &["zero"], "0 = hold, never release"),
+    ("control.release_clearance_m", &["zero"], "0 = stop as soon as the force is at the limit"),
     ("interlock.deadline_overrun_budget", &["zero"], "no miss allowed: stricter"),
     ("interlock.unconverged_step_m", &["zero"], "every capped frame counts: stricter"),
     ("stroke.ramp_s", &["zero"], "0..=5: full speed from the first cycle"),

@@ -33,6 +33,14 @@ pub struct ControlSection {
     pub frame_pool: usize,
     /// No frame from the camera for this long = camera lost (s).
     pub camera_timeout_s: Real,
+    /// Longest back-off of the ball along its approach axis over one latched stop when the
+    /// measured force is above `[interlock] contact_force_max_n` (m; 0 = hold, never release).
+    pub release_max_m: Real,
+    /// Speed of that back-off (m/s): slow, the ball leaves the person, it does not jump.
+    pub release_speed_m_s: Real,
+    /// How far the back-off goes on once the force is at the limit again (m): the back's
+    /// breathing and sway, so the next breath does not press it back above the limit.
+    pub release_clearance_m: Real,
 }
 
 impl Default for ControlSection {
@@ -47,6 +55,9 @@ impl Default for ControlSection {
             arrive_tolerance_m: 0.005,
             frame_pool: 4,
             camera_timeout_s: 0.5,
+            release_max_m: 0.1,
+            release_speed_m_s: 0.05,
+            release_clearance_m: 0.02,
         }
     }
 }
@@ -203,6 +214,12 @@ const WORKSPACE_TOP_M: Real = 1.6;
 /// base command_timeout (0.5 s, after which its controller stops the base).
 pub const TIMEOUT_CEILING_S: Real = 0.5;
 
+/// Longest `control.release_max_m` (m): twice the approach offset's default, more than the
+/// 6.7 cm the simulator's soft back (300 N/m, `camera/sim/contact.rs`) needs to fall from the
+/// 20 N force limit to nothing, and short
+/// enough that a release cannot carry the arm far from where the stop left it.
+pub const RELEASE_MAX_CEILING_M: Real = 0.15;
+
 /// The home pose's range of joint `k` (see [`HOME_ALLOWED`]).
 fn home_range(k: usize) -> (Real, Real) {
     match k {
@@ -227,6 +244,15 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
         TIMEOUT_CEILING_S,
         "0.05..=0.5 s (15 frames at 30 fps)",
     )?;
+    check_range(
+        "control.release_max_m",
+        c.release_max_m,
+        0.0,
+        RELEASE_MAX_CEILING_M,
+        "0..=0.15 m (0 = hold, never release)",
+    )?;
+    check_range("control.release_speed_m_s", c.release_speed_m_s, 0.005, 0.1, "0.005..=0.1 m/s")?;
+    check_range("control.release_clearance_m", c.release_clearance_m, 0.0, 0.05, "0..=0.05 m")?;
     for (k, v) in r.home.into_iter().enumerate() {
         let (lo, hi) = home_range(k);
         check_range(HOME_KEYS[k], v, lo, hi, HOME_ALLOWED[k])?;

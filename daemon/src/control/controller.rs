@@ -10,6 +10,7 @@ pub use super::braking::braking_speed;
 use super::config::ControlConfig;
 use super::history::JointHistory;
 use super::limit_cap::{LimitBrake, limit_cap};
+use super::release::{Release, ReleaseConfig, ReleaseStep};
 use super::targets::{BallTarget, above, blend, in_box, on};
 use super::world_sample::to_world;
 use crate::motion::{JerkLimiter, JointLimits, MotionState, StepStatus, fallback_stop};
@@ -178,6 +179,8 @@ pub struct Controller {
     auto_started: bool,
     last_trip: TripRecord,
     deadline_budget: u32,
+    /// The back-off after a stop in contact ([`super::release`]).
+    release: Release,
 }
 
 impl Controller {
@@ -231,6 +234,12 @@ impl Controller {
             auto_started: false,
             last_trip: TripRecord::default(),
             deadline_budget: interlock.deadline_overrun_budget,
+            release: Release::new(ReleaseConfig {
+                force_limit_n: interlock.contact_force_max_n,
+                speed_m_s: cfg.control.release_speed_m_s,
+                clearance_m: cfg.control.release_clearance_m,
+                max_m: cfg.control.release_max_m,
+            }),
         })
     }
 
@@ -311,7 +320,13 @@ impl Controller {
         let mut ik_infeasible = false;
         let mut workspace_limit = false;
         let mut ik_error = 0.0;
-        let target = if self.is_moving_phase() { self.phase_target() } else { None };
+        let target = if self.is_moving_phase() {
+            self.phase_target()
+        } else if self.phase == Phase::Release {
+            self.release_target(force)
+        } else {
+            None
+        };
         let mut q_target = None;
         if let Some(t) = &target {
             workspace_limit = !in_box(&t.centre, &self.cfg.workspace);
@@ -375,23 +390,38 @@ impl Controller {
 
         let moving = self.is_moving_phase() || self.phase == Phase::Retreat;
         // Nothing moves on the closed-form stop: it only brakes and holds (see Self::stop).
-        let state = match (moving && verdict.may_move && self.fallback.is_none(), q_target, target) {
-            // Only the moving phases have a Cartesian target; the retreat has home.
-            (true, Some(q), Some(t)) => self.command_rate(&t, &q),
-            (true, Some(q), None) => self.retreat_towards(&q),
-            _ => {
-                if moving {
-                    self.interrupted = self.phase;
-                    self.phase = Phase::Stopping;
-                    self.progress.pause();
+        let state = if self.phase == Phase::Release {
+            // The only motion under a latched stop: away from the back, while the robot is heard
+            // and commandable and the target is inside the workspace; anything else ends it.
+            match (q_target, target, link_lost || workspace_limit || self.fallback.is_some()) {
+                (Some(q), Some(t), false) => {
+                    let s = self.command_rate(&t, &q);
+                    if self.motion_failed { self.end_release() } else { s }
                 }
-                self.ik_prev = None;
-                self.target_prev = None;
-                self.stop()
+                _ => self.end_release(),
+            }
+        } else {
+            match (moving && verdict.may_move && self.fallback.is_none(), q_target, target) {
+                // Only the moving phases have a Cartesian target; the retreat has home.
+                (true, Some(q), Some(t)) => self.command_rate(&t, &q),
+                (true, Some(q), None) => self.retreat_towards(&q),
+                _ => {
+                    if moving {
+                        self.interrupted = self.phase;
+                        self.phase = Phase::Stopping;
+                        self.progress.pause();
+                    }
+                    self.ik_prev = None;
+                    self.target_prev = None;
+                    self.stop()
+                }
             }
         };
         if self.phase == Phase::Stopping && at_rest(&state) {
             self.phase = Phase::Hold;
+        }
+        if self.phase == Phase::Hold && !link_lost && self.fallback.is_none() && self.release.wanted(force) {
+            self.begin_release(&state);
         }
         // One forward kinematics of the command per cycle: the tracking error and the phase's
         // arrival test both use it.
@@ -425,7 +455,7 @@ impl Controller {
             ..*rec
         };
         self.cycle += 1;
-        let shutdown_complete = inp.shutdown && !moving && at_rest(&state);
+        let shutdown_complete = inp.shutdown && !moving && self.phase != Phase::Release && at_rest(&state);
         ControlOutput {
             command: JointCommand {
                 position: state.position,
@@ -646,6 +676,36 @@ impl Controller {
         }
     }
 
+    /// This cycle's release target, or None once the release is over (the stop follows).
+    fn release_target(&mut self, force: Real) -> Option<BallTarget> {
+        let ball = ball_target_of(
+            &from_array(&self.command_state().position, &self.joints),
+            &self.cfg.ik.ball_in_hand,
+        );
+        match self.release.step(force, &ball.centre, self.dt) {
+            ReleaseStep::Move(t) => Some(t),
+            ReleaseStep::Done => None,
+        }
+    }
+
+    /// Starts backing off from the commanded pose `at` (at rest, the stop latched).
+    fn begin_release(&mut self, at: &MotionState) {
+        self.release
+            .begin(ball_target_of(&from_array(&at.position, &self.joints), &self.cfg.ik.ball_in_hand));
+        self.ik_prev = None;
+        self.target_prev = None;
+        self.phase = Phase::Release;
+    }
+
+    /// Ends the release (done, or aborted): the jerk-limited stop, then Hold again.
+    fn end_release(&mut self) -> MotionState {
+        self.release.end();
+        self.ik_prev = None;
+        self.target_prev = None;
+        self.phase = Phase::Stopping;
+        self.stop()
+    }
+
     /// One cycle of the closed-form stop from `s` (see [`Self::stop`]).
     fn fallback_step(&mut self, s: &MotionState) -> MotionState {
         let next = fallback_stop::step(s, &self.limits, self.dt);
@@ -734,7 +794,10 @@ impl Controller {
         match c.command {
             OperatorCommand::Stop => reply(true, 0, "stopping"),
             OperatorCommand::Arm => match self.interlock.rearm(now_ns) {
-                Ok(()) => reply(true, 0, "armed"),
+                Ok(()) => {
+                    self.release.reset();
+                    reply(true, 0, "armed")
+                }
                 Err(e) => reply(false, reply_code::REARM_REFUSED, rearm_message(&e)),
             },
             OperatorCommand::Start => {

@@ -6,6 +6,7 @@ pub mod config;
 pub mod controller;
 pub mod history;
 pub mod limit_cap;
+pub mod release;
 pub mod targets;
 pub mod world_sample;
 

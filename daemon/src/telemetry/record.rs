@@ -33,6 +33,9 @@ pub enum Phase {
     Stopping = 8,
     /// Stopped and holding; the interlock is latched until re-armed.
     Hold = 9,
+    /// Stopped, latched, and the ball pressed harder than the force limit: backing off along
+    /// the approach axis, away from the back ([`crate::control::release`]), then Hold.
+    Release = 10,
 }
 
 impl Phase {
@@ -54,6 +57,7 @@ impl Phase {
             Phase::Done => "done",
             Phase::Stopping => "stopping",
             Phase::Hold => "hold",
+            Phase::Release => "release",
         }
     }
 }

@@ -12,7 +12,7 @@ pub const TRIP_HISTORY: usize = 16;
 pub const RECENT: usize = 1024;
 
 /// Every phase in code order (index = `Phase::code()`).
-pub const PHASES: [Phase; 10] = [
+pub const PHASES: [Phase; 11] = [
     Phase::Starting,
     Phase::Idle,
     Phase::Approach,
@@ -23,6 +23,7 @@ pub const PHASES: [Phase; 10] = [
     Phase::Done,
     Phase::Stopping,
     Phase::Hold,
+    Phase::Release,
 ];
 
 /// A fixed-capacity ring of `Copy` values, numbered by insertion order.

@@ -40,6 +40,19 @@ pub fn longest_stop_cycles(l: &JointLimits) -> usize {
 /// Checks 1–3 on `rig`'s commands from index `first` (the first cycle that must brake) and
 /// returns the index of the first command at rest. Panics naming the joint and cycle.
 pub fn assert_stops_from(rig: &Rig, first: usize) -> usize {
+    let rest = assert_brakes_to_rest(rig, first);
+    let cmds = &rig.commands;
+    let q = cmds[rest].position;
+    for (i, c) in cmds.iter().enumerate().skip(rest) {
+        let moved = c.position.iter().zip(q).map(|(a, b)| (a - b).abs()).fold(0.0, Real::max);
+        assert!(moved <= 1e-12 && at_rest(c), "cycle {i}: moved {moved} after rest: {c:?}");
+    }
+    rest
+}
+
+/// Checks 1–2 and that rest is reached (3 without the hold after it: a release may follow);
+/// returns the index of the first command at rest.
+pub fn assert_brakes_to_rest(rig: &Rig, first: usize) -> usize {
     let l = &rig.limits;
     let cmds = &rig.commands;
     assert!(first >= 1 && first < cmds.len(), "no command before the stop");
@@ -83,11 +96,6 @@ pub fn assert_stops_from(rig: &Rig, first: usize) -> usize {
             }
             turned |= c.acceleration[k] * sign <= 0.0;
         }
-    }
-    let q = cmds[rest].position;
-    for (i, c) in cmds.iter().enumerate().skip(rest) {
-        let moved = c.position.iter().zip(q).map(|(a, b)| (a - b).abs()).fold(0.0, Real::max);
-        assert!(moved <= 1e-12 && at_rest(c), "cycle {i}: moved {moved} after rest: {c:?}");
     }
     rest
 }

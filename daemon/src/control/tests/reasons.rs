@@ -5,6 +5,7 @@
 
 use super::brake::{assert_stops_from, longest_stop_cycles};
 use super::rig::{Fault, Rig, assert_within_limits, auto, still};
+use crate::control::ControlSection;
 use crate::control::controller::reply_code;
 use crate::motion::MotionError;
 use crate::telemetry::record::{ArmState, OperatorCommand, Phase};
@@ -82,8 +83,13 @@ fn variants() -> Vec<Case> {
 }
 
 /// A rig mid-stroke: Follow, a quarter of the way along, the arm moving.
-fn mid_stroke() -> Rig {
-    let mut rig = Rig::new(auto(), still);
+pub fn mid_stroke() -> Rig {
+    mid_stroke_with(auto())
+}
+
+/// [`mid_stroke`] with its own `[control]`.
+pub fn mid_stroke_with(control: ControlSection) -> Rig {
+    let mut rig = Rig::new(control, still);
     assert!(rig.run_until(6000, |r| r.phase == Phase::Follow && r.s_m > 0.05), "reaches Follow");
     rig
 }
@@ -95,7 +101,12 @@ fn moving(rig: &Rig, i: usize) -> bool {
 /// Runs one case and returns a line for the summary.
 fn run(c: &Case) -> String {
     let name = c.reason.name();
-    let mut rig = mid_stroke();
+    // A force held above the limit at rest would start the release (tested in
+    // super::release); here the stop itself is judged, so the release is off.
+    let mut rig = match c.reason {
+        TripReason::ContactForceHigh => mid_stroke_with(ControlSection { release_max_m: 0.0, ..auto() }),
+        _ => mid_stroke(),
+    };
     let fault_at = rig.commands.len();
     if c.motion_failure {
         rig.ctl.inject_motion_failure(Some(MotionError::Calculation { result: -110 }));
