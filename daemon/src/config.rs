@@ -601,12 +601,36 @@ impl Config {
 fn parse_message(text: &str, e: &toml::de::Error) -> String {
     let entry = e.span().and_then(|s| crate::config_keys::entry_at(text, s.start));
     let range = crate::config_keys::integer_range(e.message());
+    // The key's own range, where validation has a narrower one than the type.
+    let range = match (e.span(), &entry, range) {
+        (Some(span), Some(k), Some(_)) => key_range(text, span, k).or(range),
+        _ => range,
+    };
     match (entry, range) {
         (Some(k), Some(r)) => format!("in {k}: {} (allowed: {r})\n{e}", e.message().trim()),
         (Some(k), None) => format!("in {k}: {e}"),
         (None, Some(r)) => format!("{e} (allowed: {r})"),
         (None, None) => e.to_string(),
     }
+}
+
+/// The range validation gives `entry` (`[section] key`), found by writing in-type probes (0,
+/// 1, a large whole number) in place of the value at `span` and loading again: the first that
+/// validation refuses under that key names the range. None when every probe passes (the type's
+/// range is the key's) or the key is not reached.
+fn key_range(text: &str, span: std::ops::Range<usize>, entry: &str) -> Option<&'static str> {
+    let key = entry.trim_start_matches('[').replacen("] ", ".", 1);
+    ["0", "1", "65535"].into_iter().find_map(|probe| {
+        let mut t = String::with_capacity(text.len());
+        t.push_str(text.get(..span.start)?);
+        t.push_str(probe);
+        t.push_str(text.get(span.end..)?);
+        let file: FileConfig = toml::from_str(&t).ok()?;
+        match file.validate() {
+            Err(rt_core::Error::InvalidConfig { key: k, allowed, .. }) if k == key => Some(allowed),
+            _ => None,
+        }
+    })
 }
 
 impl FileConfig {
@@ -943,6 +967,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_negative_whole_number_is_told_the_keys_own_range() {
+        let msg = |t: &str| match Config::from_toml(t, "f.toml") {
+            Err(ConfigError::Parse { message, .. }) => message,
+            other => panic!("{other:?}"),
+        };
+        let m = msg("[control]\nframe_pool = -1\n");
+        assert!(m.starts_with("in [control] frame_pool: ") && m.contains("(allowed: 2..=64)"), "{m}");
+        let m = msg("[interlock]\ndeadline_window = -5\n");
+        assert!(m.contains("(allowed: 1..=1024 cycles)"), "{m}");
+        // A key whose range is its type's: the type's range.
+        let m = msg("[sim]\nseed = -1\n");
+        assert!(m.contains("(allowed: a whole number 0..=18446744073709551615)"), "{m}");
+    }
+
+    #[test]
     fn empty_file_gives_the_defaults() {
         let c = Config::from_toml("", "t").unwrap();
         assert_eq!(c, Config::defaults());
@@ -1083,7 +1122,10 @@ mod tests {
         }
         let e = Config::from_toml("[model.normals]\nk = -1\n", "f.toml").unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("[model.normals] k") && msg.contains("-1") && msg.contains("0..="), "{msg}");
+        assert!(
+            msg.contains("[model.normals] k") && msg.contains("-1") && msg.contains("(allowed: 3..=256)"),
+            "{msg}"
+        );
         assert_eq!(e.code(), 501);
     }
 }

@@ -342,7 +342,8 @@ fn badly_worded(e: &ConfigError, leaf: &Leaf, case: &Case) -> Option<String> {
     if !shown {
         return Some(format!("does not show the value {}", case.value));
     }
-    let range_words = ["..=", "..", "at most", "at least", "> 0", "<=", " or ", "greater than", "above"];
+    let range_words =
+        ["..=", "..", "at most", "at least", "> 0", "<=", " or ", "greater than", "above", "within"];
     if !range_words.iter().any(|w| msg.contains(w)) {
         return Some("does not say the allowed range".into());
     }
