@@ -27,6 +27,9 @@ pub struct Target {
     pub max_len: usize,
     /// The built-in seeds (real inputs: shipped files, our encoders' output, librealsense bags).
     pub seeds: fn() -> Vec<Vec<u8>>,
+    /// A structure-aware mutation tried on half the inputs (false: nothing to mutate there,
+    /// the byte mutation runs instead), for formats where a blind byte rarely lands on a field.
+    pub structured: Option<fn(&mut fastrand::Rng, &mut [u8]) -> bool>,
 }
 
 /// How long and from where a run goes.
@@ -152,7 +155,10 @@ pub fn run_with_progress(
             };
             buf.extend_from_slice(&corpus[pick]);
             let other = rng.usize(..corpus.len());
-            mutate(&mut rng, &mut buf, &corpus[other], target.max_len);
+            let structured = target.structured.filter(|_| rng.bool()).is_some_and(|f| f(&mut rng, &mut buf));
+            if !structured {
+                mutate(&mut rng, &mut buf, &corpus[other], target.max_len);
+            }
         }
         inputs += 1;
         if inputs % every == 0 {

@@ -9,6 +9,7 @@
 //! caught in-process: [`abort_guard`] writes the input that caused one to disk first.
 
 pub mod abort_guard;
+pub mod bag_fields;
 pub mod engine;
 pub mod mutate;
 pub mod outcome;

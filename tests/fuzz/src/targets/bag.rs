@@ -17,6 +17,7 @@ pub const TARGETS: &[Target] = &[
         about: "a whole .bag through read_bag_depth (strokerd model --input)",
         run: model,
         max_len: 1536 * 1024,
+        structured: Some(crate::bag_fields::mutate_fields),
         seeds: bag_seeds,
     },
     Target {
@@ -24,6 +25,7 @@ pub const TARGETS: &[Target] = &[
         about: "a whole .bag through probe_bag + stream_bag_images (strokerd replay)",
         run: replay,
         max_len: 1536 * 1024,
+        structured: Some(crate::bag_fields::mutate_fields),
         seeds: bag_seeds,
     },
 ];

@@ -13,6 +13,7 @@ pub const TARGETS: &[Target] = &[Target {
     run,
     max_len: 64 * 1024,
     seeds,
+    structured: None,
 }];
 
 fn run(input: &[u8]) -> Outcome {

@@ -17,6 +17,7 @@ pub const TARGETS: &[Target] = &[Target {
     run,
     max_len: 4096,
     seeds,
+    structured: None,
 }];
 
 fn run(input: &[u8]) -> Outcome {

@@ -32,5 +32,6 @@ pub const SELFTEST_ABORT: Target = Target {
         crate::outcome::ok("fine")
     },
     max_len: 64,
+    structured: None,
     seeds: || vec![b"fine".to_vec(), b"abort: the second seed".to_vec()],
 };

@@ -19,6 +19,7 @@ pub const TARGETS: &[Target] = &[
         about: "xmlrpc::parse_call, round trip through encode_call",
         run: call,
         max_len: 8192,
+        structured: None,
         seeds: xml_seeds,
     },
     Target {
@@ -26,6 +27,7 @@ pub const TARGETS: &[Target] = &[
         about: "xmlrpc::parse_response, round trip through encode_response",
         run: response,
         max_len: 8192,
+        structured: None,
         seeds: xml_seeds,
     },
     Target {
@@ -33,6 +35,7 @@ pub const TARGETS: &[Target] = &[
         about: "http::read_message on a byte stream",
         run: http,
         max_len: 8192,
+        structured: None,
         seeds: http_seeds,
     },
     Target {
@@ -40,6 +43,7 @@ pub const TARGETS: &[Target] = &[
         about: "tcpros::read_header (frame length, then key=value fields)",
         run: tcpros,
         max_len: 8192,
+        structured: None,
         seeds: tcpros_seeds,
     },
     Target {
@@ -47,6 +51,7 @@ pub const TARGETS: &[Target] = &[
         about: "sensor_msgs/JointState decode",
         run: |b| outcome::of_string(&decode_joint_state(b), "ok"),
         max_len: 4096,
+        structured: None,
         seeds: || vec![joint_state(&["arm_lift_joint", "arm_flex_joint", "odom_x"], &[0.2, -0.5, 1.5])],
     },
     Target {
@@ -54,6 +59,7 @@ pub const TARGETS: &[Target] = &[
         about: "geometry_msgs/WrenchStamped decode",
         run: |b| outcome::of_string(&decode_wrench_force(b), "ok"),
         max_len: 1024,
+        structured: None,
         seeds: || vec![wrench()],
     },
     Target {
@@ -61,6 +67,7 @@ pub const TARGETS: &[Target] = &[
         about: "nav_msgs/Odometry decode",
         run: |b| outcome::of_string(&decode_odometry_planar(b), "ok"),
         max_len: 2048,
+        structured: None,
         seeds: || vec![odometry()],
     },
     Target {
@@ -68,6 +75,7 @@ pub const TARGETS: &[Target] = &[
         about: "JointTrajectory encoder on input-derived names and values, length checked",
         run: trajectory,
         max_len: 1024,
+        structured: None,
         seeds: || {
             vec![
                 b"\x03\x02\x02\x05arm_lift\x00\x00\x00\x00\x00\x00\xf0\x3f\x9a\x99\x99\x99\x99\x99\xb9\x3f"

@@ -19,6 +19,7 @@ pub const TARGETS: &[Target] = &[
         },
         // Large enough for the shared recording's 640x480 frames as seeds in long runs.
         max_len: 1024 * 1024,
+        structured: None,
         seeds: || seed_bag_messages("sensor_msgs/Image"),
     },
     Target {
@@ -26,6 +27,7 @@ pub const TARGETS: &[Target] = &[
         about: "sensor_msgs/CameraInfo decode",
         run: |b| outcome::of_string(&fuzz_entry::camera_info(b), "ok"),
         max_len: 4096,
+        structured: None,
         seeds: || seed_bag_messages("sensor_msgs/CameraInfo"),
     },
     Target {
@@ -33,6 +35,7 @@ pub const TARGETS: &[Target] = &[
         about: "diagnostic_msgs/KeyValue decode",
         run: |b| outcome::of_string(&fuzz_entry::key_value(b), "ok"),
         max_len: 1024,
+        structured: None,
         seeds: || seed_bag_messages("diagnostic_msgs/KeyValue"),
     },
     Target {
@@ -40,6 +43,7 @@ pub const TARGETS: &[Target] = &[
         about: "std_msgs/Float32 decode",
         run: |b| outcome::of_string(&fuzz_entry::float32(b), "ok"),
         max_len: 64,
+        structured: None,
         seeds: || seed_bag_messages("std_msgs/Float32"),
     },
 ];

@@ -18,6 +18,7 @@ pub const TARGETS: &[Target] = &[
         about: "parse_request on one line",
         run: request,
         max_len: 4096,
+        structured: None,
         seeds: request_seeds,
     },
     Target {
@@ -25,6 +26,7 @@ pub const TARGETS: &[Target] = &[
         about: "Client::read over a socket pair (limit and chunking from the first bytes), then parse_request",
         run: lines,
         max_len: 8192,
+        structured: None,
         seeds: line_seeds,
     },
 ];
