@@ -38,6 +38,14 @@ impl<T: Copy, const N: usize> TimedRing<T, N> {
         self.len = (self.len + 1).min(N);
     }
 
+    /// Whether `t_ns` lies within the ring's span (oldest ≤ t ≤ newest): a look-up then finds
+    /// a value beside it, not one from far off.
+    pub fn covers(&self, t_ns: u64) -> bool {
+        self.len > 0
+            && self.t_ns[(self.head + N - self.len) % N] <= t_ns
+            && t_ns <= self.t_ns[(self.head + N - 1) % N]
+    }
+
     /// The value nearest in time to `t_ns` (None when empty): O(N) worst case.
     pub fn at(&self, t_ns: u64) -> Option<T> {
         (0..self.len)
@@ -62,6 +70,8 @@ mod tests {
         assert_eq!(h.at(2004).unwrap().arm_lift, 200.0);
         assert_eq!(h.at(2006).unwrap().arm_lift, 201.0);
         assert_eq!(h.at(u64::MAX).unwrap().arm_lift, 299.0);
+        assert!(h.covers(1720) && h.covers(2990) && !h.covers(1719) && !h.covers(2991));
+        assert!(!JointHistory::default().covers(0));
         h.push(5, HsrJoints::default());
         assert_eq!(h.at(u64::MAX).unwrap().arm_lift, 299.0);
     }

@@ -16,7 +16,9 @@ use crate::control::ControlInputs;
 use crate::pipeline::TrackedFrame;
 use crate::pipeline::recovery::Recovery;
 use crate::pipeline::self_filter::clear_robot_marked;
-use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, sample_of, warm_start_for};
+use crate::pipeline::track::{
+    CameraPose, FrameCamera, MonotonicClock, PoseHistory, anchored_warm_start, sample_of,
+};
 use crate::robot::RobotBackend;
 use crate::run::RunError;
 use crate::run::sim_setup::build_at;
@@ -308,7 +310,8 @@ pub fn run_trial_hooked(
         rearmed_s: Real::NAN,
         max_speed_while_latched: 0.0,
     };
-    let (mut rec, mut phase, mut t_prev_ns) = (CycleRecord::default(), Phase::Starting, None);
+    let (mut rec, mut phase) = (CycleRecord::default(), Phase::Starting);
+    let mut prev: Option<FrameCamera> = None;
     let (mut path_sum, mut path_n) = (0.0, 0u64);
     let mut last_frame_ns = init.t_capture_ns;
     // The capture path's frozen-camera detector: a frame bit-identical to the one before is
@@ -341,14 +344,17 @@ pub fn run_trial_hooked(
                 );
             }
             let filter_ns = t0.elapsed().as_nanos() as u64;
-            tracker.reset(warm_start_for(
+            // As the daemon's tracker thread (pipeline/track.rs): each frame's camera pose is
+            // kept from when it was tracked, so a gap of any length is bridged.
+            let cam = poses.at(info.t_capture_ns).map(|p| p.world_from_cam);
+            tracker.reset(anchored_warm_start(
                 &mut recovery,
                 &poses,
-                t_prev_ns,
+                prev,
                 info.t_capture_ns,
                 &tracker.warm_start(),
             ));
-            t_prev_ns = Some(info.t_capture_ns);
+            prev = cam.map(|c| (info.t_capture_ns, c));
             let frame = DepthFrame { depth: &slot.depth, labels: Some(&slot.labels) };
             let colour = info.has_colour.then_some(slot.colour.as_slice());
             let repeat_ns = time_repeats(&mut tracker, &frame, colour, opts.timing_reps);
@@ -357,7 +363,7 @@ pub fn run_trial_hooked(
             let track_ns = filter_ns + t1.elapsed().as_nanos() as u64;
             let mut tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
             hooks.sample(now, &mut tracked);
-            recovery.observe(&tracked.sample);
+            recovery.observe_with_camera(&tracked.sample, cam.as_ref());
             let t_s = world.sim_time_s(info.t_capture_ns);
             let surface = world.body.surface_at(t_s);
             let cam = world.cam_from_cam0(&joints);

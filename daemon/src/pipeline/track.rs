@@ -140,8 +140,8 @@ pub fn warm_start_for(
 pub type FrameCamera = (u64, Isometry3<Real>);
 
 /// As [`warm_start_for`], with the camera pose of the previous frame (`prev`) and of the last
-/// trusted one ([`Recovery::last_good_camera`]) remembered from when they were tracked rather
-/// than looked up now: only the current frame's pose must be in `poses`, so a gap of any length
+/// trusted one ([`Recovery::last_good_camera`]) remembered from when they were tracked, used
+/// once `poses` no longer spans that frame: only the current frame's pose must be there, so a gap of any length
 /// — an outage of the camera or of the segmenter during which the robot moved and braked —
 /// is bridged by the camera's whole motion over it (T = cam_now⁻¹ · cam_then · T_then; the
 /// back is taken to have stayed where it was in the world). Without a remembered pose, as
@@ -154,9 +154,11 @@ pub fn anchored_warm_start(
     t_prev: &Isometry3<Real>,
 ) -> Isometry3<Real> {
     let now = poses.at(t_ns).map(|p| p.world_from_cam);
+    // While the history still spans the earlier frame, its pose is looked up now (a pose
+    // nearer to that capture time may have come since); beyond it, the remembered one.
     let moved = |then: Option<Isometry3<Real>>, t_then_ns: Option<u64>, t: &Isometry3<Real>| match (then, now)
     {
-        (Some(c), Some(n)) => n.inverse() * c * t,
+        (Some(c), Some(n)) if !t_then_ns.is_some_and(|t| poses.covers(t)) => n.inverse() * c * t,
         _ => predicted_warm_start(poses, t_then_ns, t_ns, t),
     };
     match recovery.warm_start() {
