@@ -42,6 +42,15 @@ pub struct LiveSimCamera {
     started_ns: Option<u64>,
 }
 
+/// What a [`LiveSimCamera`] carries from one frame to the next (see
+/// [`super::sim::scene::SimCameraState`]; the primitive lists are rebuilt every frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveSimState {
+    cam: super::sim::scene::SimCameraState,
+    view: Option<RobotView>,
+    started_ns: Option<u64>,
+}
+
 /// A stretch of time the camera delivers nothing (a USB reset, a driver hiccup): every frame
 /// due in it times out (fault injection).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,6 +118,26 @@ impl LiveSimCamera {
     /// The scene (ground truth).
     pub fn scene(&self) -> &SimCamera {
         &self.cam
+    }
+
+    /// Passes over the next frame without rendering it: a frame nobody receives (the fault
+    /// campaign's dropped frames). The robot's pose stays queued for the next rendered frame,
+    /// which takes the newest anyway, so later frames are what they would have been.
+    pub fn skip_frame(&mut self) {
+        self.cam.skip_to(self.cam.next_seq() + 1);
+    }
+
+    /// Its state, to go back to with [`LiveSimCamera::restore`] (a fork of the simulation; the
+    /// robot pose queued in the shared [`SimWorld`] is the world's to save).
+    pub fn state(&self) -> LiveSimState {
+        LiveSimState { cam: self.cam.state(), view: self.view, started_ns: self.started_ns }
+    }
+
+    /// Puts back a state from [`LiveSimCamera::state`].
+    pub fn restore(&mut self, s: &LiveSimState) {
+        self.cam.restore(&s.cam);
+        self.view = s.view;
+        self.started_ns = s.started_ns;
     }
 }
 

@@ -3,37 +3,19 @@
 //! simulated HSR as `strokerd run`, but on a simulated clock instead of threads, so that a
 //! trial runs as fast as the two cores allow and gives the same result on every machine.
 //!
-//! Each 10 ms control cycle first captures the frames due by then (the camera renders the arm
-//! where the robot is), tracks them at once, and hands each sample to the controller a fixed
-//! latency after its capture (the threaded daemon's measured capture → sample latency is 18 ms
-//! median at 30 fps; the default 40 ms is a frame period plus that).
+//! The cycle itself is [`super::stepper`]'s: this module says how trials run, what they find
+//! and where a fault campaign may hook into them.
 
-use super::metrics::{estimated_plate_motion, orientation_error_deg};
-use super::scenario::{TrialKind, TrialSpec};
-use crate::camera::{CameraBackend, FrameSlot};
+use super::scenario::TrialSpec;
+use super::stepper::Lockstep;
+use crate::camera::FrameSlot;
 use crate::config::Config;
 use crate::control::ControlInputs;
 use crate::pipeline::TrackedFrame;
-use crate::pipeline::recovery::Recovery;
-use crate::pipeline::self_filter::clear_robot_marked;
-use crate::pipeline::track::{CameraPose, MonotonicClock, PoseHistory, sample_of, warm_start_for};
-use crate::robot::RobotBackend;
 use crate::run::RunError;
-use crate::run::sim_setup::build_at;
-use crate::run::stack::{Stack, StartPose, build_stack};
 use crate::run::stack_cache::StackCache;
-use crate::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
-use nalgebra::Isometry3;
+use crate::telemetry::record::{CycleRecord, Phase};
 use rt_core::Real;
-use rt_core::extract::DepthFrame;
-use rt_core::hsr_kinematics::HsrJoints;
-use rt_core::progress::sample_at;
-use rt_core::tracker::Tracker;
-use std::time::Instant;
-
-/// Simulated time of t = 0 on the trial's clock (ns): any fixed value; 1 s keeps every
-/// "time since" positive.
-const T0_NS: u64 = 1_000_000_000;
 
 /// How trials run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,54 +124,6 @@ impl TrialResult {
     }
 }
 
-/// The phase whose start ends a stroking trial: the retreat (lift-off at G done) for a
-/// success-rate trial unless `through_retreat`, else Done (home again).
-fn last_phase(spec: &TrialSpec, opts: &TrialOptions) -> Phase {
-    match spec.kind {
-        TrialKind::Success(_) if !opts.through_retreat => Phase::Retreat,
-        _ => Phase::Done,
-    }
-}
-
-/// The simulated operator's request this cycle: while the robot holds after a trip, every
-/// 0.5 s (50 cycles at 100 Hz), arm — or start, once armed.
-fn operator(
-    opts: &TrialOptions,
-    controller: &crate::control::Controller,
-    phase: Phase,
-    trip_code: u16,
-    cycle: u64,
-) -> Option<CommandRequest> {
-    if !(opts.operator_rearm && trip_code != 0 && phase == Phase::Hold && cycle.is_multiple_of(50)) {
-        return None;
-    }
-    let armed = controller.interlock().state() == rt_core::interlock::InterlockState::Armed;
-    let command = if armed { OperatorCommand::Start } else { OperatorCommand::Arm };
-    Some(CommandRequest { id: cycle, command })
-}
-
-/// Least and greatest wall time of `reps` steps of `tracker` on `frame`, each from the state it
-/// is in now, which it is left in ([0, 0] for no repeats).
-fn time_repeats(tracker: &mut Tracker, frame: &DepthFrame, colour: Option<&[u8]>, reps: usize) -> [u64; 2] {
-    let state = tracker.state();
-    let mut out = [u64::MAX, 0];
-    for _ in 0..reps {
-        let t0 = Instant::now();
-        let _ = tracker.step_coloured(frame, colour, &MonotonicClock);
-        let ns = t0.elapsed().as_nanos() as u64;
-        tracker.restore(&state);
-        out = [out[0].min(ns), out[1].max(ns)];
-    }
-    if reps == 0 { [0, 0] } else { out }
-}
-
-/// A sample waiting for its delivery time.
-#[derive(Clone, Copy)]
-struct Pending {
-    due_ns: u64,
-    frame: TrackedFrame,
-}
-
 /// What a trial's loop lets an observer do after a control cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Flow {
@@ -205,6 +139,11 @@ pub enum Flow {
 /// [`super::faults`]): each sees the data where a fault of its kind enters the real daemon.
 /// The default methods change nothing, so a trial with [`NoHooks`] is exactly a plain trial.
 pub trait TrialHooks {
+    /// Whether the frame due at `t_capture_ns` reaches the daemon at all: false drops it
+    /// before it is rendered (the camera never delivered it, so nothing looks at it).
+    fn delivers(&mut self, _now_ns: u64, _t_capture_ns: u64) -> bool {
+        true
+    }
     /// A frame just captured at `t_capture_ns` (before the self-filter and the tracker): may
     /// change it; false drops it (the camera never delivered it).
     fn frame(&mut self, _now_ns: u64, _t_capture_ns: u64, _slot: &mut FrameSlot) -> bool {
@@ -257,197 +196,7 @@ pub fn run_trial_hooked(
     cache: Option<&StackCache>,
     hooks: &mut dyn TrialHooks,
 ) -> Result<TrialResult, RunError> {
-    let wall = Instant::now();
-    let sim = build_at(cfg, T0_NS, false).map_err(RunError::Sim)?;
-    let (mut camera, mut robot, world) = (sim.camera, sim.robot, sim.world);
-    let intr = camera.intrinsics();
-    let mut slot = FrameSlot::new(intr.width, intr.height);
-    let start = StartPose {
-        joints: cfg.control.home,
-        world_from_cam0: world.world_from_cam0,
-        world: Some(&world),
-        cache,
-    };
-    let Stack { init, mut tracker, mut controller, truth, self_filter, .. } =
-        build_stack(cfg, &mut camera, &start, &mut slot)?;
-    let truth =
-        truth.ok_or(RunError::Sim(rt_core::Error::Empty { what: "ground truth of the simulated path" }))?;
-    // The model frame had colour; later frames need it only if the tracker uses it.
-    camera.set_colour(tracker.photo_points() > 0);
-    let t_model_s = world.sim_time_s(init.t_capture_ns);
-    let marker0 = world.body.marker_plate_pose(t_model_s);
-    let surface0 = world.body.marker_pose(t_model_s);
-    // The skin under the marker in P's frame: with local transforms the tracker's estimate of
-    // the plate is the rigid fit of its own deformation over it, the way the truth is taken.
-    let plate0 = world.body.marker_plate_points(&world.body.surface_at(t_model_s));
-    let period_ns = cfg.control.period_ns();
-    let latency_ns = (opts.latency_s * 1e9) as u64;
-    let end_s = if spec.strokes() { opts.max_s } else { opts.track_only_s };
-    let end_phase = last_phase(spec, opts);
-    let blank = CameraPose { t_ns: 0, world_from_cam: Isometry3::identity(), joints: HsrJoints::default() };
-    let mut poses = PoseHistory::new(blank);
-    poses.push(
-        T0_NS,
-        CameraPose { t_ns: T0_NS, world_from_cam: world.world_from_cam0, joints: robot.joints() },
-    );
-    let mut pending: heapless::Deque<Pending, 16> = heapless::Deque::new();
-    let mut recovery = Recovery::for_config(cfg);
-    let mut res = TrialResult {
-        spec: *spec,
-        completed: false,
-        trip_code: 0,
-        trip_t_s: 0.0,
-        path_max_m: 0.0,
-        path_mean_m: 0.0,
-        track_max_m: 0.0,
-        max_force_n: 0.0,
-        sim_s: 0.0,
-        wall_s: 0.0,
-        frames: Vec::with_capacity((end_s * cfg.sim.fps) as usize + 8),
-        rearm_refused_s: Real::NAN,
-        rearmed_s: Real::NAN,
-        max_speed_while_latched: 0.0,
-    };
-    let (mut rec, mut phase, mut t_prev_ns) = (CycleRecord::default(), Phase::Starting, None);
-    let (mut path_sum, mut path_n) = (0.0, 0u64);
-    let mut last_frame_ns = init.t_capture_ns;
-    // The capture path's frozen-camera detector: a frame bit-identical to the one before is
-    // the camera repeating itself (sensor noise makes two real ones differ), reported as the
-    // camera lost in the cycle that captured it.
-    let mut freeze = crate::pipeline::freeze::FreezeDetector::default();
-    let mut cycle = 0u64;
-    loop {
-        let now = T0_NS + cycle * period_ns;
-        cycle += 1;
-        let mut frozen = false;
-        // Frames captured by now: rendered with the arm where the robot is, tracked at once.
-        while camera.capture_ns(camera.scene().next_seq()) <= now {
-            let info = camera.next_frame(&mut slot).map_err(|e| RunError::Model(e.into()))?;
-            if !hooks.frame(now, info.t_capture_ns, &mut slot) {
-                continue;
-            }
-            frozen |= freeze.repeated(&slot.depth);
-            last_frame_ns = info.t_capture_ns;
-            let joints = robot.joints();
-            let t0 = Instant::now();
-            if let (Some(f), Some(p)) = (self_filter.as_ref(), poses.at(info.t_capture_ns)) {
-                clear_robot_marked(
-                    &mut slot.depth,
-                    Some(&mut slot.labels),
-                    &intr,
-                    &p.joints,
-                    &p.world_from_cam,
-                    f,
-                );
-            }
-            let filter_ns = t0.elapsed().as_nanos() as u64;
-            tracker.reset(warm_start_for(
-                &mut recovery,
-                &poses,
-                t_prev_ns,
-                info.t_capture_ns,
-                &tracker.warm_start(),
-            ));
-            t_prev_ns = Some(info.t_capture_ns);
-            let frame = DepthFrame { depth: &slot.depth, labels: Some(&slot.labels) };
-            let colour = info.has_colour.then_some(slot.colour.as_slice());
-            let repeat_ns = time_repeats(&mut tracker, &frame, colour, opts.timing_reps);
-            let t1 = Instant::now();
-            let Ok(rep) = tracker.step_coloured(&frame, colour, &MonotonicClock) else { continue };
-            let track_ns = filter_ns + t1.elapsed().as_nanos() as u64;
-            let mut tracked = sample_of(info.seq, info.t_capture_ns, &rep, info.t_capture_ns + latency_ns);
-            hooks.sample(now, &mut tracked);
-            recovery.observe(&tracked.sample);
-            let t_s = world.sim_time_s(info.t_capture_ns);
-            let surface = world.body.surface_at(t_s);
-            let cam = world.cam_from_cam0(&joints);
-            let marker_now = cam * world.body.marker_plate_pose_on(&surface);
-            let surface_now = cam * world.body.marker_pose_on(&surface);
-            let t_marker = tracked
-                .sample
-                .local
-                .map_or(tracked.sample.transform, |l| estimated_plate_motion(&l, &plate0));
-            res.frames.push(FrameRow {
-                t_s,
-                phase,
-                fitness: tracked.sample.fitness,
-                fitness_visible: tracked.sample.fitness_visible,
-                orientation_err_deg: orientation_error_deg(&t_marker, &marker0, &marker_now),
-                orientation_err_surface_deg: orientation_error_deg(&t_marker, &surface0, &surface_now),
-                track_ns,
-                iterations: tracked.record.iterations,
-                repeat_ns,
-            });
-            if pending.is_full() {
-                pending.pop_front();
-            }
-            let _ = pending.push_back(Pending { due_ns: info.t_capture_ns + latency_ns, frame: tracked });
-        }
-        let mut newest = None;
-        while pending.front().is_some_and(|p| p.due_ns <= now) {
-            newest = pending.pop_front().map(|p| p.frame);
-        }
-        let mut inputs = ControlInputs {
-            now_ns: now,
-            state: robot.read_state(now),
-            sample: newest.map(|f| f.sample),
-            frame: newest.map(|f| f.record),
-            deadline_misses: 0,
-            camera_lost: frozen
-                || now.saturating_sub(last_frame_ns) as Real * 1e-9 > cfg.control.control.camera_timeout_s,
-            shutdown: false,
-            command: operator(opts, &controller, phase, res.trip_code, cycle),
-        };
-        hooks.inputs(cycle, &mut inputs, &controller);
-        let out = controller.step(&inputs, &mut rec);
-        if let (Some(reply), Some(c)) = (out.reply, inputs.command) {
-            let t = world.sim_time_s(now);
-            match (c.command, reply.ok) {
-                (OperatorCommand::Arm, true) if res.rearmed_s.is_nan() => res.rearmed_s = t,
-                (OperatorCommand::Arm, false) if res.rearm_refused_s.is_nan() => res.rearm_refused_s = t,
-                _ => {}
-            }
-        }
-        if phase == Phase::Hold && res.trip_code != 0 && res.rearmed_s.is_nan() {
-            let v = out.command.velocity.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
-            res.max_speed_while_latched = res.max_speed_while_latched.max(v);
-        }
-        let _ = robot.send(now, &out.command);
-        poses.push(
-            now,
-            CameraPose {
-                t_ns: now,
-                world_from_cam: controller.camera_pose(),
-                joints: controller.measured_joints(),
-            },
-        );
-        phase = rec.phase;
-        res.max_force_n = res.max_force_n.max(rec.contact_force_n);
-        if rec.trip.reason_code != 0 && res.trip_code == 0 {
-            res.trip_code = rec.trip.reason_code;
-            res.trip_t_s = world.sim_time_s(now);
-        }
-        if phase == Phase::Follow {
-            let d =
-                truth.follow_error(&out.command.position, &controller.ball_in_hand(), rec.s_m, now).to_path_m;
-            res.path_max_m = res.path_max_m.max(d);
-            if let (Ok((pose, _)), Some(c)) =
-                (sample_at(controller.tracked_path(), rec.s_m), truth.ball_centre(rec.s_m, now))
-            {
-                res.track_max_m = res.track_max_m.max((pose.centre - c).norm());
-            }
-            path_sum += d;
-            path_n += 1;
-        }
-        res.sim_s = world.sim_time_s(now);
-        res.completed |= phase == end_phase;
-        let stopped = (phase == Phase::Hold && !opts.operator_rearm) || phase == end_phase;
-        let flow = hooks.after(cycle, &inputs, &out, &rec);
-        if flow == Flow::End || (flow == Flow::Default && spec.strokes() && stopped) || res.sim_s >= end_s {
-            break;
-        }
-    }
-    res.path_mean_m = if path_n > 0 { path_sum / path_n as Real } else { 0.0 };
-    res.wall_s = wall.elapsed().as_secs_f64();
-    Ok(res)
+    let mut trial = Lockstep::new(cfg, spec, opts, cache)?;
+    while !trial.step(hooks)? {}
+    Ok(trial.finish())
 }

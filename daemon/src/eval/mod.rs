@@ -7,12 +7,14 @@
 
 pub mod campaign;
 pub mod faults;
+pub mod fork;
 pub mod lockstep;
 pub mod metrics;
 pub mod output;
 pub mod paper;
 pub mod plots;
 pub mod scenario;
+pub mod stepper;
 pub mod summary;
 pub mod tables;
 

@@ -8,6 +8,13 @@ use crate::sim_world::{RobotView, SimWorld};
 use rt_core::Real;
 use rt_core::hsr_kinematics::HsrJoints;
 
+/// What a [`SimRobot`] carries from one cycle to the next (its world is fixed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimRobotState {
+    joints: HsrJoints,
+    last_penetration: Option<(u64, Real)>,
+}
+
 /// A simulated HSR in a [`SimWorld`].
 pub struct SimRobot {
     world: SimWorld,
@@ -35,6 +42,18 @@ impl SimRobot {
     /// The joints the robot is at.
     pub fn joints(&self) -> HsrJoints {
         self.joints
+    }
+
+    /// Its state, to go back to with [`SimRobot::restore`] (a fork of the simulation; the pose
+    /// it published is in the world's queue, the world's to save).
+    pub fn state(&self) -> SimRobotState {
+        SimRobotState { joints: self.joints, last_penetration: self.last_penetration }
+    }
+
+    /// Puts back a state from [`SimRobot::state`] (publishes nothing).
+    pub fn restore(&mut self, s: &SimRobotState) {
+        self.joints = s.joints;
+        self.last_penetration = s.last_penetration;
     }
 
     fn publish(&mut self, now_ns: u64) {

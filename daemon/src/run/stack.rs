@@ -34,6 +34,9 @@ pub struct Stack {
     pub self_filter: Option<SelfFilterConfig>,
     /// The spine axis of the model (its camera frame): the tracker's bands lie along it.
     pub spine: Axis,
+    /// The stroke in `odom` the controller was built with: what a second, identical
+    /// controller is built from (the fault campaign's forks replay one).
+    pub world_model: WorldModel,
 }
 
 /// Where the robot and its camera are at start, and the simulated world when there is one.
@@ -84,8 +87,9 @@ pub fn build_stack(
     let truth =
         start.world.map(|w| PathTruth::new(w, &path_points, step, w.sim_time_s(init.t_capture_ns), offset));
     let stroke_length_m = model.path.last().map_or(0.0, |s| s.arc_length);
+    let world_model = model.clone();
     let controller = Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, model, &start.joints)?;
-    Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter, spine })
+    Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter, spine, world_model })
 }
 
 /// The tracker for `init`'s model, with its model support, spine and outline from the model

@@ -68,6 +68,16 @@ pub struct SimCamera {
     colour: bool,
 }
 
+/// What a [`SimCamera`] carries from one frame to the next (the body, the renderer's tables and
+/// its per-frame buffers are not state: every frame is drawn afresh from these and its seed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimCameraState {
+    seq: u64,
+    view: Isometry3<Real>,
+    robot: heapless::Vec<Primitive, MAX_ROBOT_PRIMITIVES>,
+    colour: bool,
+}
+
 /// Most primitives the robot (arm links, hand, ball, a dropped object) adds to one frame.
 pub const MAX_ROBOT_PRIMITIVES: usize = 6;
 
@@ -112,6 +122,19 @@ impl SimCamera {
     /// has dropped the frames in between; never goes back).
     pub fn skip_to(&mut self, seq: u64) {
         self.seq = self.seq.max(seq);
+    }
+
+    /// Its state, to go back to with [`SimCamera::restore`] (a fork of the simulation).
+    pub fn state(&self) -> SimCameraState {
+        SimCameraState { seq: self.seq, view: self.view, robot: self.robot.clone(), colour: self.colour }
+    }
+
+    /// Puts back a state from [`SimCamera::state`]: the next frames are those that followed it.
+    pub fn restore(&mut self, s: &SimCameraState) {
+        self.seq = s.seq;
+        self.view = s.view;
+        self.robot.clone_from(&s.robot);
+        self.set_colour(s.colour);
     }
 
     /// The frame number the next [`CameraBackend::next_frame`] will produce.
