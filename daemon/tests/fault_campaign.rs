@@ -1,44 +1,115 @@
-//! The fault campaign's smoke test: one session (one injection of every fault class, SIGTERM
-//! last) and one clean stroke on seed 1, with the campaign's targets asserted on what it ran:
-//! every injection detected with a right code within its latency, no limit share above 1 after
-//! a trip, the stop latched at rest, no panic, no trip in the clean stroke. The classes with an
-//! open gap (docs/fault_campaign.md, "Open gaps") are listed in `OPEN_GAPS` and only reported.
-//! Classes the session never reached (it gives up when the tracker does not re-acquire after a
-//! fault: also an open gap) are reported, not judged.
+//! The fault campaign's smoke test and its fork's exactness.
+//!
+//! The smoke test runs one clean stroke on seed 1 with one injection of every fault class
+//! forked off it, and asserts the campaign's targets on what it ran: every injection detected
+//! with a right code within its latency, no limit share above 1 after a trip, the stop latched
+//! at rest, no panic, no trip in the clean stroke. The classes with an open gap
+//! (docs/fault_campaign.md, "Open gaps") are listed in `OPEN_GAPS` and only reported; so are
+//! classes whose point the stroke never reached.
+//!
+//! The fork test checks what the campaign's numbers rest on: a branch forked off a stroke with
+//! nothing injected commands exactly what the stroke itself commands over the same cycles, and
+//! the stroke goes on after the branch exactly as a stroke that was never forked.
 
 use std::path::PathBuf;
 use strokerd::config::Config;
+use strokerd::control::{ControlInputs, ControlOutput, Controller};
 use strokerd::eval::campaign::{CampaignOptions, run_campaign};
 use strokerd::eval::faults::FaultClass;
+use strokerd::eval::lockstep::{Flow, TrialHooks, TrialOptions};
+use strokerd::eval::scenario::{Mode, Pattern, TrialKind, TrialSpec, trial_config};
+use strokerd::eval::stepper::Lockstep;
+use strokerd::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
 
 fn repo_file(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
 }
 
 /// Classes whose target the gates do not meet yet on every seed (docs/fault_campaign.md,
-/// "Open gaps" 1, 3 and 4): on seed 1 the arm band goes undetected and the IK drift is named
-/// contact_force_high.
+/// "Open gaps" 1, 3 and 4): the towel and the arm band can go undetected, the IK drift can be
+/// named contact_force_high, the depth hole pose_jump.
 const OPEN_GAPS: &[FaultClass] =
     &[FaultClass::Towel, FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
 
 #[test]
-fn one_injection_of_every_class_meets_the_targets_and_a_clean_stroke_never_trips() {
+fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_trips() {
     let cfg = Config::load(&repo_file("config/sim.toml")).expect("config/sim.toml");
     let out = std::env::temp_dir().join(format!("strokerd-campaign-{}", std::process::id()));
-    let opts = CampaignOptions { injections: 1, seed: 1, jobs: 2, out: out.clone() };
+    let opts = CampaignOptions { injections: 1, per_stroke: 1, seed: 1, jobs: 2, out: out.clone() };
     let r = run_campaign(&cfg, &opts).expect("campaign runs");
-    println!("{}", r.table);
-    let s = &r.sessions[0];
-    if !s.not_run.is_empty() {
-        println!("not run (the session gave up): {:?}", s.not_run);
+    println!("{}\n{}", r.table, r.cost);
+    assert_eq!(r.trunks.len(), 1, "one clean stroke");
+    let t = &r.trunks[0];
+    if !t.not_run.is_empty() {
+        println!("not run (the stroke ended before their point): {:?}", t.not_run);
     }
-    assert!(!s.injections.is_empty(), "no injection ran");
+    assert_eq!(t.injections.len() + t.not_run.len(), FaultClass::ALL.len(), "one point per class");
+    assert!(!t.injections.is_empty(), "no injection ran");
     let skipped =
-        |f: &String| OPEN_GAPS.iter().chain(&s.not_run).any(|c| f.starts_with(&format!("{}:", c.name())));
+        |f: &String| OPEN_GAPS.iter().chain(&t.not_run).any(|c| f.starts_with(&format!("{}:", c.name())));
     let unexpected: Vec<&String> = r.failures.iter().filter(|f| !skipped(f)).collect();
     assert!(unexpected.is_empty(), "targets missed: {unexpected:?}");
     for f in &r.files {
         assert!(f.exists(), "{}", f.display());
     }
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Every cycle's command, phase, trip and delivered sample, printed to the bit; plays the
+/// operator as the campaign's clean strokes do (arm, then start, every 0.5 s while idle).
+#[derive(Default)]
+struct Recorder {
+    rows: Vec<String>,
+}
+
+impl TrialHooks for Recorder {
+    fn inputs(&mut self, cycle: u64, inp: &mut ControlInputs, c: &Controller) {
+        if matches!(c.phase(), Phase::Hold | Phase::Idle) && cycle.is_multiple_of(50) {
+            let armed = c.interlock().state() == rt_core::interlock::InterlockState::Armed;
+            let command = if armed { OperatorCommand::Start } else { OperatorCommand::Arm };
+            inp.command = Some(CommandRequest { id: cycle, command });
+        }
+    }
+
+    fn after(&mut self, cycle: u64, inp: &ControlInputs, out: &ControlOutput, rec: &CycleRecord) -> Flow {
+        let c = &out.command;
+        let sample =
+            inp.sample.map(|s| (s.seq, s.transform, s.fitness, s.fitness_visible, s.rmse_m, s.local));
+        self.rows.push(format!(
+            "{cycle} {:?} {:?} {:?} {:?} {} {:?} {sample:?}",
+            c.position, c.velocity, c.acceleration, rec.phase, rec.trip.reason_code, rec.contact_force_n
+        ));
+        Flow::Continue
+    }
+}
+
+#[test]
+fn a_branch_with_nothing_injected_is_the_stroke_itself_and_the_stroke_goes_on_unchanged() {
+    let base = Config::load(&repo_file("config/sim.toml")).expect("config/sim.toml");
+    let spec =
+        TrialSpec { kind: TrialKind::Success(Pattern::all()[0]), mode: Mode::Strokerd, run: 0, seed: 1 };
+    let cfg = trial_config(&base, &spec);
+    let opts = TrialOptions { max_s: 60.0, through_retreat: true, ..TrialOptions::default() };
+    // Forked in the follow phase (it starts near 11 s), where the tracked path and the bands
+    // carry the most state; the branch and the stroke after it run 1.5 s each.
+    let (fork, branch, after) = (1200usize, 150usize, 150usize);
+    let mut plain = Lockstep::new(&cfg, &spec, &opts, None).expect("builds");
+    let mut want = Recorder::default();
+    for _ in 0..fork + after {
+        assert!(!plain.step(&mut want).expect("steps"), "the stroke ended early");
+    }
+    let mut forked = Lockstep::new(&cfg, &spec, &opts, None).expect("builds").without_metrics().forkable();
+    let mut trunk = Recorder::default();
+    for _ in 0..fork {
+        forked.step(&mut trunk).expect("steps");
+    }
+    assert_eq!(forked.controller().phase(), Phase::Follow, "forked while following");
+    let mut seen = Recorder::default();
+    let run = forked.branch(&mut seen, branch as u64).expect("branch runs");
+    assert!(!run.panicked && run.cycles == branch as u64, "{run:?}");
+    for _ in 0..after {
+        forked.step(&mut trunk).expect("steps");
+    }
+    assert_eq!(seen.rows, want.rows[fork..fork + branch], "the branch saw what the stroke saw");
+    assert_eq!(trunk.rows, want.rows, "the stroke went on as if never forked");
 }

@@ -142,12 +142,16 @@ enum Command {
         #[arg(long)]
         only: Vec<String>,
         /// Run the fault campaign instead (docs/fault_campaign.md): every fault class injected
-        /// `--injections` times over as many seeded sessions, and as many clean strokes.
+        /// `--injections` times, forked off clean strokes on seeded runs.
         #[arg(long)]
         campaign: bool,
         /// Injections per fault class in the campaign.
         #[arg(long, default_value_t = 100)]
         injections: u32,
+        /// Injections per fault class forked off one clean stroke in the campaign (fewer means
+        /// more clean strokes and a longer run).
+        #[arg(long, default_value_t = strokerd::eval::campaign::DEFAULT_PER_STROKE)]
+        per_stroke: u32,
     },
     /// Replay a RealSense .bag recording through the model and the tracker threads (no robot):
     /// the model from its first depth frame, then every later frame tracked; prints a summary
@@ -220,6 +224,7 @@ fn run_campaign(config: &PathBuf, opts: &strokerd::eval::campaign::CampaignOptio
     match strokerd::eval::campaign::run_campaign(&cfg, opts) {
         Ok(r) => {
             out!("{}", r.table);
+            out!("{}", r.cost);
             for f in &r.files {
                 out!("  {}", f.display());
             }
@@ -320,9 +325,11 @@ fn main() -> ExitCode {
             through_retreat,
             campaign,
             injections,
+            per_stroke,
         } => {
             if campaign {
-                let opts = strokerd::eval::campaign::CampaignOptions { injections, seed, jobs, out };
+                let opts =
+                    strokerd::eval::campaign::CampaignOptions { injections, per_stroke, seed, jobs, out };
                 return run_campaign(&config, &opts);
             }
             use strokerd::eval::scenario::Mode;

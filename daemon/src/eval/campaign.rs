@@ -1,62 +1,64 @@
-//! `strokerd eval --campaign`: the fault campaign (issue 24). N sessions, each one stroke on
-//! its own seed carrying one injection of every fault class in random order (SIGTERM last: it
-//! latches for good), and N clean strokes on the same seeds with the same machinery and no
-//! injection, whose trips must be 0 so that a gate cannot pass by being trigger-happy. Prints
-//! and writes the per-class table (docs/fault_campaign.md explains every column).
+//! `strokerd eval --campaign`: the fault campaign (issue 24). Clean strokes on their own seeds
+//! (the trunks, [`super::trunk`]), each with a few injections of every fault class forked off
+//! it at random points of its phases ([`super::fork`], [`super::branch`]): `--injections` per
+//! class in all, over ⌈injections / per_stroke⌉ trunks, whose trips must be 0 so that a gate
+//! cannot pass by being trigger-happy. Prints and writes the per-class table
+//! (docs/fault_campaign.md explains every column) and, apart from it, what the run cost.
 
 use super::EvalError;
-use super::faults::{FaultClass, Injection, Injector, Rng};
-use super::lockstep::{TrialOptions, run_trial_hooked};
+use super::faults::{FaultClass, Injection};
+use super::lockstep::TrialOptions;
 use super::scenario::{Mode, Pattern, TrialKind, TrialSpec, seed_of, trial_config};
+use super::trunk::{TrunkResult, draw_points, run_trunk};
 use crate::config::Config;
-use crate::run::stack_cache::StackCache;
 use rt_core::Real;
 use std::fmt::Write as _;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+/// Injections of every class forked off one clean stroke by default: 100 per class then take
+/// 34 strokes, which is what fits the issue's 15 minutes on two cores (docs/fault_campaign.md,
+/// "Budget").
+pub const DEFAULT_PER_STROKE: u32 = 3;
+
 /// What the campaign runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CampaignOptions {
-    /// Injections per class (= sessions = clean strokes).
+    /// Injections per class.
     pub injections: u32,
-    /// Seed of session 0 (session k uses [`seed_of`]).
+    /// Injections per class forked off one clean stroke (the last stroke may carry fewer).
+    pub per_stroke: u32,
+    /// Seed of clean stroke 0 (stroke k uses [`seed_of`]).
     pub seed: u64,
-    /// Worker threads.
+    /// Worker threads (one clean stroke and its branches each).
     pub jobs: usize,
     /// Output directory.
     pub out: PathBuf,
 }
 
-/// One session's or clean stroke's outcome.
-#[derive(Debug, Clone, Default)]
-pub struct SessionResult {
-    /// Its injections (empty for a clean stroke).
-    pub injections: Vec<Injection>,
-    /// Trips with no fault on.
-    pub unprovoked_trips: Vec<u16>,
-    /// Injections never run (the session got stuck).
-    pub not_run: Vec<FaultClass>,
-    /// The trial panicked.
-    pub panicked: bool,
-    /// Strokes completed.
-    pub strokes_done: u32,
-    /// Simulated seconds.
-    pub sim_s: Real,
+impl CampaignOptions {
+    /// Clean strokes run: ⌈injections / per_stroke⌉.
+    pub fn strokes(&self) -> u32 {
+        self.injections.div_ceil(self.per_stroke.max(1))
+    }
+
+    /// Injections per class forked off stroke `k`.
+    fn per_class(&self, k: u32) -> u32 {
+        self.per_stroke.min(self.injections.saturating_sub(k * self.per_stroke))
+    }
 }
 
 /// The campaign's outcome.
 #[derive(Debug, Clone)]
 pub struct CampaignReport {
-    /// Sessions with injections.
-    pub sessions: Vec<SessionResult>,
-    /// Clean strokes.
-    pub clean: Vec<SessionResult>,
-    /// The table (Markdown).
+    /// Each clean stroke with its injections, in stroke order.
+    pub trunks: Vec<TrunkResult>,
+    /// The table (Markdown): a function of the options' seed and counts alone.
     pub table: String,
+    /// What the run cost (wall clock, CPU, forks): this machine's, not part of the table.
+    pub cost: String,
     /// Targets not met (empty = all met).
     pub failures: Vec<String>,
     /// Wall time (s).
@@ -66,57 +68,28 @@ pub struct CampaignReport {
 }
 
 /// The waist's sway in the campaign (deg): about what a 30 s stroke at Table I's speeds turns
-/// by (15–32°), halved to a ± range.
+/// by (15–32°), halved to a ± range (the campaign's strokes have always swayed, so that a
+/// long run sees the same world as a short one).
 const SWAY_AMPLITUDE_DEG: Real = 10.0;
 
-/// Session `k`'s trial: a Table I pattern in turn, strokerd's tracker, through the retreat.
+/// Clean stroke `k`'s trial: a Table I pattern in turn, strokerd's tracker, through the retreat.
 fn spec_of(opts: &CampaignOptions, k: u32) -> TrialSpec {
     let pattern = Pattern::all()[k as usize % 9];
     TrialSpec { kind: TrialKind::Success(pattern), mode: Mode::Strokerd, run: k, seed: seed_of(opts.seed, k) }
 }
 
-/// Session `k`'s schedule: every class but SIGTERM in a random order, then SIGTERM.
-fn schedule_of(seed: u64) -> Vec<FaultClass> {
-    let mut rng = Rng::new(seed ^ 0x5c4e_d01e);
-    let mut v: Vec<FaultClass> = FaultClass::ALL.into_iter().filter(|c| *c != FaultClass::Sigterm).collect();
-    for i in (1..v.len()).rev() {
-        v.swap(i, rng.int(0, i as u64) as usize);
-    }
-    v.push(FaultClass::Sigterm);
-    v
-}
-
-fn run_one(
-    base: &Config,
-    spec: &TrialSpec,
-    faults: bool,
-    cache: &StackCache,
-) -> Result<SessionResult, EvalError> {
-    let mut cfg = trial_config(base, spec);
-    // Sessions run minutes: the waist sways within what one stroke sees instead of turning on
-    // (clean strokes too, so both run the same world and share the model build).
+fn run_one(base: &Config, opts: &CampaignOptions, k: u32) -> Result<TrunkResult, EvalError> {
+    let spec = spec_of(opts, k);
+    let mut cfg = trial_config(base, &spec);
     cfg.sim.sway_amplitude_deg = Some(SWAY_AMPLITUDE_DEG);
-    let opts = TrialOptions {
+    let trial = TrialOptions {
         max_s: 900.0,
         operator_rearm: false,
         through_retreat: true,
         ..TrialOptions::default()
     };
-    let schedule = if faults { schedule_of(spec.seed) } else { Vec::new() };
-    let mut inj = Injector::new(&cfg, spec.seed, schedule);
-    let r = catch_unwind(AssertUnwindSafe(|| run_trial_hooked(&cfg, spec, &opts, Some(cache), &mut inj)));
-    match r {
-        Err(_) => Ok(SessionResult { panicked: true, ..SessionResult::default() }),
-        Ok(Err(source)) => Err(EvalError::Trial { trial: spec.label(), source }),
-        Ok(Ok(t)) => Ok(SessionResult {
-            injections: inj.done,
-            unprovoked_trips: inj.unprovoked_trips,
-            not_run: inj.not_run,
-            panicked: false,
-            strokes_done: inj.strokes_done,
-            sim_s: t.sim_s,
-        }),
-    }
+    let points = draw_points(spec.seed, opts.per_class(k));
+    run_trunk(&cfg, &spec, &trial, points).map_err(|source| EvalError::Trial { trial: spec.label(), source })
 }
 
 /// Runs the campaign on `opts.jobs` threads (progress on stderr), writes the table and the
@@ -129,35 +102,42 @@ pub fn run_campaign(base: &Config, opts: &CampaignOptions) -> Result<CampaignRep
             allowed: "1..=1000",
         });
     }
+    if !(1..=100).contains(&opts.per_stroke) {
+        return Err(EvalError::Option {
+            what: "--per-stroke",
+            value: opts.per_stroke.to_string(),
+            allowed: "1..=100",
+        });
+    }
     if !(1..=64).contains(&opts.jobs) {
         return Err(EvalError::Option { what: "--jobs", value: opts.jobs.to_string(), allowed: "1..=64" });
     }
     let wall = Instant::now();
-    // Session k and clean stroke k share a seed, so they share the model build.
-    let work: Vec<(u32, bool)> = (0..opts.injections).flat_map(|k| [(k, true), (k, false)]).collect();
-    let cache = StackCache::new(4);
+    let cpu0 = cpu_s();
+    let n = opts.strokes() as usize;
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<SessionResult, EvalError>>>> =
-        Mutex::new((0..work.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<TrunkResult, EvalError>>>> =
+        Mutex::new((0..n).map(|_| None).collect());
     let worker = || {
         loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(&(k, faults)) = work.get(i) else { break };
-            let spec = spec_of(opts, k);
-            let t0 = Instant::now();
-            let r = run_one(base, &spec, faults, &cache);
-            if let Ok(s) = &r {
+            if i >= n {
+                break;
+            }
+            let r = run_one(base, opts, i as u32);
+            if let Ok(t) = &r {
                 eprintln!(
-                    "campaign [{}/{}] {} {}: {} injections, {} unprovoked trips{} ({:.1} s simulated in {:.1} s)",
+                    "campaign [{}/{n}] seed {}: {} injections, {} trips{}{}, {} not run ({:.1} s + {:.1} s of branches simulated in {:.1} s)",
                     i + 1,
-                    work.len(),
-                    if faults { "faults" } else { "clean" },
-                    spec.label(),
-                    s.injections.len(),
-                    s.unprovoked_trips.len(),
-                    if s.panicked { ", PANICKED" } else { "" },
-                    s.sim_s,
-                    t0.elapsed().as_secs_f64()
+                    t.seed,
+                    t.injections.len(),
+                    t.trips.len(),
+                    if t.panicked { ", PANICKED" } else { "" },
+                    if t.stuck { ", gave up" } else { "" },
+                    t.not_run.len(),
+                    t.trunk_sim_s,
+                    t.branch_sim_s,
+                    t.wall_s
                 );
             }
             let failed = r.is_err();
@@ -165,26 +145,37 @@ pub fn run_campaign(base: &Config, opts: &CampaignOptions) -> Result<CampaignRep
                 v[i] = Some(r);
             }
             if failed {
-                next.store(work.len(), Ordering::Relaxed);
+                next.store(n, Ordering::Relaxed);
             }
         }
     };
     let panicked = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..opts.jobs.min(work.len())).map(|_| s.spawn(worker)).collect();
+        let handles: Vec<_> = (0..opts.jobs.min(n)).map(|_| s.spawn(worker)).collect();
         handles.into_iter().map(|h| h.join()).any(|r| r.is_err())
     });
     if panicked {
         return Err(EvalError::Panicked);
     }
-    let (mut sessions, mut clean) = (Vec::new(), Vec::new());
-    for (r, &(_, faults)) in results.into_inner().map_err(|_| EvalError::Panicked)?.into_iter().zip(&work) {
-        let Some(r) = r else { continue };
-        if faults { sessions.push(r?) } else { clean.push(r?) }
+    let mut trunks = Vec::with_capacity(n);
+    for r in results.into_inner().map_err(|_| EvalError::Panicked)?.into_iter().flatten() {
+        trunks.push(r?);
     }
     let wall_s = wall.elapsed().as_secs_f64();
-    let (table, failures) = table(&sessions, &clean, opts, wall_s);
-    let files = write(opts, &table, &sessions)?;
-    Ok(CampaignReport { sessions, clean, table, failures, wall_s, files })
+    let (table, failures) = table(&trunks, opts);
+    let cost = cost(&trunks, opts, wall_s, cpu_s() - cpu0);
+    let files = write(opts, &format!("{table}\n{cost}"), &trunks)?;
+    Ok(CampaignReport { trunks, table, cost, failures, wall_s, files })
+}
+
+/// CPU seconds this process used so far (user + system, every thread).
+fn cpu_s() -> Real {
+    // SAFETY: getrusage writes one plain struct we own; RUSAGE_SELF is always valid.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return Real::NAN;
+    }
+    let s = |t: libc::timeval| t.tv_sec as Real + t.tv_usec as Real * 1e-6;
+    s(u.ru_utime) + s(u.ru_stime)
 }
 
 /// Rounding allowance of a limit share: ruckig's stop runs exactly at its limits, and a finite
@@ -275,23 +266,18 @@ fn class_row(
     }
 }
 
-/// The campaign's table (Markdown) and the targets it misses.
-fn table(
-    sessions: &[SessionResult],
-    clean: &[SessionResult],
-    opts: &CampaignOptions,
-    wall_s: Real,
-) -> (String, Vec<String>) {
+/// The campaign's table (Markdown) and the targets it misses: nothing in it depends on the
+/// machine, the load or `--jobs`.
+fn table(trunks: &[TrunkResult], opts: &CampaignOptions) -> (String, Vec<String>) {
     let mut out = String::new();
     let mut failures = Vec::new();
     let _ = writeln!(
         out,
-        "Fault campaign: {} sessions from seed {} ({} jobs), {} clean strokes; {:.1} s wall.\n",
-        sessions.len(),
+        "Fault campaign: {} injections per class from seed {}, forked off {} clean strokes ({} per class each).\n",
+        opts.injections,
         opts.seed,
-        opts.jobs,
-        clean.len(),
-        wall_s
+        trunks.len(),
+        opts.per_class(0),
     );
     let _ = writeln!(
         out,
@@ -300,34 +286,40 @@ fn table(
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for class in FaultClass::ALL {
         let all: Vec<&Injection> =
-            sessions.iter().flat_map(|s| &s.injections).filter(|i| i.class == class).collect();
-        let not_run = sessions.iter().flat_map(|s| &s.not_run).filter(|c| **c == class).count();
+            trunks.iter().flat_map(|s| &s.injections).filter(|i| i.class == class).collect();
+        let not_run = trunks.iter().flat_map(|s| &s.not_run).filter(|c| **c == class).count();
         class_row(class, &all, not_run, &mut out, &mut failures);
     }
-    let panics = sessions.iter().chain(clean).filter(|s| s.panicked).count();
-    let unprovoked: usize = sessions.iter().map(|s| s.unprovoked_trips.len()).sum();
-    let clean_trips: Vec<u16> = clean.iter().flat_map(|s| s.unprovoked_trips.iter().copied()).collect();
-    let clean_done: u32 = clean.iter().map(|s| s.strokes_done).sum();
-    let clean_s: Real = clean.iter().map(|s| s.sim_s).sum();
-    let fault_s: Real = sessions.iter().map(|s| s.sim_s).sum();
+    let branches: usize = trunks.iter().map(|t| t.injections.len()).sum();
+    let panics = trunks.iter().filter(|t| t.panicked).count()
+        + trunks.iter().map(|t| t.branch_panics as usize).sum::<usize>();
+    let clean_trips: Vec<u16> = trunks.iter().flat_map(|t| t.trips.iter().copied()).collect();
+    let done = trunks.iter().filter(|t| t.completed).count();
+    let stuck = trunks.iter().filter(|t| t.stuck).count();
+    let trunk_s: Real = trunks.iter().map(|t| t.trunk_sim_s).sum();
+    let branch_s: Real = trunks.iter().map(|t| t.branch_sim_s).sum();
     let _ = writeln!(out);
-    let _ = writeln!(out, "Panics: {panics} (of {} trials).", sessions.len() + clean.len());
+    let _ = writeln!(out, "Panics: {panics} (of {} clean strokes and {branches} branches).", trunks.len());
     let _ = writeln!(
         out,
-        "Clean strokes: {} run, {clean_done} completed, {} trips {:?} ({clean_s:.0} s simulated).",
-        clean.len(),
+        "Clean strokes: {} run, {done} completed, {} trips {:?}, {stuck} gave up ({trunk_s:.0} s simulated).",
+        trunks.len(),
         clean_trips.len(),
         clean_trips
     );
-    let _ = writeln!(out, "Trips in the sessions with no fault on: {unprovoked} ({fault_s:.0} s simulated).");
+    let _ = writeln!(
+        out,
+        "Branches: {branches} run, {branch_s:.0} s simulated ({:.2} s a branch).",
+        if branches > 0 { branch_s / branches as Real } else { 0.0 }
+    );
     if panics > 0 {
         failures.push(format!("{panics} panics"));
     }
     if !clean_trips.is_empty() {
         failures.push(format!("{} trips in clean strokes: {clean_trips:?}", clean_trips.len()));
     }
-    if clean_done < clean.len() as u32 {
-        failures.push(format!("only {clean_done} of {} clean strokes completed", clean.len()));
+    if done < trunks.len() {
+        failures.push(format!("only {done} of {} clean strokes completed", trunks.len()));
     }
     let _ = writeln!(
         out,
@@ -337,17 +329,74 @@ fn table(
     (out, failures)
 }
 
-fn write(opts: &CampaignOptions, table: &str, sessions: &[SessionResult]) -> Result<Vec<PathBuf>, EvalError> {
+/// Median and max of `v` (0 when empty).
+fn median_max_f(v: &mut [Real]) -> (Real, Real) {
+    v.sort_unstable_by(Real::total_cmp);
+    (v.get(v.len() / 2).copied().unwrap_or(0.0), v.last().copied().unwrap_or(0.0))
+}
+
+/// What the run cost on this machine (wall clock and CPU: not deterministic, so apart from the
+/// table).
+fn cost(trunks: &[TrunkResult], opts: &CampaignOptions, wall_s: Real, cpu_s: Real) -> String {
+    let forks: Vec<_> = trunks.iter().flat_map(|t| &t.forks).collect();
+    let us = |f: &dyn Fn(&super::fork::ForkCost) -> u64| -> (Real, Real) {
+        let mut v: Vec<Real> = forks.iter().map(|(c, _)| f(c) as Real * 1e-3).collect();
+        median_max_f(&mut v)
+    };
+    let (save, save_x) = us(&|c| c.save_ns);
+    let (replay, replay_x) = us(&|c| c.replay_ns);
+    let (restore, restore_x) = us(&|c| c.restore_ns);
+    let (cycles, cycles_x) = {
+        let mut v: Vec<Real> = forks.iter().map(|(c, _)| c.replayed_cycles as Real).collect();
+        median_max_f(&mut v)
+    };
+    let fork_s: Real =
+        forks.iter().map(|(c, _)| (c.save_ns + c.replay_ns + c.restore_ns) as Real * 1e-9).sum();
+    let branch_wall: Real = forks.iter().map(|(_, w)| *w).sum();
+    let trunk_wall: Real = trunks.iter().map(|t| t.wall_s).sum::<Real>() - branch_wall;
+    let bytes = forks.iter().map(|(c, _)| c.checkpoint_bytes).max().unwrap_or(0);
+    let log = trunks.iter().map(|t| t.log_bytes).max().unwrap_or(0);
+    let sim: Real = trunks.iter().map(|t| t.trunk_sim_s + t.branch_sim_s).sum();
+    let mut out = String::new();
+    let _ =
+        writeln!(out, "Run cost (this machine, {} jobs; wall clock, so not part of the table):\n", opts.jobs);
+    let _ = writeln!(
+        out,
+        "* {wall_s:.1} s wall, {cpu_s:.1} CPU-s ({:.2} CPU-s per simulated s over {sim:.0} s simulated).",
+        cpu_s / sim.max(1e-9)
+    );
+    let _ = writeln!(
+        out,
+        "* Worker time: clean strokes {trunk_wall:.1} s, branches {branch_wall:.1} s (forks included)."
+    );
+    let _ = writeln!(
+        out,
+        "* A fork: checkpoint {:.1} KB saved in {save:.0} µs (max {save_x:.0}), put back in {restore:.0} µs (max {restore_x:.0}); the branch's controller rebuilt and replayed through {cycles:.0} cycles (max {cycles_x:.0}) in {:.1} ms (max {:.1}); {} forks, {fork_s:.1} s in all ({:.1} % of the branches' time).",
+        bytes as Real / 1024.0,
+        replay * 1e-3,
+        replay_x * 1e-3,
+        forks.len(),
+        100.0 * fork_s / branch_wall.max(1e-9)
+    );
+    let _ = writeln!(
+        out,
+        "* Input log kept for the replays: {:.1} MB a clean stroke at most.",
+        log as Real / 1e6
+    );
+    out
+}
+
+fn write(opts: &CampaignOptions, table: &str, trunks: &[TrunkResult]) -> Result<Vec<PathBuf>, EvalError> {
     let dir = &opts.out;
     std::fs::create_dir_all(dir).map_err(|source| EvalError::Write { path: dir.clone(), source })?;
     let mut csv = String::from(
-        "class,seed,phase,start_cycle,cycles,magnitude,observable_cycle,trip_cycle,trip_code,right_code,latency,v_share,a_share,j_share,ball_travel_m,latched_speed\n",
+        "class,seed,phase,start_cycle,cycles,magnitude,observable_cycle,trip_cycle,trip_code,right_code,latency,v_share,a_share,j_share,ball_travel_m,latched_speed,branch_cycles\n",
     );
-    for i in sessions.iter().flat_map(|s| &s.injections) {
+    for i in trunks.iter().flat_map(|s| &s.injections) {
         let opt = |v: Option<u64>| v.map_or(String::new(), |v| v.to_string());
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             i.class.name(),
             i.seed,
             i.phase.name(),
@@ -363,7 +412,8 @@ fn write(opts: &CampaignOptions, table: &str, sessions: &[SessionResult]) -> Res
             i.shares[1],
             i.shares[2],
             i.ball_travel_m,
-            i.latched_speed
+            i.latched_speed,
+            i.branch_cycles
         );
     }
     let mut files = Vec::new();

@@ -5,9 +5,11 @@
 //! paper's layout beside its numbers ([`tables`]), written as CSV/JSON ([`output`]) and drawn
 //! as PNG plots ([`plots`]).
 
+pub mod branch;
 pub mod campaign;
 pub mod faults;
 pub mod fork;
+pub mod frame_faults;
 pub mod lockstep;
 pub mod metrics;
 pub mod output;
@@ -17,6 +19,7 @@ pub mod scenario;
 pub mod stepper;
 pub mod summary;
 pub mod tables;
+pub mod trunk;
 
 use crate::config::Config;
 use crate::run::stack_cache::StackCache;
