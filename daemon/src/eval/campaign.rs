@@ -19,9 +19,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Injections of every class forked off one clean stroke by default: 100 per class then take
-/// 34 strokes, which is what fits the 15 minutes on two cores (docs/fault_campaign.md,
-/// "Budget").
-pub const DEFAULT_PER_STROKE: u32 = 3;
+/// 20 clean strokes. The 15 minutes on two cores hold ~3 000 simulated seconds; the
+/// 1 600 branches take ~2 200 of them, a clean stroke ~31 (docs/fault_campaign.md, "Budget").
+pub const DEFAULT_PER_STROKE: u32 = 5;
 
 /// What the campaign runs.
 #[derive(Debug, Clone, PartialEq)]
