@@ -123,9 +123,15 @@ impl BranchHooks {
         self.started = true;
         self.injection.start_cycle = cycle;
         self.injection.phase = phase;
-        self.until = cycle.saturating_add(p.cycles);
         // Only the deadline class uses it (cycles ≤ 20 there); SIGTERM's "forever" saturates.
         self.misses_left = self.budget.saturating_add(u32::try_from(p.cycles).unwrap_or(u32::MAX));
+        // The deadline class's `cycles` are the misses beyond the budget: one a cycle, all
+        // budget + cycles of them take as many cycles (a stall injects them in its first).
+        let lasts = match self.injection.class {
+            FaultClass::DeadlineOverrun => u64::from(self.misses_left),
+            _ => p.cycles,
+        };
+        self.until = cycle.saturating_add(lasts);
     }
 
     /// Observable (tracker side): a sample from an affected frame arrives, or (no sample
