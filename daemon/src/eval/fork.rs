@@ -11,8 +11,8 @@
 //! The controller is the exception: it has no way to copy it (its jerk limiter is a C++ object
 //! and the type is not ours to change), so the branch gets a second controller built as the
 //! trunk's was and stepped through the trunk's logged inputs up to the fork. A pure function of
-//! its inputs, it is then the same controller, bit for bit (`tests` below and
-//! `daemon/tests/fault_campaign.rs` check both halves: the branch sees what the trunk saw, and
+//! its inputs, it is then the same controller, bit for bit (`daemon/tests/fault_campaign.rs`
+//! checks both halves: a branch with nothing injected commands what the trunk commands, and
 //! the trunk goes on unchanged).
 
 use super::lockstep::TrialHooks;
