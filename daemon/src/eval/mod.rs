@@ -5,16 +5,21 @@
 //! paper's layout beside its numbers ([`tables`]), written as CSV/JSON ([`output`]) and drawn
 //! as PNG plots ([`plots`]).
 
+pub mod branch;
 pub mod campaign;
 pub mod faults;
+pub mod fork;
+pub mod frame_faults;
 pub mod lockstep;
 pub mod metrics;
 pub mod output;
 pub mod paper;
 pub mod plots;
 pub mod scenario;
+pub mod stepper;
 pub mod summary;
 pub mod tables;
+pub mod trunk;
 
 use crate::config::Config;
 use crate::run::stack_cache::StackCache;
