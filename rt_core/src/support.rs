@@ -11,6 +11,14 @@
 //! where the model frame had a depth there, at about that depth: an object held in front of
 //! the back inside the mask (a towel the segmenter takes for the back) is not the back either.
 //!
+//! The test also says *why* a q is dropped ([`Landing`], counted in [`SupportCounts`]): off the
+//! model's mask is normal (the back's edge moving, an arm that hid part of it at model time);
+//! on the mask but nearer to the camera than the model frame's depth by more than the depth
+//! margin is something in front of the back. [`SupportCounts::front_share`] is the share of the
+//! latter among the points that landed on the support; the interlock's `object_in_front` gate
+//! reads it (a towel held up covers the back, its points are dropped here, and the rest of the
+//! back keeps a good fit: no other gate sees it).
+//!
 //! Cost per frame: one transform and one projection per q (|Q| ≤ `max_points`). No allocation
 //! after [`ModelSupport::from_frame`].
 
@@ -101,17 +109,83 @@ impl ModelSupport {
     /// map of [`crate::segmented::band_map`] puts it there).
     #[inline]
     pub fn contains_model_point(&self, p: &Point) -> bool {
+        self.classify_model_point(p) == Landing::OnBack
+    }
+
+    /// Where a point already in the model frame lands: off the grown mask, or on it and then
+    /// at the model frame's depth there (within the margin), in front of it or behind it.
+    /// Pixels of the grown margin and holes of the model frame have no depth: on the back.
+    #[inline]
+    pub fn classify_model_point(&self, p: &Point) -> Landing {
         if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
-            return false;
+            return Landing::Outside;
         }
         let [u, v] = ray_to_pixel(&self.intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);
         let (u, v) = (u.round(), v.round());
         if !(u >= 0.0 && v >= 0.0 && u < self.intr.width as f32 && v < self.intr.height as f32) {
-            return false;
+            return Landing::Outside;
         }
         let i = v as usize * self.intr.width as usize + u as usize;
-        let d = self.depth[i];
-        self.mask[i] && (d <= 0.0 || (p.z as f32 - d).abs() <= self.depth_margin_m)
+        if !self.mask[i] {
+            return Landing::Outside;
+        }
+        // z is the depth along the model frame's optical axis: smaller is nearer the camera.
+        let (z, d) = (p.z as f32, self.depth[i]);
+        match (d <= 0.0, z - d) {
+            (true, _) => Landing::OnBack,
+            (false, dz) if dz.abs() <= self.depth_margin_m => Landing::OnBack,
+            (false, dz) if dz < 0.0 => Landing::InFront,
+            _ => Landing::Behind,
+        }
+    }
+}
+
+/// Where one q lands in the model frame ([`ModelSupport::classify_model_point`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Landing {
+    /// Off the model frame's grown mask (or not a usable point): the model never saw there.
+    Outside,
+    /// On the mask and, where the model frame had a depth, within the depth margin of it: kept.
+    OnBack,
+    /// On the mask, nearer to the camera than the model frame's depth by more than the margin:
+    /// an object between the camera and the back.
+    InFront,
+    /// On the mask, farther than the model frame's depth by more than the margin.
+    Behind,
+}
+
+/// What the support test made of one cloud Q, point by point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SupportCounts {
+    /// Kept ([`Landing::OnBack`]).
+    pub kept: usize,
+    /// Dropped as off the model's mask ([`Landing::Outside`]): normal at the back's edges.
+    pub outside: usize,
+    /// Dropped as in front of the model's back ([`Landing::InFront`]).
+    pub in_front: usize,
+    /// Dropped as behind the model's back ([`Landing::Behind`]).
+    pub behind: usize,
+}
+
+impl SupportCounts {
+    /// Points dropped for any reason.
+    pub fn dropped(&self) -> usize {
+        self.outside + self.in_front + self.behind
+    }
+
+    /// Points that landed on the model's (grown) mask: kept, in front or behind.
+    pub fn on_support(&self) -> usize {
+        self.kept + self.in_front + self.behind
+    }
+
+    /// in_front / on_support (0 when nothing landed on the support, or the test did not run):
+    /// the share of the masked points the model saw that something covers. Off-mask points are
+    /// in neither count, so an arm uncovering an unseen part of the back does not dilute it.
+    pub fn front_share(&self) -> Real {
+        match self.on_support() {
+            0 => 0.0,
+            n => self.in_front as Real / n as Real,
+        }
     }
 }
 
@@ -137,12 +211,12 @@ fn grow(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
 }
 
 /// Keeps, in place and in order, the points of `cloud` the support contains under
-/// `cam_from_model` (the warm-start T, P → Q); returns how many were dropped.
+/// `cam_from_model` (the warm-start T, P → Q); returns what it kept and why it dropped the rest.
 pub fn keep_supported(
     cloud: &mut PointCloud,
     support: &ModelSupport,
     cam_from_model: &Isometry3<Real>,
-) -> usize {
+) -> SupportCounts {
     let inv = cam_from_model.inverse();
     keep_supported_mapped(cloud, support, |q| inv * q)
 }
@@ -153,18 +227,23 @@ pub fn keep_supported_mapped(
     cloud: &mut PointCloud,
     support: &ModelSupport,
     to_model: impl Fn(&Point) -> Point,
-) -> usize {
+) -> SupportCounts {
     let n = cloud.len();
     let pts = cloud.points_mut();
-    let mut kept = 0;
+    let mut c = SupportCounts::default();
     for i in 0..n {
-        if support.contains_model_point(&to_model(&pts[i])) {
-            pts[kept] = pts[i];
-            kept += 1;
+        match support.classify_model_point(&to_model(&pts[i])) {
+            Landing::OnBack => {
+                pts[c.kept] = pts[i];
+                c.kept += 1;
+            }
+            Landing::Outside => c.outside += 1,
+            Landing::InFront => c.in_front += 1,
+            Landing::Behind => c.behind += 1,
         }
     }
-    cloud.truncate(kept);
-    n - kept
+    cloud.truncate(c.kept);
+    c
 }
 
 #[cfg(test)]
@@ -227,15 +306,54 @@ mod tests {
         // And one in front of the seen back at column 20 (a towel held up, 25 cm nearer).
         let towel = Point::new((20.0 - 32.0) / 60.0 * 0.75, 0.0, 0.75);
         c.push(towel).expect("room");
-        let dropped = keep_supported(&mut c, &s, &Isometry3::identity());
-        assert_eq!(dropped, 2, "the unseen point and the one in front of the back");
+        let counts = keep_supported(&mut c, &s, &Isometry3::identity());
+        assert_eq!(counts.dropped(), 2, "the unseen point and the one in front of the back");
+        let want = SupportCounts { kept: 2, outside: 1, in_front: 1, behind: 0 };
+        assert_eq!(counts, want, "each dropped for its reason");
+        assert_eq!((counts.on_support(), counts.front_share()), (3, 1.0 / 3.0));
         assert_eq!(c.points(), &[at(10.0), at(30.0)]);
         // The same point moved by T is judged where T⁻¹ takes it: shifted 20 px right, the
         // point seen at column 50 maps back to column 30, inside the support.
         let t = Isometry3::translation(20.0 / 60.0, 0.0, 0.0);
         let mut c = PointCloud::with_capacity(2);
         c.push(at(50.0)).expect("room");
-        assert_eq!(keep_supported(&mut c, &s, &t), 0);
+        assert_eq!(keep_supported(&mut c, &s, &t).dropped(), 0);
+    }
+
+    /// The reason a q is dropped: the model frame's depth at its pixel (1 m) within the 5 cm
+    /// margin keeps it, nearer by more is in front, farther by more is behind, off the mask is
+    /// outside; the margin ring and the holes of the model frame have no depth to compare with.
+    #[test]
+    fn each_point_is_classified_by_where_it_lands_and_at_what_depth() {
+        let (depth, labels) = frame_with(|x, y| x >= 40 || (x == 5 && y == 24));
+        let s = ModelSupport::from_frame(
+            &extractor(),
+            &DepthFrame { depth: &depth, labels: Some(&labels) },
+            &margin(2),
+        )
+        .expect("support");
+        // A point on the ray through column u at depth z (row 24).
+        let at = |u: f64, z: f64| Point::new((u - 32.0) / 60.0 * z, 0.0, z);
+        for (u, z, want) in [
+            (20.0, 1.0, Landing::OnBack),
+            (20.0, 0.951, Landing::OnBack),
+            (20.0, 1.049, Landing::OnBack),
+            (20.0, 0.94, Landing::InFront),
+            (20.0, 0.5, Landing::InFront),
+            (20.0, 1.06, Landing::Behind),
+            // The grown margin (columns 40, 41) and a hole of the model frame: no depth there.
+            (41.0, 0.5, Landing::OnBack),
+            (5.0, 0.5, Landing::OnBack),
+            (50.0, 1.0, Landing::Outside),
+            (f64::NAN, 1.0, Landing::Outside),
+        ] {
+            assert_eq!(s.classify_model_point(&at(u, z)), want, "column {u}, depth {z}");
+            assert_eq!(s.contains_model_point(&at(u, z)), want == Landing::OnBack);
+        }
+        // Nothing on the support: the share is 0, not NaN.
+        let none = SupportCounts { outside: 7, ..SupportCounts::default() };
+        assert_eq!((none.on_support(), none.front_share()), (0, 0.0));
+        assert_eq!(SupportCounts::default().front_share(), 0.0);
     }
 
     /// On a bending back the bands' carried transforms, not the one rigid T, say where q was
@@ -272,7 +390,7 @@ mod tests {
         let mut c = PointCloud::with_capacity(2);
         c.push(lower).expect("room");
         c.push(upper).expect("room");
-        assert_eq!(keep_supported_mapped(&mut c, &s, |q| map.to_model(q)), 1);
+        assert_eq!(keep_supported_mapped(&mut c, &s, |q| map.to_model(q)).dropped(), 1);
         assert_eq!(c.points(), &[lower]);
     }
 
@@ -360,18 +478,81 @@ mod through_the_tracker {
 
     /// P: a 1 cm grid on the back at dx = 0, without the band the model frame did not see.
     fn model() -> (Vec<Point>, Vec<Vector>) {
+        model_without(HOLE)
+    }
+
+    /// P: the 1 cm grid on the back at dx = 0 but for the columns `hole`.
+    fn model_without(hole: std::ops::Range<u32>) -> (Vec<Point>, Vec<Vector>) {
         let mut p = Vec::new();
         for j in 0..51 {
             for i in 0..41 {
                 let (x, y) = (-0.2 + 0.01 * i as Real, -0.25 + 0.01 * j as Real);
                 let q = Point::new(x, y, surface(x, y, 0.0));
-                if !HOLE.contains(&(column(&q).round() as u32)) {
+                if !hole.contains(&(column(&q).round() as u32)) {
                     p.push(q);
                 }
             }
         }
         let normals = vec![Vector::new(0.0, 0.0, -1.0); p.len()];
         (p, normals)
+    }
+
+    /// `depth` with a flat patch over the pixels `cols` × `rows` of the back, `ahead_mm` nearer
+    /// to the camera than the back's nearest point there (labels untouched: the segmenter takes
+    /// it for the back, as it takes a towel); returns the back's pixels and the patch's.
+    fn patch(
+        depth: &mut [u16],
+        cols: std::ops::Range<usize>,
+        rows: std::ops::Range<usize>,
+        ahead_mm: u16,
+    ) -> (usize, usize) {
+        let w = intr().width as usize;
+        let inside = |k: usize| cols.contains(&(k % w)) && rows.contains(&(k / w)) && depth[k] > 0;
+        let near = (0..depth.len()).filter(|&k| inside(k)).map(|k| depth[k]).min().expect("on the back");
+        let covered: Vec<usize> = (0..depth.len()).filter(|&k| inside(k)).collect();
+        for &k in &covered {
+            depth[k] = near - ahead_mm;
+        }
+        (depth.iter().filter(|&&d| d > 0).count(), covered.len())
+    }
+
+    /// A towel held up 8 cm in front of the back, over about half of it, inside the mask: the
+    /// support drops its points as in front (not as unseen), the rest of the back keeps the fit
+    /// (no fitness or RMSE gate would see it), and the share of in-front points among those on
+    /// the model's support is about the towel's share of the back. The clean back has none.
+    #[test]
+    fn a_patch_in_front_of_the_back_is_counted_as_in_front_and_the_clean_back_has_none() {
+        let (p, n) = model_without(0..0);
+        let (model_depth, labels) = render(0.0, None);
+        let model_frame = DepthFrame { depth: &model_depth, labels: Some(&labels) };
+        let mut t = Tracker::new(&with_support(true), Some(&intr()), &p, &n).unwrap();
+        t.set_support(&model_frame).unwrap();
+
+        let clean = t.step(&model_frame, &NoClock).unwrap();
+        println!("clean: {:?}, share {}", clean.support, clean.support.front_share());
+        assert_eq!((clean.support.in_front, clean.support.front_share()), (0, 0.0), "{:?}", clean.support);
+        assert!(clean.support.kept > 1000 && clean.icp.fitness > 0.95, "{:?}", clean.support);
+
+        let (mut depth, labels) = render(0.0, None);
+        let (back_px, towel_px) = patch(&mut depth, 92..120, 38..80, 80);
+        let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+        t.reset(Isometry3::identity());
+        let r = t.step(&frame, &NoClock).unwrap();
+        let (c, share) = (r.support, r.support.front_share());
+        let towel = towel_px as Real / back_px as Real;
+        println!(
+            "towel over {towel:.3} of the back's pixels: {c:?}, share {share:.3}, fitness {:.3}",
+            r.icp.fitness
+        );
+        assert_eq!(c.kept, r.icp.q_points, "what is kept is what ICP aligns");
+        assert!(c.behind == 0 && c.in_front > 300, "{c:?}");
+        assert!((share - towel).abs() < 0.1 && share > 0.35, "share {share} vs the towel's {towel}");
+        assert_eq!(share, c.in_front as Real / c.on_support() as Real);
+        assert_eq!(r.unsupported, c.dropped());
+        // The rest of the back keeps the fit, well inside the fitness and RMSE gates (0.4,
+        // 12 mm): nothing but the share tells.
+        assert!(r.icp.fitness > 0.95 && r.icp.inlier_rmse < 0.006, "{:?}", r.icp);
+        assert!(r.icp.transform.translation.vector.norm() < 0.005, "{:?}", r.icp.transform);
     }
 
     fn with_support(enabled: bool) -> TrackerConfig {

@@ -18,7 +18,7 @@ use crate::segmented::photometric::ColourInput;
 use crate::segmented::{
     Axis, MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker,
 };
-use crate::support::{ModelSupport, SupportConfig, keep_supported, keep_supported_mapped};
+use crate::support::{ModelSupport, SupportConfig, SupportCounts, keep_supported, keep_supported_mapped};
 use crate::thinning::thin_to_cap;
 use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
 use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
@@ -89,8 +89,13 @@ pub struct TrackReport {
     pub voxel: VoxelReport,
     /// Points thinned away by the cap.
     pub thinned: usize,
-    /// Points of Q dropped because the model never saw where they are ([`crate::support`]).
+    /// Points of Q dropped because the model never saw where they are ([`crate::support`]):
+    /// `support.dropped()`.
     pub unsupported: usize,
+    /// The model-support test point by point: kept, and dropped as off the model's mask, in
+    /// front of its back or behind it (all 0 when the test did not run). Its `front_share()`
+    /// goes to the interlock as [`crate::track_sample::TrackSample::front_share`].
+    pub support: SupportCounts,
     /// The band transforms along the spine and their health (None when not configured).
     pub segmented: Option<(SegmentedPose, SegmentedReport)>,
     /// Segmented refinement time (ns).
@@ -377,7 +382,7 @@ impl Tracker {
             Err(e) => return Err(e),
         };
         let thinned = thin_to_cap(self.down.points(), self.cfg.max_points, &mut self.q);
-        let unsupported = match (&self.support, self.cfg.support.enabled) {
+        let support = match (&self.support, self.cfg.support.enabled) {
             (Some(s), true) => match self.segments.as_ref() {
                 Some(seg) if self.cfg.support.banded && seg.config().enabled => {
                     let map = seg.start_map(&self.last);
@@ -385,7 +390,7 @@ impl Tracker {
                 }
                 _ => keep_supported(&mut self.q, s, &self.last),
             },
-            _ => 0,
+            _ => SupportCounts::default(),
         };
         let c2 = clock.now_ns();
         let icp = self.icp.step(self.q.points(), &self.last, clock)?;
@@ -411,7 +416,8 @@ impl Tracker {
             extract: None,
             voxel,
             thinned,
-            unsupported,
+            unsupported: support.dropped(),
+            support,
             segmented,
             time_segmented_ns: clock.now_ns().saturating_sub(c4),
             icp,
