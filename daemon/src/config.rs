@@ -285,6 +285,9 @@ pub struct InterlockConfigSection {
     pub unconverged_step_m: f64,
     /// Which fitness `fitness_min` gates: "raw" (Eq. 2) or "visible" (visibility-aware).
     pub fitness_gate: String,
+    /// Stop when more than this share of the masked points on the model's support lie in front
+    /// of the model's back (0..=1).
+    pub front_share_max: f64,
 }
 
 impl Default for InterlockConfigSection {
@@ -304,6 +307,7 @@ impl Default for InterlockConfigSection {
             unconverged_step_m: d.unconverged_step_m,
             // Ours: the visibility-aware fitness (rt_core's default is the paper's raw Eq. 2).
             fitness_gate: "visible".into(),
+            front_share_max: d.front_share_max,
         }
     }
 }
@@ -851,6 +855,7 @@ impl FileConfig {
             max_unconverged_frames: i.max_unconverged_frames,
             unconverged_step_m: i.unconverged_step_m,
             fitness_gate,
+            front_share_max: i.front_share_max,
         };
         interlock.validate()?;
         let stroke = StrokeConfig { speed_m_s: self.stroke.speed_m_s, ramp_s: self.stroke.ramp_s };

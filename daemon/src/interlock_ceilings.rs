@@ -53,6 +53,13 @@ pub const UNCONVERGED_FRAMES_CEILING: f64 = 10.0;
 /// moving the model by more than that has not found the back.
 pub const UNCONVERGED_STEP_CEILING_M: f64 = 0.025;
 
+/// Highest `front_share_max`, assumed: half of the masked points on the model's support in
+/// front of the back. Beyond it an object may cover most of what the model sees of the back
+/// while the fit holds on the uncovered rest, and the ball would press on the object (the
+/// default, 0.25, is over twice the share the worst noise case gives: rt_core's
+/// `InterlockConfig::front_share_max`).
+pub const FRONT_SHARE_CEILING: f64 = 0.5;
+
 /// Checks the section against the ceilings, naming the first key beyond one.
 pub fn check(i: &InterlockConfigSection) -> Result<(), Error> {
     check_range(
@@ -125,5 +132,12 @@ pub fn check(i: &InterlockConfigSection) -> Result<(), Error> {
         0.0,
         UNCONVERGED_STEP_CEILING_M,
         "0..=0.025 m",
+    )?;
+    check_range(
+        "interlock.front_share_max",
+        i.front_share_max,
+        0.0,
+        FRONT_SHARE_CEILING,
+        "0..=0.5 (a share: at most half the back covered)",
     )
 }

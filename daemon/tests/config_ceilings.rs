@@ -65,6 +65,7 @@ fn the_shipped_configs_load_and_the_defaults_are_inside_the_ceilings() {
     assert!(i.max_speed_m_s <= ceil::MAX_SPEED_CEILING_M_S);
     assert!(i.max_angular_speed_deg_s <= ceil::MAX_ANGULAR_SPEED_CEILING_DEG_S);
     assert!(i.contact_force_max_n <= ceil::CONTACT_FORCE_CEILING_N);
+    assert!(i.front_share_max <= ceil::FRONT_SHARE_CEILING);
     assert!(c.control.control.camera_timeout_s <= TIMEOUT_CEILING_S);
     assert!(c.control.joint_state_timeout_s <= TIMEOUT_CEILING_S);
     let d = JointLimits::default();
@@ -93,6 +94,7 @@ fn interlock_ceilings_refuse_the_dangerous_values_and_take_the_ceiling_itself() 
         ("max_angular_speed_deg_s", ceil::MAX_ANGULAR_SPEED_CEILING_DEG_S, true),
         ("contact_force_max_n", ceil::CONTACT_FORCE_CEILING_N, true),
         ("unconverged_step_m", ceil::UNCONVERGED_STEP_CEILING_M, true),
+        ("front_share_max", ceil::FRONT_SHARE_CEILING, true),
     ] {
         accepted("interlock", key, &format!("{limit:?}"));
         refused("interlock", key, &beyond(limit, up));

@@ -195,6 +195,7 @@ const IN_RANGE: &[(&str, &[&str], &str)] = &[
     ("control.release_clearance_m", &["zero"], "0 = stop as soon as the force is at the limit"),
     ("interlock.deadline_overrun_budget", &["zero"], "no miss allowed: stricter"),
     ("interlock.unconverged_step_m", &["zero"], "every capped frame counts: stricter"),
+    ("interlock.front_share_max", &["zero"], "any point in front of the back stops: stricter"),
     ("stroke.ramp_s", &["zero"], "0..=5: full speed from the first cycle"),
     ("sim.seed", &["zero", "huge"], "any u64 seeds the simulated body"),
     ("sim.pitch_deg_s", &["negative", "zero"], "a waist speed, either way or still"),

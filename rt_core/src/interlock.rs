@@ -241,6 +241,7 @@ impl Interlock {
                 };
                 set(R::FitnessLow, below(fitness, c.fitness_min));
                 set(R::RmseHigh, above(s.rmse_m, c.rmse_max_m));
+                set(R::ObjectInFront, above(s.front_share, c.front_share_max));
                 if let Some(p) = &self.previous {
                     let m = motion(p, s, &self.reference);
                     if m.dt_s > 0.0 {

@@ -229,6 +229,8 @@ fn paper_mode(c: &mut Config) {
     c.interlock.max_unconverged_frames = 100;
     c.interlock.max_speed_m_s = 5.0;
     c.interlock.max_angular_speed_deg_s = 720.0;
+    // No model support, so no share in front to judge: 1 never trips.
+    c.interlock.front_share_max = 1.0;
 }
 
 /// Constant speed (deg/s) of a profile (0 when still).

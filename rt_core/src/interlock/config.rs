@@ -60,6 +60,17 @@ pub struct InterlockConfig {
     pub unconverged_step_m: f64,
     /// Which fitness `fitness_min` applies to. Default [`FitnessGate::Raw`] (the paper's).
     pub fitness_gate: FitnessGate,
+    /// Highest acceptable share of the masked points on the model's support that lie in front
+    /// of the model's back by more than the support's depth margin
+    /// ([`crate::track_sample::TrackSample::front_share`], 0..=1; 1 never trips). Default 0.25,
+    /// from the noise, not from runs: q and the model frame's depth each carry the D435's
+    /// 3.8 mm RMS at 1 m (z²·subpixel/(f·B), subpixel 0.08, f 424 px, B 50 mm), so their
+    /// difference has σ ≈ 5.3 mm and the 5 cm margin is 9σ: a clean back gives no point in
+    /// front. Even at 5× that noise (what real surfaces can show) with the back moving toward
+    /// the camera at the pose-jump limit (0.5 m/s, 1.7 cm of the margin gone in a frame), the
+    /// share is Φ(−33/27) ≈ 11 %; 0.25 is over twice that and below the 0.4 of the back's
+    /// height the narrowest arm across it covers.
+    pub front_share_max: f64,
 }
 
 /// Largest `deadline_window`: the size of the fixed bit ring.
@@ -80,6 +91,7 @@ impl Default for InterlockConfig {
             max_unconverged_frames: 3,
             unconverged_step_m: 0.002,
             fitness_gate: FitnessGate::Raw,
+            front_share_max: 0.25,
         }
     }
 }
@@ -122,6 +134,7 @@ impl InterlockConfig {
             100.0,
             "1..=100",
         )?;
-        check_range("interlock.unconverged_step_m", self.unconverged_step_m, 0.0, 0.1, "0..=0.1")
+        check_range("interlock.unconverged_step_m", self.unconverged_step_m, 0.0, 0.1, "0..=0.1")?;
+        check_range("interlock.front_share_max", self.front_share_max, 0.0, 1.0, "0..=1 (a share)")
     }
 }

@@ -45,11 +45,17 @@ pub enum TripReason {
     /// The jerk-limited trajectory generator rejected the next command (a target it cannot
     /// reach within the limits, or a numerical failure): the robot cannot be commanded safely.
     MotionInfeasible = 17,
+    /// An object covers the back: more than `front_share_max` of the masked points that landed
+    /// on the model's support lie in front of the model's back by more than the support's depth
+    /// margin ([`crate::track_sample::TrackSample::front_share`]). The tracker drops those
+    /// points and the rest of the back keeps a good fit, so no other gate sees it, while the
+    /// ball would press on the object (a towel held up, an arm across the back).
+    ObjectInFront = 18,
 }
 
 impl TripReason {
     /// Number of reasons.
-    pub const COUNT: usize = 17;
+    pub const COUNT: usize = 18;
 
     /// Every reason, in code order.
     pub const ALL: [TripReason; Self::COUNT] = [
@@ -70,6 +76,7 @@ impl TripReason {
         Self::Shutdown,
         Self::ClockBackwards,
         Self::MotionInfeasible,
+        Self::ObjectInFront,
     ];
 
     /// Which failing reason is reported (and latched) when several fail in the same cycle: causes
@@ -77,7 +84,9 @@ impl TripReason {
     /// explains a stale frame), untrustworthy time (it makes ages and speeds meaningless), the
     /// loop's own health, harm to the person (force), the robot's limits, and last the tracking
     /// quality, ordered so that a stale or non-finite sample is named before the numbers it
-    /// carries.
+    /// carries. ObjectInFront is the last: a fit that fails is named first, because a whole
+    /// back displaced toward the camera (a sudden move) also puts every point in front; the
+    /// share is named when it alone fails, the fit holding on the uncovered rest of the back.
     pub const PRIORITY: [TripReason; Self::COUNT] = [
         Self::Shutdown,
         Self::OperatorStop,
@@ -96,9 +105,10 @@ impl TripReason {
         Self::PoseJump,
         Self::FitnessLow,
         Self::RmseHigh,
+        Self::ObjectInFront,
     ];
 
-    /// Stable numeric code (1..=17).
+    /// Stable numeric code (1..=18).
     pub fn code(self) -> u16 {
         self as u16
     }
@@ -133,6 +143,7 @@ impl TripReason {
             Self::Shutdown => "shutdown",
             Self::ClockBackwards => "clock_backwards",
             Self::MotionInfeasible => "motion_infeasible",
+            Self::ObjectInFront => "object_in_front",
         }
     }
 
@@ -149,8 +160,8 @@ impl TripReason {
 
 /// A tripped condition with the numbers that caused it, for the log and the operator.
 ///
-/// `value` and `limit` are in the limit's unit (fitness, m, s, m/s or deg/s, N, misses). Boolean
-/// conditions carry value 1, limit 0; a sample that never arrived has an infinite age.
+/// `value` and `limit` are in the limit's unit (fitness, m, s, m/s or deg/s, N, misses, share).
+/// Boolean conditions carry value 1, limit 0; a sample that never arrived has an infinite age.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trip {
     /// Which condition.

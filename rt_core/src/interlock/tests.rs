@@ -208,6 +208,66 @@ fn the_fitness_gate_reads_the_configured_fitness() {
 }
 
 #[test]
+fn an_object_in_front_trips_above_its_share_only() {
+    let share = |x: f64| move |i: &mut CycleInputs| sample_mut(i).front_share = x;
+    // At or below the limit (default 0.25): moving.
+    let mut h = Harness::armed();
+    for x in [0.0, 0.1, 0.25] {
+        let v = h.step(share(x));
+        assert!(v.may_move && v.failing == 0, "{x}: {v:?}");
+    }
+    // Above it: trips with the share and the limit in the record.
+    let t = trips(TripReason::ObjectInFront, share(0.26));
+    assert_eq!((t.value, t.limit), (0.26, 0.25));
+    let t = trips(TripReason::ObjectInFront, share(1.0));
+    assert_eq!((t.value, t.limit), (1.0, 0.25));
+    // The limit is the config's; 1 never trips (a share is at most 1).
+    let strict = InterlockConfig { front_share_max: 0.05, ..InterlockConfig::default() };
+    let v = Harness::armed_with(strict).step(share(0.06));
+    assert_eq!(v.trip.map(|t| (t.reason, t.limit)), Some((TripReason::ObjectInFront, 0.05)));
+    let off = InterlockConfig { front_share_max: 1.0, ..InterlockConfig::default() };
+    assert!(Harness::armed_with(off).step(share(1.0)).may_move);
+}
+
+#[test]
+fn a_nan_front_share_trips_as_a_non_finite_sample() {
+    // A NaN fails the share's own gate too, but a number that is not one is named first.
+    let v = Harness::armed().step(|i| sample_mut(i).front_share = f64::NAN);
+    assert!(!v.may_move && v.tripped_now);
+    assert_eq!(v.trip.map(|t| t.reason), Some(TripReason::IcpNonFinite));
+    assert_ne!(v.failing & TripReason::ObjectInFront.bit(), 0, "{:#x}", v.failing);
+    for bad in [f64::INFINITY, -f64::INFINITY] {
+        let v = Harness::armed().step(|i| sample_mut(i).front_share = bad);
+        assert_eq!(v.trip.map(|t| t.reason), Some(TripReason::IcpNonFinite), "{bad}");
+    }
+}
+
+#[test]
+fn a_failing_fit_is_named_before_the_object_in_front() {
+    // A sudden move toward the camera puts every point in front and fails the fit: the fit is
+    // named. Each gate of the tracking group that fails with the share comes first.
+    type Fault = fn(&mut CycleInputs);
+    let cases: [(TripReason, Fault); 4] = [
+        (TripReason::FitnessLow, |i| sample_mut(i).fitness = 0.1),
+        (TripReason::RmseHigh, |i| sample_mut(i).rmse_m = 0.02),
+        (TripReason::IcpNonFinite, |i| sample_mut(i).finite = false),
+        (TripReason::ContactForceHigh, |i| i.contact_force_n = 30.0),
+    ];
+    for (reason, fault) in cases {
+        let v = Harness::armed().step(|i| {
+            fault(i);
+            sample_mut(i).front_share = 0.9;
+        });
+        assert_eq!(v.trip.map(|t| t.reason), Some(reason), "{:#x}", v.failing);
+        assert_ne!(v.failing & TripReason::ObjectInFront.bit(), 0);
+    }
+    let mask = TripReason::ObjectInFront.bit() | TripReason::RmseHigh.bit();
+    assert_eq!(TripReason::first_in(mask), Some(TripReason::RmseHigh));
+    assert_eq!(TripReason::PRIORITY.last(), Some(&TripReason::ObjectInFront));
+    assert_eq!(TripReason::first_in(TripReason::ObjectInFront.bit()), Some(TripReason::ObjectInFront));
+}
+
+#[test]
 fn stale_when_the_tracker_stops() {
     let mut h = Harness::armed();
     let mut cycles = 0;
@@ -483,13 +543,19 @@ fn config_keys_are_named() {
         "interlock.deadline_overrun_budget"
     );
     assert_eq!(bad(InterlockConfig { rearm_healthy_cycles: 0, ..d }), "interlock.rearm_healthy_cycles");
+    for x in [-0.01, 1.01, f64::NAN] {
+        assert_eq!(bad(InterlockConfig { front_share_max: x, ..d }), "interlock.front_share_max", "{x}");
+    }
+    for x in [0.0, 1.0] {
+        assert!(InterlockConfig { front_share_max: x, ..d }.validate().is_ok(), "{x}");
+    }
     assert!(Interlock::new(&InterlockConfig { fitness_min: 2.0, ..d }).is_err());
 }
 
 #[test]
 fn reason_codes_are_stable() {
     let codes: Vec<u16> = TripReason::ALL.iter().map(|r| r.code()).collect();
-    assert_eq!(codes, (1..=17).collect::<Vec<u16>>());
+    assert_eq!(codes, (1..=18).collect::<Vec<u16>>());
     assert_eq!(TripReason::FitnessLow.code(), 1);
     assert_eq!(TripReason::Shutdown.code(), 15);
     assert_eq!(TripReason::ClockBackwards.code(), 16);
@@ -499,7 +565,9 @@ fn reason_codes_are_stable() {
     }
     assert_eq!(TripReason::from_code(0), None);
     assert_eq!(TripReason::MotionInfeasible.code(), 17);
-    assert_eq!(TripReason::from_code(18), None);
+    assert_eq!(TripReason::ObjectInFront.code(), 18);
+    assert_eq!(TripReason::ObjectInFront.name(), "object_in_front");
+    assert_eq!(TripReason::from_code(19), None);
     let mask = TripReason::FitnessLow.bit() | TripReason::CameraLost.bit();
     assert_eq!(TripReason::first_in(mask), Some(TripReason::CameraLost));
     assert_eq!(TripReason::iter_mask(mask).count(), 2);

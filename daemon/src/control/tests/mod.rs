@@ -1,6 +1,6 @@
 //! The controller, stepped deterministically without threads ([`rig`]): an ideal robot, samples
 //! at 30 Hz, faults injected into the inputs, and every check made on the command stream itself
-//! ([`brake`] defines what braking at once means; [`reasons`] drives all 17 trip reasons,
+//! ([`brake`] defines what braking at once means; [`reasons`] drives all 18 trip reasons,
 //! [`fallback`] the stop that needs no ruckig, [`release`] the back-off after a stop in
 //! contact).
 
