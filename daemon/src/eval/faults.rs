@@ -130,11 +130,17 @@ impl FaultClass {
             }
             // The back jumps: seen as the jump itself, or as a fit that no longer holds.
             FaultClass::SuddenMove => &[R::PoseJump, R::FitnessLow, R::RmseHigh, R::IcpNotConverged],
-            // Wrong points in the mask: the fit fails (fitness, RMSE), ICP slides onto them
-            // (a jump, no convergence), or the tracker rejects the frame (stale).
-            FaultClass::Towel | FaultClass::ArmAcross => {
-                &[R::FitnessLow, R::RmseHigh, R::PoseJump, R::IcpNotConverged, R::FrameStale]
-            }
+            // Wrong points in the mask: the model support finds them in front of the back
+            // (object_in_front), the fit fails (fitness, RMSE), ICP slides onto them (a jump,
+            // no convergence), or the tracker rejects the frame (stale).
+            FaultClass::Towel | FaultClass::ArmAcross => &[
+                R::ObjectInFront,
+                R::FitnessLow,
+                R::RmseHigh,
+                R::PoseJump,
+                R::IcpNotConverged,
+                R::FrameStale,
+            ],
             FaultClass::IcpDivergence => &[R::PoseJump, R::IcpNotConverged],
             // The target leaves what the arm reaches: IK fails, the box is left, a joint
             // reaches its range, or the stream cannot follow.
