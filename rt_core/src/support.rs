@@ -246,6 +246,31 @@ pub fn keep_supported_mapped(
     c
 }
 
+/// Where the points of `points` land, each taken into the model frame by `to_model`, without
+/// changing them: every k-th point, k = ⌈|points| / max⌉, so at most `max` are tested (the
+/// cost of the support test itself). Run on the frame's masked points before the voxel grid,
+/// it measures image area: a voxel grid counts a flat object facing the camera, nearer than an
+/// oblique back, with fewer points per pixel than the back it hides (measured: an arm band over
+/// 41 % of the back's height read 0.14 of Q), and so under-weights what covers the back.
+pub fn count_landings(
+    points: &[Point],
+    support: &ModelSupport,
+    to_model: impl Fn(&Point) -> Point,
+    max: usize,
+) -> SupportCounts {
+    let stride = points.len().div_ceil(max.max(1)).max(1);
+    let mut c = SupportCounts::default();
+    for q in points.iter().step_by(stride) {
+        match support.classify_model_point(&to_model(q)) {
+            Landing::OnBack => c.kept += 1,
+            Landing::Outside => c.outside += 1,
+            Landing::InFront => c.in_front += 1,
+            Landing::Behind => c.behind += 1,
+        }
+    }
+    c
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,6 +375,14 @@ mod tests {
             assert_eq!(s.classify_model_point(&at(u, z)), want, "column {u}, depth {z}");
             assert_eq!(s.contains_model_point(&at(u, z)), want == Landing::OnBack);
         }
+        // Counted without being moved, every k-th point when there are more than `max`.
+        let pts: Vec<Point> = (0..10).map(|k| at(20.0, if k < 4 { 0.5 } else { 1.0 })).collect();
+        let all = count_landings(&pts, &s, |q| *q, 100);
+        assert_eq!((all.in_front, all.kept, all.front_share()), (4, 6, 0.4));
+        let half = count_landings(&pts, &s, |q| *q, 5);
+        assert_eq!((half.in_front, half.kept), (2, 3), "points 0, 2, 4, 6, 8");
+        assert_eq!(count_landings(&pts, &s, |q| *q, 0).on_support(), 1, "max 0 tests one point");
+        assert_eq!(count_landings(&[], &s, |q| *q, 5), SupportCounts::default());
         // Nothing on the support: the share is 0, not NaN.
         let none = SupportCounts { outside: 7, ..SupportCounts::default() };
         assert_eq!((none.on_support(), none.front_share()), (0, 0.0));
@@ -548,6 +581,12 @@ mod through_the_tracker {
         assert!(c.behind == 0 && c.in_front > 300, "{c:?}");
         assert!((share - towel).abs() < 0.1 && share > 0.35, "share {share} vs the towel's {towel}");
         assert_eq!(share, c.in_front as Real / c.on_support() as Real);
+        // Counted on the frame's masked pixels (what goes to the interlock): the towel's share
+        // of the back's pixels, to the pixel, as every pixel of the back is on the support.
+        let cover = r.coverage;
+        println!("on the masked pixels: {cover:?}, share {:.3}", cover.front_share());
+        assert_eq!((cover.in_front, cover.on_support()), (towel_px, back_px), "{cover:?}");
+        assert_eq!(clean.coverage.in_front, 0, "{:?}", clean.coverage);
         assert_eq!(r.unsupported, c.dropped());
         // The rest of the back keeps the fit, well inside the fitness and RMSE gates (0.4,
         // 12 mm): nothing but the share tells.

@@ -32,10 +32,10 @@ pub struct TrackSample {
     pub last_step_m: Real,
     /// The tracker found every number it computed finite (it may still be wrong: checked again).
     pub finite: bool,
-    /// Share of the points of Q that landed on the model's support which lie in front of the
-    /// model's back by more than the support's depth margin
-    /// ([`crate::support::SupportCounts::front_share`], 0..=1): something covers the back
-    /// there. 0 when the support test is off or has no model frame.
+    /// Share of the frame's masked points that landed on the model's support which lie in
+    /// front of the model's back by more than the support's depth margin (0..=1; the
+    /// tracker's [`crate::tracker::TrackReport::coverage`]): something covers the back there.
+    /// 0 when the support test is off or has no model frame.
     pub front_share: Real,
     /// The back's local transforms along the spine (piecewise-rigid refinement, P's frame →
     /// Q's), when the tracker computes them: the stroke path moves with these, `transform`

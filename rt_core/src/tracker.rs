@@ -18,7 +18,7 @@ use crate::segmented::photometric::ColourInput;
 use crate::segmented::{
     Axis, MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker,
 };
-use crate::support::{ModelSupport, SupportConfig, SupportCounts, keep_supported, keep_supported_mapped};
+use crate::support::{ModelSupport, SupportConfig, SupportCounts, count_landings, keep_supported_mapped};
 use crate::thinning::thin_to_cap;
 use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
 use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
@@ -92,10 +92,14 @@ pub struct TrackReport {
     /// Points of Q dropped because the model never saw where they are ([`crate::support`]):
     /// `support.dropped()`.
     pub unsupported: usize,
-    /// The model-support test point by point: kept, and dropped as off the model's mask, in
-    /// front of its back or behind it (all 0 when the test did not run). Its `front_share()`
-    /// goes to the interlock as [`crate::track_sample::TrackSample::front_share`].
+    /// The model-support test on Q point by point: kept, and dropped as off the model's mask,
+    /// in front of its back or behind it (all 0 when the test did not run).
     pub support: SupportCounts,
+    /// The same test on the frame's masked points before the voxel grid (every k-th, at most
+    /// `max_points`: [`crate::support::count_landings`]), nothing dropped: image area, not
+    /// voxels. Its `front_share()` goes to the interlock as
+    /// [`crate::track_sample::TrackSample::front_share`] (all 0 when the test did not run).
+    pub coverage: SupportCounts,
     /// The band transforms along the spine and their health (None when not configured).
     pub segmented: Option<(SegmentedPose, SegmentedReport)>,
     /// Segmented refinement time (ns).
@@ -382,15 +386,23 @@ impl Tracker {
             Err(e) => return Err(e),
         };
         let thinned = thin_to_cap(self.down.points(), self.cfg.max_points, &mut self.q);
-        let support = match (&self.support, self.cfg.support.enabled) {
+        let max = self.cfg.max_points;
+        let (support, coverage) = match (&self.support, self.cfg.support.enabled) {
             (Some(s), true) => match self.segments.as_ref() {
                 Some(seg) if self.cfg.support.banded && seg.config().enabled => {
                     let map = seg.start_map(&self.last);
-                    keep_supported_mapped(&mut self.q, s, |q| map.to_model(q))
+                    let to_model = |q: &Point| map.to_model(q);
+                    let coverage = count_landings(self.raw.points(), s, to_model, max);
+                    (keep_supported_mapped(&mut self.q, s, to_model), coverage)
                 }
-                _ => keep_supported(&mut self.q, s, &self.last),
+                _ => {
+                    let inv = self.last.inverse();
+                    let to_model = |q: &Point| inv * q;
+                    let coverage = count_landings(self.raw.points(), s, to_model, max);
+                    (keep_supported_mapped(&mut self.q, s, to_model), coverage)
+                }
             },
-            _ => SupportCounts::default(),
+            _ => (SupportCounts::default(), SupportCounts::default()),
         };
         let c2 = clock.now_ns();
         let icp = self.icp.step(self.q.points(), &self.last, clock)?;
@@ -418,6 +430,7 @@ impl Tracker {
             thinned,
             unsupported: support.dropped(),
             support,
+            coverage,
             segmented,
             time_segmented_ns: clock.now_ns().saturating_sub(c4),
             icp,

@@ -63,7 +63,7 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             converged: icp.converged,
             last_step_m: icp.last_step_m,
             finite,
-            front_share: rep.support.front_share(),
+            front_share: rep.coverage.front_share(),
             local: rep.segmented.map(|(pose, _)| pose),
         },
         record: FrameRecord {
