@@ -16,10 +16,12 @@ fn repo_file(rel: &str) -> PathBuf {
 }
 
 /// Classes whose target the gates do not meet yet on every seed (docs/fault_campaign.md,
-/// "Open gaps" 1, 3 and 4): on seed 1 the arm band goes undetected and the IK drift is named
-/// contact_force_high.
+/// "Open gaps" 1, 3 and 4). On seed 1 the arm band, injected in the descent, is placed 8-15 cm
+/// in front of the robot's own arm (which the simulated segmenter labels as the back), 0.21 m
+/// from the camera, not in front of the back: nothing covers the back and nothing trips. The
+/// IK drift is named contact_force_high. The towel is judged.
 const OPEN_GAPS: &[FaultClass] =
-    &[FaultClass::Towel, FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
+    &[FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
 
 #[test]
 fn one_injection_of_every_class_meets_the_targets_and_a_clean_stroke_never_trips() {
