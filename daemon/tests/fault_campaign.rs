@@ -26,10 +26,12 @@ fn repo_file(rel: &str) -> PathBuf {
 }
 
 /// Classes whose target the gates do not meet yet on every seed (docs/fault_campaign.md,
-/// "Open gaps" 1, 3 and 4): the towel and the arm band can go undetected, the IK drift can be
-/// named contact_force_high, the depth hole pose_jump.
+/// "Open gaps"): the arm band can be placed in front of the robot's own arm (which the simulated
+/// segmenter labels as the back) rather than in front of the back, and then nothing covers the
+/// back; the IK drift can be named contact_force_high, the depth hole pose_jump. The towel is
+/// judged.
 const OPEN_GAPS: &[FaultClass] =
-    &[FaultClass::Towel, FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
+    &[FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
 
 #[test]
 fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_trips() {
