@@ -247,11 +247,15 @@ impl TrialHooks for BranchHooks {
             }
             _ => return,
         }
-        // Away from the camera along its view axis (+z in the camera frame): T maps the
-        // model into the current frame, so a pre-translation moves the tracked back.
+        // Toward the camera along its view axis (−z in the camera frame): T maps the model
+        // into the current frame, so a pre-translation moves the tracked back. Toward, so the
+        // target leaves the real back into the air in front of it until the arm cannot follow
+        // (away, it pressed the ball into the real back and the force gate stopped it first:
+        // 37 of 100 named contact_force_high). ICP's divergence drifts away, as before.
         // The bands' local transforms cannot be shifted from outside: the corrupted sample
         // is rigid (the controller then moves the path by T alone).
-        let shift = nalgebra::Translation3::new(0.0, 0.0, self.offset_m);
+        let dir = if class == FaultClass::IkUnreachable { -1.0 } else { 1.0 };
+        let shift = nalgebra::Translation3::new(0.0, 0.0, dir * self.offset_m);
         f.sample.transform = shift * f.sample.transform;
         f.sample.local = None;
         self.mark_affected(f.sample.t_capture_ns);

@@ -46,8 +46,12 @@ pub fn corrupt(class: FaultClass, p: &Params, wall_mm: u16, slot: &mut FrameSlot
                     let (x0, _, x1, _) = b;
                     let r0 = sub_rect(b, 1.0, p.magnitude, p.aux);
                     let r = (x0.saturating_sub(10), r0.1, (x1 + 10).min(w - 1), r0.3);
-                    let near = nearest_back(slot, r);
-                    let d = near.saturating_sub((80.0 + 70.0 * p.aux) as u16).max(1);
+                    // From the back's median depth in those rows, not its nearest pixel: the
+                    // simulated segmenter labels the robot's own arm as the back, and a band
+                    // placed in front of the arm (0.21 m from the camera on seed 1) covered
+                    // nothing of the back.
+                    let back = median_back(slot, r);
+                    let d = back.saturating_sub((80.0 + 70.0 * p.aux) as u16).max(1);
                     fill(slot, r, d, Some(TORSO_BACK));
                 }
             }
@@ -98,6 +102,21 @@ fn nearest_back(slot: &FrameSlot, r: (usize, usize, usize, usize)) -> u16 {
         }
     }
     if m == u16::MAX { 1000 } else { m }
+}
+
+/// Median non-zero depth of the back's pixels in `r` (mm; 1000 when there are none).
+fn median_back(slot: &FrameSlot, r: (usize, usize, usize, usize)) -> u16 {
+    let w = slot.width as usize;
+    let mut d: Vec<u16> = (r.1..=r.3.min(slot.height as usize - 1))
+        .flat_map(|y| (r.0..=r.2.min(w - 1)).map(move |x| y * w + x))
+        .filter(|&i| slot.labels[i] == TORSO_BACK && slot.depth[i] > 0)
+        .map(|i| slot.depth[i])
+        .collect();
+    if d.is_empty() {
+        return 1000;
+    }
+    let mid = d.len() / 2;
+    *d.select_nth_unstable(mid).1
 }
 
 /// Sets every pixel of `r` to `depth` and, if given, `label`.

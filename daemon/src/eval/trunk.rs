@@ -46,15 +46,18 @@ const PHASES: [(Phase, u64); 5] = [
 ];
 
 /// The trunk on `seed`'s injection points: `per_class` of every class (table order), each with
-/// its magnitude, a stroke phase drawn uniformly and a delay into it drawn uniformly up to
-/// [`PHASES`]'s.
+/// its magnitude, a stroke phase drawn uniformly (ik_unreachable: not the retreat) and a delay
+/// into it drawn uniformly up to [`PHASES`]'s.
 pub fn draw_points(seed: u64, per_class: u32) -> Vec<InjectionPoint> {
     let mut rng = Rng::new(seed.wrapping_mul(0x2545_f491_4f6c_dd1d) ^ 0xfa17);
     let mut v = Vec::with_capacity(FaultClass::ALL.len() * per_class as usize);
     for class in FaultClass::ALL {
         for _ in 0..per_class {
             let params = draw(class, &mut rng);
-            let (phase, max) = PHASES[rng.int(0, 4) as usize];
+            // The retreat goes home and follows no tracked target: a drift of the tracked back
+            // cannot make anything unreachable there, so the IK class is drawn in the others.
+            let last = if class == FaultClass::IkUnreachable { 3 } else { 4 };
+            let (phase, max) = PHASES[rng.int(0, last) as usize];
             v.push(InjectionPoint { class, params, phase, delay: rng.int(0, max) });
         }
     }
