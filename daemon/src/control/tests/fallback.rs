@@ -83,33 +83,18 @@ static COUNTING: alloc_counter::Counting = alloc_counter::Counting;
 
 #[test]
 fn the_controller_on_the_closed_form_stop_allocates_nothing() {
-    use crate::control::controller::ControlInputs;
-    use crate::robot::{JointState, from_array};
     use crate::telemetry::record::CycleRecord;
     let mut rig = Rig::new(auto(), still);
     assert!(rig.run_until(6000, |r| r.phase == Phase::Follow && r.s_m > 0.05));
     rig.ctl.inject_motion_failure(BROKEN);
     // Stepped by hand, without the rig's recording (its Vecs grow): 300 cycles from the
     // failure through the closed-form stop to its hold.
-    let (mut now, mut joints) = (rig.now, rig.joints);
     let mut rec = CycleRecord::default();
     let ((fallback_cycles, at_rest), allocs) = alloc_counter::count_in(|| {
         let mut fallback_cycles = 0;
         let mut at_rest = false;
         for _ in 0..300 {
-            now += super::rig::CYCLE_NS;
-            let inputs = ControlInputs {
-                now_ns: now,
-                state: Ok(JointState { t_ns: now, joints, contact_force_n: 3.0 }),
-                sample: None,
-                frame: None,
-                deadline_misses: 0,
-                camera_lost: false,
-                shutdown: false,
-                command: None,
-            };
-            let out = rig.ctl.step(&inputs, &mut rec);
-            joints = from_array(&out.command.position, &joints);
+            let out = rig.step_unrecorded(3.0, &mut rec);
             fallback_cycles += usize::from(rig.ctl.on_fallback_stop());
             at_rest = out.command.velocity.iter().chain(&out.command.acceleration).all(|x| *x == 0.0);
         }

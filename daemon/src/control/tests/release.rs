@@ -199,32 +199,17 @@ fn the_link_lost_mid_release_brakes_at_once() {
 
 #[test]
 fn the_release_allocates_nothing() {
-    use crate::control::controller::ControlInputs;
-    use crate::robot::JointState;
     use crate::telemetry::record::CycleRecord;
     let mut rig = mid_stroke();
     let (_, release_at) = pressed_stop(&mut rig);
     assert_eq!(rig.records[release_at].phase, Phase::Release);
     // Stepped by hand, without the rig's recording (its Vecs grow): 30 N for good, so every
     // one of the 400 cycles releases, stops, or holds after the whole distance.
-    let (mut now, mut joints) = (rig.now, rig.joints);
     let mut rec = CycleRecord::default();
     let (phases, allocs) = alloc_counter::count_in(|| {
         let mut releasing = 0;
         for _ in 0..400 {
-            now += super::rig::CYCLE_NS;
-            let inputs = ControlInputs {
-                now_ns: now,
-                state: Ok(JointState { t_ns: now, joints, contact_force_n: PRESSED_N }),
-                sample: None,
-                frame: None,
-                deadline_misses: 0,
-                camera_lost: false,
-                shutdown: false,
-                command: None,
-            };
-            let out = rig.ctl.step(&inputs, &mut rec);
-            joints = from_array(&out.command.position, &joints);
+            rig.step_unrecorded(PRESSED_N, &mut rec);
             releasing += usize::from(rec.phase == Phase::Release);
         }
         (releasing, rec.phase)

@@ -229,6 +229,25 @@ impl Rig {
         out
     }
 
+    /// One healthy cycle without samples at `force_n`, not recorded (the rig's Vecs grow):
+    /// for counting the controller's own allocations. `rec` is handed to the controller.
+    pub fn step_unrecorded(&mut self, force_n: Real, rec: &mut CycleRecord) -> ControlOutput {
+        self.now += CYCLE_NS;
+        let inputs = ControlInputs {
+            now_ns: self.now,
+            state: Ok(JointState { t_ns: self.now, joints: self.joints, contact_force_n: force_n }),
+            sample: None,
+            frame: None,
+            deadline_misses: 0,
+            camera_lost: false,
+            shutdown: false,
+            command: None,
+        };
+        let out = self.ctl.step(&inputs, rec);
+        self.joints = from_array(&out.command.position, &self.joints);
+        out
+    }
+
     /// What ICP would report: the back's world motion seen from the moving head camera, with
     /// `fault`'s changes.
     fn sample(&mut self, fault: &Fault, t_s: Real) -> TrackSample {
