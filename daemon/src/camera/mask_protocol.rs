@@ -1,4 +1,4 @@
-//! The segmenter interface's wire format (README, "The segmenter interface"): on one local
+//! The segmenter interface's wire format (README, "BodyPix masks"): on one local
 //! Unix stream socket the daemon sends colour frames and the segmenter (BodyPix, or the test's
 //! stand-in) answers with part-label masks. Every message is a 40-byte little-endian header and
 //! a payload:

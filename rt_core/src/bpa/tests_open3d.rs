@@ -43,8 +43,8 @@ fn open3d_cloud_comparison() {
 
 /// The acceptance figure, on the fixture made by Open3D 0.20 itself (`tests/fixtures/open3d`:
 /// voxel-downsampled synthetic back, KNN-30 normals oriented to −z, its Ball-Pivoting mesh with
-/// radii v, 2v, 4v): the same triangles as Open3D's, every one (the README's "identical"), so
-/// the same count and area. The fixture is committed: without it the test fails.
+/// radii v, 2v, 4v): the same triangles as Open3D's, every one (docs/testing.md's "the same
+/// triangles"), so the same count and area. The fixture is committed: without it the test fails.
 #[test]
 fn matches_open3d_on_the_bench_back() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/open3d");
