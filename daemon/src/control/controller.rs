@@ -391,15 +391,7 @@ impl Controller {
         let moving = self.is_moving_phase() || self.phase == Phase::Retreat;
         // Nothing moves on the closed-form stop: it only brakes and holds (see Self::stop).
         let state = if self.phase == Phase::Release {
-            // The only motion under a latched stop: away from the back, while the robot is heard
-            // and commandable and the target is inside the workspace; anything else ends it.
-            match (q_target, target, link_lost || workspace_limit || self.fallback.is_some()) {
-                (Some(q), Some(t), false) => {
-                    let s = self.command_rate(&t, &q);
-                    if self.motion_failed { self.end_release() } else { s }
-                }
-                _ => self.end_release(),
-            }
+            self.release_command(q_target, target, link_lost || workspace_limit)
         } else {
             match (moving && verdict.may_move && self.fallback.is_none(), q_target, target) {
                 // Only the moving phases have a Cartesian target; the retreat has home.
@@ -420,12 +412,12 @@ impl Controller {
         if self.phase == Phase::Stopping && at_rest(&state) {
             self.phase = Phase::Hold;
         }
-        if self.phase == Phase::Hold && !link_lost && self.fallback.is_none() && self.release.wanted(force) {
-            self.begin_release(&state);
-        }
-        // One forward kinematics of the command per cycle: the tracking error and the phase's
-        // arrival test both use it.
+        // One forward kinematics of the command per cycle: the tracking error, the phase's
+        // arrival test and the release's start all use it.
         let cmd_ball = ball_target_of(&from_array(&state.position, &self.joints), &self.cfg.ik.ball_in_hand);
+        if self.phase == Phase::Hold && !link_lost && self.fallback.is_none() && self.release.wanted(force) {
+            self.begin_release(cmd_ball);
+        }
         let tracking_error = target.map_or(0.0, |t| (cmd_ball.centre - t.centre).norm());
         if moving && verdict.may_move {
             self.advance_phase(&cmd_ball, target.as_ref());
@@ -688,10 +680,27 @@ impl Controller {
         }
     }
 
-    /// Starts backing off from the commanded pose `at` (at rest, the stop latched).
-    fn begin_release(&mut self, at: &MotionState) {
-        self.release
-            .begin(ball_target_of(&from_array(&at.position, &self.joints), &self.cfg.ik.ball_in_hand));
+    /// The release's command: the only motion under a latched stop, away from the back, while
+    /// the robot is heard and commandable and the target is reachable and inside the workspace
+    /// (`blocked` = link lost or outside it); anything else ends it.
+    fn release_command(
+        &mut self,
+        q_target: Option<HsrJoints>,
+        target: Option<BallTarget>,
+        blocked: bool,
+    ) -> MotionState {
+        match (q_target, target) {
+            (Some(q), Some(t)) if !blocked && self.fallback.is_none() => {
+                let s = self.command_rate(&t, &q);
+                if self.motion_failed { self.end_release() } else { s }
+            }
+            _ => self.end_release(),
+        }
+    }
+
+    /// Starts backing off from the commanded ball `at` (at rest, the stop latched).
+    fn begin_release(&mut self, at: BallTarget) {
+        self.release.begin(at);
         self.ik_prev = None;
         self.target_prev = None;
         self.phase = Phase::Release;
