@@ -37,7 +37,14 @@ const OPEN_GAPS: &[FaultClass] =
 fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_trips() {
     let cfg = Config::load(&repo_file("config/sim.toml")).expect("config/sim.toml");
     let out = std::env::temp_dir().join(format!("strokerd-campaign-{}", std::process::id()));
-    let opts = CampaignOptions { injections: 1, per_stroke: 1, seed: 1, jobs: 2, out: out.clone() };
+    let opts = CampaignOptions {
+        injections: 1,
+        per_stroke: 1,
+        seed: 1,
+        jobs: 2,
+        out: out.clone(),
+        classes: Vec::new(),
+    };
     let r = run_campaign(&cfg, &opts).expect("campaign runs");
     println!("{}\n{}", r.table, r.cost);
     assert_eq!(r.trunks.len(), 1, "one clean stroke");

@@ -152,6 +152,10 @@ enum Command {
         /// more clean strokes and a longer run).
         #[arg(long, default_value_t = strokerd::eval::campaign::DEFAULT_PER_STROKE)]
         per_stroke: u32,
+        /// Inject only this fault class in the campaign (repeatable; default all): camera_freeze,
+        /// towel, arm_across, ... (docs/fault_campaign.md, "Classes").
+        #[arg(long = "class")]
+        class: Vec<String>,
     },
     /// Replay a RealSense .bag recording through the model and the tracker threads (no robot):
     /// the model from its first depth frame, then every later frame tracked; prints a summary
@@ -326,10 +330,27 @@ fn main() -> ExitCode {
             campaign,
             injections,
             per_stroke,
+            class,
         } => {
             if campaign {
-                let opts =
-                    strokerd::eval::campaign::CampaignOptions { injections, per_stroke, seed, jobs, out };
+                use strokerd::eval::faults::FaultClass;
+                let mut classes = Vec::new();
+                for name in &class {
+                    let Some(c) = FaultClass::from_name(name) else {
+                        let all: Vec<&str> = FaultClass::ALL.iter().map(|c| c.name()).collect();
+                        err!("strokerd: error 1400: --class {name}: expected one of {}", all.join(", "));
+                        return ExitCode::from(2);
+                    };
+                    classes.push(c);
+                }
+                let opts = strokerd::eval::campaign::CampaignOptions {
+                    injections,
+                    per_stroke,
+                    seed,
+                    jobs,
+                    out,
+                    classes,
+                };
                 return run_campaign(&config, &opts);
             }
             use strokerd::eval::scenario::Mode;

@@ -36,12 +36,20 @@ pub struct CampaignOptions {
     pub jobs: usize,
     /// Output directory.
     pub out: PathBuf,
+    /// Only these classes are injected (empty: all). The points of every class are still
+    /// drawn, so a class's injections are the same with or without the filter.
+    pub classes: Vec<FaultClass>,
 }
 
 impl CampaignOptions {
     /// Clean strokes run: ⌈injections / per_stroke⌉.
     pub fn strokes(&self) -> u32 {
         self.injections.div_ceil(self.per_stroke.max(1))
+    }
+
+    /// The class is injected in this run.
+    fn runs_class(&self, class: FaultClass) -> bool {
+        self.classes.is_empty() || self.classes.contains(&class)
     }
 
     /// Injections per class forked off stroke `k`.
@@ -88,7 +96,8 @@ fn run_one(base: &Config, opts: &CampaignOptions, k: u32) -> Result<TrunkResult,
         through_retreat: true,
         ..TrialOptions::default()
     };
-    let points = draw_points(spec.seed, opts.per_class(k));
+    let mut points = draw_points(spec.seed, opts.per_class(k));
+    points.retain(|p| opts.runs_class(p.class));
     run_trunk(&cfg, &spec, &trial, points).map_err(|source| EvalError::Trial { trial: spec.label(), source })
 }
 
@@ -284,7 +293,7 @@ fn table(trunks: &[TrunkResult], opts: &CampaignOptions) -> (String, Vec<String>
         "| class | injections | detected % | right code % | latency median / max (cycles) | v share | a share | jerk share | ball travel max (mm) | latched speed | codes | phase A/D/F/L/R | not run |"
     );
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for class in FaultClass::ALL {
+    for class in FaultClass::ALL.into_iter().filter(|c| opts.runs_class(*c)) {
         let all: Vec<&Injection> =
             trunks.iter().flat_map(|s| &s.injections).filter(|i| i.class == class).collect();
         let not_run = trunks.iter().flat_map(|s| &s.not_run).filter(|c| **c == class).count();

@@ -65,6 +65,11 @@ impl FaultClass {
         FaultClass::SegmenterOutage,
     ];
 
+    /// The class named `name` (as [`FaultClass::name`] spells it).
+    pub fn from_name(name: &str) -> Option<FaultClass> {
+        FaultClass::ALL.into_iter().find(|c| c.name() == name)
+    }
+
     /// Stable name (tables, CSV).
     pub fn name(self) -> &'static str {
         match self {
