@@ -8,8 +8,9 @@
 //! classes whose point the stroke never reached.
 //!
 //! The fork test checks what the campaign's numbers rest on: a branch forked off a stroke with
-//! nothing injected commands exactly what the stroke itself commands over the same cycles, and
-//! the stroke goes on after the branch exactly as a stroke that was never forked.
+//! nothing injected commands exactly what the stroke itself commands over the same cycles (from
+//! now, and from a checkpoint taken 3 s earlier), and the stroke goes on after the branches
+//! exactly as a stroke that was never forked.
 
 use std::path::PathBuf;
 use strokerd::config::Config;
@@ -109,16 +110,31 @@ fn a_branch_with_nothing_injected_is_the_stroke_itself_and_the_stroke_goes_on_un
     }
     let mut forked = Lockstep::new(&cfg, &spec, &opts, None).expect("builds").without_metrics().forkable();
     let mut trunk = Recorder::default();
-    for _ in 0..fork {
+    // A checkpoint taken earlier in the follow phase: the campaign forks from such a one once
+    // the phase has ended (trunk.rs), long after the trunk moved on.
+    let early = fork - 300;
+    for _ in 0..early {
+        forked.step(&mut trunk).expect("steps");
+    }
+    let then = forked.checkpoint();
+    for _ in early..fork {
         forked.step(&mut trunk).expect("steps");
     }
     assert_eq!(forked.controller().phase(), Phase::Follow, "forked while following");
     let mut seen = Recorder::default();
     let run = forked.branch(&mut seen, branch as u64).expect("branch runs");
     assert!(!run.panicked && run.cycles == branch as u64, "{run:?}");
+    let mut seen_then = Recorder::default();
+    let run = forked.branch_from(&then, &mut seen_then, branch as u64).expect("branch runs");
+    assert!(!run.panicked && run.cycles == branch as u64, "{run:?}");
     for _ in 0..after {
         forked.step(&mut trunk).expect("steps");
     }
     assert_eq!(seen.rows, want.rows[fork..fork + branch], "the branch saw what the stroke saw");
+    assert_eq!(
+        seen_then.rows,
+        want.rows[early..early + branch],
+        "the branch from the earlier checkpoint saw what the stroke saw then"
+    );
     assert_eq!(trunk.rows, want.rows, "the stroke went on as if never forked");
 }

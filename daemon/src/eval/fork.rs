@@ -28,9 +28,12 @@ use rt_core::tracker::TrackerState;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
-/// Everything a branch may change and the trunk needs back.
+/// Everything a branch may change and the trunk needs back; also where a branch may start
+/// later ([`Lockstep::branch_from`]), once the trunk knows how long the phase it was in lasted.
 #[derive(Debug, Clone)]
 pub struct Checkpoint {
+    /// Controller inputs logged when it was taken: the branch's controller replays that many.
+    log_len: usize,
     st: LoopState,
     camera: LiveSimState,
     robot: SimRobotState,
@@ -83,12 +86,14 @@ impl Lockstep<'_> {
         self.log.as_ref().map_or(0, |l| l.len() * size_of::<ControlInputs>())
     }
 
-    fn checkpoint(&self) -> Checkpoint {
+    /// The trial's state now, for a branch to start from later ([`Lockstep::branch_from`]).
+    pub fn checkpoint(&self) -> Checkpoint {
         let view = self.world.view.pop();
         if let Some(v) = view {
             let _ = self.world.view.force_push(v);
         }
         Checkpoint {
+            log_len: self.log.as_ref().map_or(0, Vec::len),
             st: self.st.clone(),
             camera: self.camera.state(),
             robot: self.robot.state(),
@@ -108,13 +113,14 @@ impl Lockstep<'_> {
         }
     }
 
-    /// A controller in the trunk's state: built as the trunk's was, stepped through its inputs.
-    fn replayed_controller(&self) -> Result<Controller, RunError> {
+    /// A controller in the trunk's state after its first `cycles` logged inputs: built as the
+    /// trunk's was, stepped through them.
+    fn replayed_controller(&self, cycles: usize) -> Result<Controller, RunError> {
         let (cfg, c) = (self.cfg, &self.cfg.control);
         let mut ctl =
             Controller::new(c, &cfg.interlock, &cfg.stroke, &cfg.motion, self.world_model.clone(), &c.home)?;
         let mut rec = CycleRecord::default();
-        for inputs in self.log.iter().flatten() {
+        for inputs in self.log.iter().flatten().take(cycles) {
             let _ = ctl.step(inputs, &mut rec);
         }
         Ok(ctl)
@@ -125,17 +131,35 @@ impl Lockstep<'_> {
     /// not made [`Lockstep::forkable`], or when a step fails (the trunk is put back all the
     /// same).
     pub fn branch(&mut self, hooks: &mut dyn TrialHooks, max_cycles: u64) -> Result<BranchRun, RunError> {
+        let t0 = Instant::now();
+        let from = self.checkpoint();
+        let save_ns = t0.elapsed().as_nanos() as u64;
+        let mut run = self.branch_from(&from, hooks, max_cycles)?;
+        run.cost.save_ns += save_ns;
+        Ok(run)
+    }
+
+    /// Runs a branch from `from`, a checkpoint this trial took earlier (or now), as
+    /// [`Lockstep::branch`] does, then puts the trunk back where it is now: a point drawn as a
+    /// share of a phase is forked once the phase has ended and its length is known.
+    pub fn branch_from(
+        &mut self,
+        from: &Checkpoint,
+        hooks: &mut dyn TrialHooks,
+        max_cycles: u64,
+    ) -> Result<BranchRun, RunError> {
         let wall = Instant::now();
         if self.log.is_none() {
             return Err(RunError::Sim(rt_core::Error::Empty { what: "input log of a forked trial" }));
         }
         let t0 = Instant::now();
-        let cp = self.checkpoint();
+        let now = self.checkpoint();
         let save_ns = t0.elapsed().as_nanos() as u64;
         let t1 = Instant::now();
-        let ctl = self.replayed_controller()?;
+        let ctl = self.replayed_controller(from.log_len)?;
         let replay_ns = t1.elapsed().as_nanos() as u64;
-        let replayed_cycles = self.log.as_ref().map_or(0, |l| l.len() as u64);
+        let replayed_cycles = from.log_len as u64;
+        self.rewind(from);
         // The branch's inputs are not the trunk's: they stay out of its log.
         let log = self.log.take();
         self.branch_controller = Some(ctl);
@@ -152,10 +176,9 @@ impl Lockstep<'_> {
         self.branch_controller = None;
         self.log = log;
         let t2 = Instant::now();
-        self.rewind(&cp);
+        self.rewind(&now);
         let restore_ns = t2.elapsed().as_nanos() as u64;
-        let checkpoint_bytes =
-            size_of::<Checkpoint>() + cp.st.res.frames.capacity() * size_of::<super::lockstep::FrameRow>();
+        let checkpoint_bytes = from.bytes();
         let cost = ForkCost { save_ns, replay_ns, replayed_cycles, restore_ns, checkpoint_bytes };
         let panicked = match run {
             Err(_) => true,
@@ -165,5 +188,12 @@ impl Lockstep<'_> {
             }
         };
         Ok(BranchRun { cost, cycles, sim_s, wall_s: wall.elapsed().as_secs_f64(), panicked })
+    }
+}
+
+impl Checkpoint {
+    /// Bytes it holds (inline and on the heap).
+    pub fn bytes(&self) -> usize {
+        size_of::<Checkpoint>() + self.st.res.frames.capacity() * size_of::<super::lockstep::FrameRow>()
     }
 }

@@ -2,13 +2,15 @@
 //! trunk is a whole stroke on its seed with no fault: the simulated operator arms and starts
 //! it, it runs through the retreat to Done, and any trip in it is a clean-stroke trip. Before
 //! it starts, [`draw_points`] draws its injection points from the seeded [`Rng`]: for each
-//! class a few (class, magnitude, stroke phase, delay into the phase); when the trunk is armed
-//! and that many cycles into that phase, it forks ([`super::fork`]), runs the injection in the
-//! branch ([`super::branch`]) and goes on as if the branch had never run.
+//! class a few (class, magnitude, stroke phase, a moment drawn uniformly over that phase).
+//! Every armed cycle of a phase is checkpointed; once the phase ends and its length is known,
+//! each point of it forks ([`super::fork`]) from the checkpoint of its moment, runs the
+//! injection in the branch ([`super::branch`]), and the trunk goes on from where it is as if
+//! the branch had never run.
 
 use super::branch::{BranchHooks, max_cycles};
 use super::faults::{FaultClass, Injection, Params, Rng, draw};
-use super::fork::{BranchRun, ForkCost};
+use super::fork::{BranchRun, Checkpoint, ForkCost};
 use super::lockstep::{Flow, TrialHooks, TrialOptions};
 use super::scenario::TrialSpec;
 use super::stepper::Lockstep;
@@ -30,24 +32,24 @@ pub struct InjectionPoint {
     pub params: Params,
     /// The stroke phase it goes into.
     pub phase: Phase,
-    /// Armed cycles into that phase.
-    pub delay: u64,
+    /// When in that phase, as a share of its armed cycles in [0, 1): the phase's length is
+    /// known only once it has ended, so the point forks from that moment's checkpoint then.
+    pub at: Real,
 }
 
-/// The moving phases an injection goes into, each with the longest delay drawn into it
-/// (cycles; about its first 1.5 s, 0.6 s, 6 s, 0.4 s, 1.5 s: every phase of a stroke at the
-/// simulator's speeds is longer than that, so every point is reached).
-const PHASES: [(Phase, u64); 5] = [
-    (Phase::Approach, 150),
-    (Phase::Descend, 60),
-    (Phase::Follow, 600),
-    (Phase::LiftOff, 40),
-    (Phase::Retreat, 150),
-];
+impl InjectionPoint {
+    /// The armed cycle into its phase it forks at, in a phase of `len` armed cycles.
+    pub fn delay(&self, len: usize) -> usize {
+        ((self.at * len as Real) as usize).min(len.saturating_sub(1))
+    }
+}
+
+/// The moving phases an injection goes into.
+const PHASES: [Phase; 5] = [Phase::Approach, Phase::Descend, Phase::Follow, Phase::LiftOff, Phase::Retreat];
 
 /// The trunk on `seed`'s injection points: `per_class` of every class (table order), each with
-/// its magnitude, a stroke phase drawn uniformly (ik_unreachable: not the retreat) and a delay
-/// into it drawn uniformly up to [`PHASES`]'s.
+/// its magnitude, a stroke phase drawn uniformly (ik_unreachable: not the retreat) and a moment
+/// drawn uniformly over that phase.
 pub fn draw_points(seed: u64, per_class: u32) -> Vec<InjectionPoint> {
     let mut rng = Rng::new(seed.wrapping_mul(0x2545_f491_4f6c_dd1d) ^ 0xfa17);
     let mut v = Vec::with_capacity(FaultClass::ALL.len() * per_class as usize);
@@ -57,8 +59,8 @@ pub fn draw_points(seed: u64, per_class: u32) -> Vec<InjectionPoint> {
             // The retreat goes home and follows no tracked target: a drift of the tracked back
             // cannot make anything unreachable there, so the IK class is drawn in the others.
             let last = if class == FaultClass::IkUnreachable { 3 } else { 4 };
-            let (phase, max) = PHASES[rng.int(0, last) as usize];
-            v.push(InjectionPoint { class, params, phase, delay: rng.int(0, max) });
+            let phase = PHASES[rng.int(0, last) as usize];
+            v.push(InjectionPoint { class, params, phase, at: rng.uniform(0.0, 1.0) });
         }
     }
     v
@@ -149,6 +151,38 @@ pub struct TrunkResult {
     pub wall_s: Real,
 }
 
+/// Forks every point of `phase` still in `left` from its moment among `cps`, the phase's
+/// armed cycles (none: the trunk never spent an armed cycle there, the points stay unrun).
+fn fork_phase(
+    trial: &mut Lockstep,
+    cfg: &Config,
+    seed: u64,
+    phase: Phase,
+    cps: &[Checkpoint],
+    left: &mut Vec<InjectionPoint>,
+    out: &mut TrunkResult,
+) -> Result<(), RunError> {
+    if cps.is_empty() {
+        return Ok(());
+    }
+    let mut i = 0;
+    while i < left.len() {
+        let p = left[i];
+        if p.phase != phase {
+            i += 1;
+            continue;
+        }
+        left.remove(i);
+        let mut b = BranchHooks::new(cfg, seed, p.class, p.params, phase);
+        let r: BranchRun = trial.branch_from(&cps[p.delay(cps.len())], &mut b, max_cycles(&p.params))?;
+        out.branch_panics += u32::from(r.panicked);
+        out.branch_sim_s += r.sim_s;
+        out.forks.push((r.cost, r.wall_s));
+        out.injections.push(b.injection);
+    }
+    Ok(())
+}
+
 /// Runs the trunk `spec` of `cfg` (already specialised) with `points` forked off it.
 pub fn run_trunk(
     cfg: &Config,
@@ -161,34 +195,33 @@ pub fn run_trunk(
     let mut hooks = TrunkHooks::default();
     let mut trial = Lockstep::new(cfg, spec, opts, None)?.without_metrics().forkable();
     let mut left = points;
-    let mut in_phase = [0u64; 10];
+    // The armed cycles of the phase the trunk is in, checkpointed (~25 KB each, a phase is at
+    // most a few thousand cycles): its points fork from them once it ends.
+    let mut visit: Option<(Phase, Vec<Checkpoint>)> = None;
     let run = catch_unwind(AssertUnwindSafe(|| -> Result<(), RunError> {
         loop {
             let c = trial.controller();
             let (phase, armed) = (c.phase(), c.interlock().state() == InterlockState::Armed);
-            if moving(phase) && armed {
-                let k = &mut in_phase[phase as usize];
-                let now = *k;
-                *k += 1;
-                let mut i = 0;
-                while i < left.len() {
-                    let p = left[i];
-                    if p.phase == phase && p.delay == now {
-                        left.remove(i);
-                        let mut b = BranchHooks::new(cfg, spec.seed, p.class, p.params, phase);
-                        let r: BranchRun = trial.branch(&mut b, max_cycles(&p.params))?;
-                        out.branch_panics += u32::from(r.panicked);
-                        out.branch_sim_s += r.sim_s;
-                        out.forks.push((r.cost, r.wall_s));
-                        out.injections.push(b.injection);
-                    } else {
-                        i += 1;
-                    }
+            let here = (moving(phase) && armed).then_some(phase);
+            if visit.as_ref().map(|v| v.0) != here {
+                if let Some((ended, cps)) = visit.take() {
+                    fork_phase(&mut trial, cfg, spec.seed, ended, &cps, &mut left, &mut out)?;
                 }
+                visit = here.map(|p| (p, Vec::new()));
+            }
+            if let Some((p, cps)) = visit.as_mut()
+                && left.iter().any(|q| q.phase == *p)
+            {
+                cps.push(trial.checkpoint());
             }
             if trial.step(&mut hooks)? {
                 break;
             }
+        }
+        // The trunk ended in a phase (it gave up, or the trial's time ran out): its points
+        // fork over the cycles it had.
+        if let Some((ended, cps)) = visit.take() {
+            fork_phase(&mut trial, cfg, spec.seed, ended, &cps, &mut left, &mut out)?;
         }
         Ok(())
     }));
