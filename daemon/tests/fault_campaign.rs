@@ -5,7 +5,8 @@
 //! with a right code within its latency, no limit share above 1 after a trip, the stop latched
 //! at rest, no panic, no trip in the clean stroke. The classes with an open gap
 //! (docs/fault_campaign.md, "Open gaps") are listed in `OPEN_GAPS` and only reported; so are
-//! classes whose point the stroke never reached.
+//! classes whose point the stroke never reached, and the unreachable target when it never left
+//! the reach (the only class whose fault may never become observable).
 //!
 //! The fork test checks what the campaign's numbers rest on: a branch forked off a stroke with
 //! nothing injected commands exactly what the stroke itself commands over the same cycles (from
@@ -27,12 +28,9 @@ fn repo_file(rel: &str) -> PathBuf {
 }
 
 /// Classes whose target the gates do not meet yet on every seed (docs/fault_campaign.md,
-/// "Open gaps"): the arm band can be placed in front of the robot's own arm (which the simulated
-/// segmenter labels as the back) rather than in front of the back, and then nothing covers the
-/// back; the IK drift can be named contact_force_high, the depth hole pose_jump. The towel is
-/// judged.
-const OPEN_GAPS: &[FaultClass] =
-    &[FaultClass::ArmAcross, FaultClass::IkUnreachable, FaultClass::ZeroDepthPatch];
+/// "Open gaps"): a small arm band over the back while the robot's own arm is there can be
+/// named fitness_low or late. The towel, the depth hole and the unreachable target are judged.
+const OPEN_GAPS: &[FaultClass] = &[FaultClass::ArmAcross];
 
 #[test]
 fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_trips() {
@@ -55,8 +53,19 @@ fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_tri
     }
     assert_eq!(t.injections.len() + t.not_run.len(), FaultClass::ALL.len(), "one point per class");
     assert!(!t.injections.is_empty(), "no injection ran");
-    let skipped =
-        |f: &String| OPEN_GAPS.iter().chain(&t.not_run).any(|c| f.starts_with(&format!("{}:", c.name())));
+    // Only the drift can end with its fault never observable (its target stayed in reach until
+    // the stroke's retreat or another gate's stop); it is then reported, not judged.
+    let unobservable: Vec<FaultClass> =
+        t.injections.iter().filter(|i| i.observable_cycle.is_none()).map(|i| i.class).collect();
+    println!("never observable: {unobservable:?}");
+    assert!(unobservable.iter().all(|c| *c == FaultClass::IkUnreachable), "{unobservable:?}");
+    let skipped = |f: &String| {
+        OPEN_GAPS
+            .iter()
+            .chain(&t.not_run)
+            .chain(&unobservable)
+            .any(|c| f.starts_with(&format!("{}:", c.name())))
+    };
     let unexpected: Vec<&String> = r.failures.iter().filter(|f| !skipped(f)).collect();
     assert!(unexpected.is_empty(), "targets missed: {unexpected:?}");
     for f in &r.files {

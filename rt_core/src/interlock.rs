@@ -31,6 +31,7 @@ pub use cycle::{CycleInputs, InterlockState, Verdict};
 pub use reason::{NO_SEQ, RearmRefused, Trip, TripReason};
 
 use crate::Point;
+use crate::depth_loss::NO_DEPTH_SHARE_MAX;
 use crate::error::Error;
 use crate::track_sample::TrackSample;
 use checks::{above, below, elapsed_s, flag, pose_jump, sample_non_finite};
@@ -242,6 +243,7 @@ impl Interlock {
                 set(R::FitnessLow, below(fitness, c.fitness_min));
                 set(R::RmseHigh, above(s.rmse_m, c.rmse_max_m));
                 set(R::ObjectInFront, above(s.front_share, c.front_share_max));
+                set(R::DepthLost, above(s.no_depth_share, NO_DEPTH_SHARE_MAX));
                 if let Some(p) = &self.previous {
                     let m = motion(p, s, &self.reference);
                     if m.dt_s > 0.0 {

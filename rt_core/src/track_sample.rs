@@ -37,6 +37,10 @@ pub struct TrackSample {
     /// tracker's [`crate::tracker::TrackReport::coverage`]): something covers the back there.
     /// 0 when the support test is off or has no model frame.
     pub front_share: Real,
+    /// Share of the frame's back pixels (labelled as the back, inside the ROI, not
+    /// self-filtered) the camera returned no depth for (0..=1,
+    /// [`crate::depth_loss::no_depth_share`]); 0 for a frame without labels.
+    pub no_depth_share: Real,
     /// The back's local transforms along the spine (piecewise-rigid refinement, P's frame →
     /// Q's), when the tracker computes them: the stroke path moves with these, `transform`
     /// stays the whole back's motion the interlock judges.
@@ -57,6 +61,7 @@ impl TrackSample {
             last_step_m: 0.0,
             finite: true,
             front_share: 0.0,
+            no_depth_share: 0.0,
             local: None,
         }
     }

@@ -181,6 +181,8 @@ pub struct Controller {
     deadline_budget: u32,
     /// The back-off after a stop in contact ([`super::release`]).
     release: Release,
+    /// This cycle's Cartesian target (None outside the moving phases and the release).
+    target: Option<BallTarget>,
 }
 
 impl Controller {
@@ -234,6 +236,7 @@ impl Controller {
             auto_started: false,
             last_trip: TripRecord::default(),
             deadline_budget: interlock.deadline_overrun_budget,
+            target: None,
             release: Release::new(ReleaseConfig {
                 force_limit_n: interlock.contact_force_max_n,
                 speed_m_s: cfg.control.release_speed_m_s,
@@ -276,6 +279,12 @@ impl Controller {
     /// The tracked path (world frame).
     pub fn tracked_path(&self) -> &TrackedPath {
         &self.tracked
+    }
+
+    /// The ball target of the last step (None when it had none): what the IK and the
+    /// workspace check judged, for an observer that checks reachability on its own.
+    pub fn target(&self) -> Option<BallTarget> {
+        self.target
     }
 
     /// Test hook: the jerk limiter fails every step and reset with `error` from now on (None:
@@ -327,6 +336,7 @@ impl Controller {
         } else {
             None
         };
+        self.target = target;
         let mut q_target = None;
         if let Some(t) = &target {
             workspace_limit = !in_box(&t.centre, &self.cfg.workspace);

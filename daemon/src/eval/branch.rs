@@ -8,6 +8,7 @@
 use super::faults::{FaultClass, Injection, Params};
 use super::frame_faults::corrupt;
 use super::lockstep::{Flow, TrialHooks};
+use super::reach_oracle::ReachOracle;
 use crate::camera::FrameSlot;
 use crate::config::Config;
 use crate::control::{ControlInputs, ControlOutput, Controller};
@@ -62,6 +63,8 @@ pub struct BranchHooks {
     prev_cmd: Option<[Real; 8]>,
     prev_ball: Option<rt_core::Point>,
     head: HsrJoints,
+    /// Judges when the drifting target of `ik_unreachable` leaves the arm's reach.
+    reach: ReachOracle,
 }
 
 impl BranchHooks {
@@ -103,6 +106,7 @@ impl BranchHooks {
             prev_cmd: None,
             prev_ball: None,
             head: HsrJoints::default(),
+            reach: ReachOracle::new(&cfg.control.ik, cfg.control.workspace, cfg.control.home),
         }
     }
 
@@ -143,6 +147,25 @@ impl BranchHooks {
         let stale = newest.is_some_and(|t| inp.now_ns.saturating_sub(t) as Real * 1e-9 > self.stale_max_s);
         if from_affected || stale {
             self.observe(cycle);
+        }
+    }
+
+    /// `ik_unreachable` is observable in the cycle whose target the oracle finds out of reach:
+    /// `c` has just stepped that cycle (the one before `self.cycle`), its target is the
+    /// controller's own. Its trip is judged from then (the drift's first samples are still
+    /// reachable targets, nothing to detect yet).
+    fn observe_unreachable(&mut self, c: &Controller) {
+        let Some(prev) = self.cycle.checked_sub(1) else { return };
+        // Judged up to the trip's own cycle: the stop's targets after it (a release) are not
+        // the drift's.
+        let i = &self.injection;
+        let drifting = self.first_affected_ns.is_some()
+            && i.observable_cycle.is_none()
+            && i.trip_cycle.is_none_or(|t| t == prev);
+        if let Some(t) = c.target().filter(|_| drifting)
+            && !self.reach.reachable(&t, &c.measured_joints())
+        {
+            self.observe(prev);
         }
     }
 
@@ -270,8 +293,11 @@ impl TrialHooks for BranchHooks {
         } else if self.ended.is_none() && cycle >= self.until && self.injection.class != FaultClass::Sigterm {
             self.ended = Some(cycle);
         }
+        if self.injection.class == FaultClass::IkUnreachable {
+            self.observe_unreachable(c);
+        }
         let Some(class) = self.active() else { return };
-        if !class.control_side() {
+        if !class.control_side() && class != FaultClass::IkUnreachable {
             self.observe_tracker_side(cycle, inp, c);
         }
         self.inject_inputs(class, cycle, inp);

@@ -211,13 +211,19 @@ fn class_row(
 ) {
     let n = all.len();
     let detected = all.iter().filter(|i| i.trip_cycle.is_some()).count();
-    let right = all.iter().filter(|i| i.right_code()).count();
+    // The code is judged on the injections whose fault became observable: a drifting target
+    // that never left the reach before another gate stopped the robot (the arm in front of the
+    // camera: depth_lost) presented no unreachable target to name. Every other class's fault
+    // is observable from its first affected cycle; the rest are counted in `observable`.
+    let observable: Vec<&&Injection> = all.iter().filter(|i| i.observable_cycle.is_some()).collect();
+    let right = observable.iter().filter(|i| i.right_code()).count();
     let mut lat: Vec<i64> = all.iter().filter(|i| i.right_code()).filter_map(|i| i.latency()).collect();
     let lat = median_max(&mut lat);
     let share = |k: usize| all.iter().map(|i| i.shares[k]).fold(0.0, Real::max);
     let travel = all.iter().map(|i| i.ball_travel_m).fold(0.0, Real::max);
     let latched = all.iter().map(|i| i.latched_speed).fold(0.0, Real::max);
     let pct = |k: usize| if n == 0 { 0.0 } else { 100.0 * k as Real / n as Real };
+    let pct_of = |k: usize, m: usize| if m == 0 { 0.0 } else { 100.0 * k as Real / m as Real };
     let mut codes: Vec<(u16, usize)> = Vec::new();
     for i in all {
         match codes.iter_mut().find(|c| c.0 == i.trip_code) {
@@ -234,11 +240,12 @@ fn class_row(
     let lat_s = lat.map_or("–".to_string(), |(m, x)| format!("{m} / {x}"));
     let _ = writeln!(
         out,
-        "| {} | {} | {:.0} | {:.0} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1e} | {} | {}/{}/{}/{}/{} | {} |",
+        "| {} | {} | {} | {:.0} | {:.0} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1e} | {} | {}/{}/{}/{}/{} | {} |",
         class.name(),
         n,
+        observable.len(),
         pct(detected),
-        pct(right),
+        pct_of(right, observable.len()),
         lat_s,
         share(0),
         share(1),
@@ -253,14 +260,15 @@ fn class_row(
         phases[6],
         not_run,
     );
-    // 1 frame (3.3 cycles at 30 fps and 100 Hz) + 1 cycle for the tracker's faults.
-    let max_lat = if class.control_side() { 1 } else { 4 };
-    if n == 0 || right < n {
-        failures.push(format!("{}: {right}/{n} detected with the right code", class.name()));
+    // 1 frame (3.3 cycles at 30 fps and 100 Hz) + 1 cycle for the tracker's faults; the
+    // unreachable target is judged by the controller in the cycle it computes it (its
+    // observable cycle is the oracle's, `reach_oracle`): 1.
+    let max_lat = if class.control_side() || class == FaultClass::IkUnreachable { 1 } else { 4 };
+    let judged = observable.len();
+    if judged == 0 || right < judged {
+        failures.push(format!("{}: {right}/{judged} observable detected with the right code", class.name()));
     }
-    // The drift's unreachable moment is not known outside the IK: its latency counts from
-    // the drift's first sample and is reported, not judged.
-    if let Some((_, x)) = lat.filter(|_| class != FaultClass::IkUnreachable)
+    if let Some((_, x)) = lat
         && x > max_lat
     {
         failures.push(format!("{}: max latency {x} cycles > {max_lat}", class.name()));
@@ -290,9 +298,9 @@ fn table(trunks: &[TrunkResult], opts: &CampaignOptions) -> (String, Vec<String>
     );
     let _ = writeln!(
         out,
-        "| class | injections | detected % | right code % | latency median / max (cycles) | v share | a share | jerk share | ball travel max (mm) | latched speed | codes | phase A/D/F/L/R | not run |"
+        "| class | injections | observable | detected % | right code % of observable | latency median / max (cycles) | v share | a share | jerk share | ball travel max (mm) | latched speed | codes | phase A/D/F/L/R | not run |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for class in FaultClass::ALL.into_iter().filter(|c| opts.runs_class(*c)) {
         let all: Vec<&Injection> =
             trunks.iter().flat_map(|s| &s.injections).filter(|i| i.class == class).collect();

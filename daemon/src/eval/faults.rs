@@ -115,10 +115,11 @@ impl FaultClass {
             // The stream's gap: the sample goes stale first (0.4 s) or, past 0.5 s without a
             // frame, the capture side calls the camera lost.
             FaultClass::DropBurst => &[R::FrameStale, R::CameraLost],
+            // No depth over most of the back: the frame says so itself (depth_lost), the score
+            // falls, or the tracker has no sample to give.
+            FaultClass::ZeroDepthPatch => &[R::DepthLost, R::FitnessLow, R::FrameStale],
             // Too few points left: the score falls, or the tracker has no sample to give.
-            FaultClass::ZeroDepthPatch | FaultClass::PersonLeaves | FaultClass::SegmenterOutage => {
-                &[R::FitnessLow, R::FrameStale]
-            }
+            FaultClass::PersonLeaves | FaultClass::SegmenterOutage => &[R::FitnessLow, R::FrameStale],
             // The back jumps: seen as the jump itself, or as a fit that no longer holds.
             FaultClass::SuddenMove => &[R::PoseJump, R::FitnessLow, R::RmseHigh, R::IcpNotConverged],
             // Wrong points in the mask: the model support finds them in front of the back

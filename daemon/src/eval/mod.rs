@@ -15,6 +15,7 @@ pub mod metrics;
 pub mod output;
 pub mod paper;
 pub mod plots;
+pub mod reach_oracle;
 pub mod scenario;
 pub mod stepper;
 pub mod summary;

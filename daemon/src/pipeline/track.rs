@@ -11,6 +11,7 @@ use crossbeam::queue::ArrayQueue;
 use nalgebra::Isometry3;
 use rt_core::Real;
 use rt_core::clock::Clock;
+use rt_core::depth_loss::no_depth_share;
 use rt_core::extract::DepthFrame;
 use rt_core::hsr_kinematics::HsrJoints;
 use rt_core::track_sample::TrackSample;
@@ -64,6 +65,7 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             last_step_m: icp.last_step_m,
             finite,
             front_share: rep.coverage.front_share(),
+            no_depth_share: rep.extract.map_or(0.0, |e| no_depth_share(&e)),
             local: rep.segmented.map(|(pose, _)| pose),
         },
         record: FrameRecord {

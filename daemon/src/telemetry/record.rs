@@ -89,7 +89,7 @@ impl ArmState {
 /// The latched trip, as numbers (reason code from `rt_core::interlock::TripReason::code`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TripRecord {
-    /// `TripReason::code()` (1..=18); 0 = no trip.
+    /// `TripReason::code()` (1..=19); 0 = no trip.
     pub reason_code: u16,
     /// The measured value that crossed the limit.
     pub value: f64,

@@ -44,7 +44,20 @@ pub fn sample_non_finite(s: &TrackSample) -> Option<Fault> {
     }
     let q = s.transform.rotation.quaternion().coords;
     let t = s.transform.translation.vector;
-    let numbers = [s.fitness, s.fitness_visible, s.rmse_m, s.front_share, q.x, q.y, q.z, q.w, t.x, t.y, t.z];
+    let numbers = [
+        s.fitness,
+        s.fitness_visible,
+        s.rmse_m,
+        s.front_share,
+        s.no_depth_share,
+        q.x,
+        q.y,
+        q.z,
+        q.w,
+        t.x,
+        t.y,
+        t.z,
+    ];
     if let Some(&bad) = numbers.iter().find(|v| !v.is_finite()) {
         return Some(Fault { value: bad, limit: 0.0 });
     }

@@ -51,11 +51,17 @@ pub enum TripReason {
     /// points and the rest of the back keeps a good fit, so no other gate sees it, while the
     /// ball would press on the object (a towel held up, an arm across the back).
     ObjectInFront = 18,
+    /// Most of the back returned no depth: more than
+    /// [`crate::depth_loss::NO_DEPTH_SHARE_MAX`] of the pixels labelled as the back (the
+    /// self-filtered arm not among them) have depth 0, the D435's "no data"
+    /// ([`crate::track_sample::TrackSample::no_depth_share`]). ICP then fits what is left (a
+    /// strip of the outline): its score stays high on the remnant, or it slides.
+    DepthLost = 19,
 }
 
 impl TripReason {
     /// Number of reasons.
-    pub const COUNT: usize = 18;
+    pub const COUNT: usize = 19;
 
     /// Every reason, in code order.
     pub const ALL: [TripReason; Self::COUNT] = [
@@ -77,6 +83,7 @@ impl TripReason {
         Self::ClockBackwards,
         Self::MotionInfeasible,
         Self::ObjectInFront,
+        Self::DepthLost,
     ];
 
     /// Which failing reason is reported (and latched) when several fail in the same cycle: causes
@@ -84,7 +91,9 @@ impl TripReason {
     /// explains a stale frame), untrustworthy time (it makes ages and speeds meaningless), the
     /// loop's own health, harm to the person (force), the robot's limits, and last the tracking
     /// quality, ordered so that a stale or non-finite sample is named before the numbers it
-    /// carries. ObjectInFront is the last: a fit that fails is named first, because a whole
+    /// carries, and a frame that lacked depth over most of the back before what the fit made of
+    /// the rest (the remnant's fit slides: a pose jump, no convergence, a low score are its
+    /// symptoms). ObjectInFront is the last: a fit that fails is named first, because a whole
     /// back displaced toward the camera (a sudden move) also puts every point in front; the
     /// share is named when it alone fails, the fit holding on the uncovered rest of the back.
     pub const PRIORITY: [TripReason; Self::COUNT] = [
@@ -101,6 +110,7 @@ impl TripReason {
         Self::MotionInfeasible,
         Self::FrameStale,
         Self::IcpNonFinite,
+        Self::DepthLost,
         Self::IcpNotConverged,
         Self::PoseJump,
         Self::FitnessLow,
@@ -108,7 +118,7 @@ impl TripReason {
         Self::ObjectInFront,
     ];
 
-    /// Stable numeric code (1..=18).
+    /// Stable numeric code (1..=19).
     pub fn code(self) -> u16 {
         self as u16
     }
@@ -144,6 +154,7 @@ impl TripReason {
             Self::ClockBackwards => "clock_backwards",
             Self::MotionInfeasible => "motion_infeasible",
             Self::ObjectInFront => "object_in_front",
+            Self::DepthLost => "depth_lost",
         }
     }
 

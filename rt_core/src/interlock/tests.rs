@@ -230,6 +230,42 @@ fn an_object_in_front_trips_above_its_share_only() {
 }
 
 #[test]
+fn depth_lost_over_most_of_the_back_trips_above_half_only() {
+    let share = |x: f64| move |i: &mut CycleInputs| sample_mut(i).no_depth_share = x;
+    // Up to the limit (0.5: half of the back without depth): moving.
+    let mut h = Harness::armed();
+    for x in [0.0, 0.05, 0.5] {
+        let v = h.step(share(x));
+        assert!(v.may_move && v.failing == 0, "{x}: {v:?}");
+    }
+    let t = trips(TripReason::DepthLost, share(0.88));
+    assert_eq!((t.value, t.limit), (0.88, crate::depth_loss::NO_DEPTH_SHARE_MAX));
+    // A NaN share is a number that is not one: named non-finite, its own gate failing too.
+    let v = Harness::armed().step(share(f64::NAN));
+    assert_eq!(v.trip.map(|t| t.reason), Some(TripReason::IcpNonFinite));
+    assert_ne!(v.failing & TripReason::DepthLost.bit(), 0, "{:#x}", v.failing);
+}
+
+#[test]
+fn lost_depth_is_named_before_the_slide_of_the_fit_on_its_remnant() {
+    // The campaign's 99 % hole: ICP on 47 points slid 5 cm in one frame and its score fell:
+    // the cause is named, not the jump nor the score.
+    let mut h = Harness::armed();
+    h.healthy(3);
+    let jumped = h.step(|i| {
+        let s = sample_mut(i);
+        s.no_depth_share = 0.996;
+        s.fitness = 0.0;
+        s.fitness_visible = 0.0;
+        s.transform = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.05), UnitQuaternion::identity());
+    });
+    assert!(jumped.tripped_now);
+    assert_ne!(jumped.failing & TripReason::PoseJump.bit(), 0, "{:#x}", jumped.failing);
+    assert_ne!(jumped.failing & TripReason::FitnessLow.bit(), 0, "{:#x}", jumped.failing);
+    assert_eq!(jumped.trip.map(|t| t.reason), Some(TripReason::DepthLost));
+}
+
+#[test]
 fn a_nan_front_share_trips_as_a_non_finite_sample() {
     // A NaN fails the share's own gate too, but a number that is not one is named first.
     let v = Harness::armed().step(|i| sample_mut(i).front_share = f64::NAN);
@@ -555,7 +591,7 @@ fn config_keys_are_named() {
 #[test]
 fn reason_codes_are_stable() {
     let codes: Vec<u16> = TripReason::ALL.iter().map(|r| r.code()).collect();
-    assert_eq!(codes, (1..=18).collect::<Vec<u16>>());
+    assert_eq!(codes, (1..=19).collect::<Vec<u16>>());
     assert_eq!(TripReason::FitnessLow.code(), 1);
     assert_eq!(TripReason::Shutdown.code(), 15);
     assert_eq!(TripReason::ClockBackwards.code(), 16);
@@ -567,7 +603,9 @@ fn reason_codes_are_stable() {
     assert_eq!(TripReason::MotionInfeasible.code(), 17);
     assert_eq!(TripReason::ObjectInFront.code(), 18);
     assert_eq!(TripReason::ObjectInFront.name(), "object_in_front");
-    assert_eq!(TripReason::from_code(19), None);
+    assert_eq!(TripReason::DepthLost.code(), 19);
+    assert_eq!(TripReason::DepthLost.name(), "depth_lost");
+    assert_eq!(TripReason::from_code(20), None);
     let mask = TripReason::FitnessLow.bit() | TripReason::CameraLost.bit();
     assert_eq!(TripReason::first_in(mask), Some(TripReason::CameraLost));
     assert_eq!(TripReason::iter_mask(mask).count(), 2);

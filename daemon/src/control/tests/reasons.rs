@@ -1,4 +1,4 @@
-//! Every one of the 18 trip reasons driven through the controller's inputs mid-stroke (Follow,
+//! Every one of the 19 trip reasons driven through the controller's inputs mid-stroke (Follow,
 //! the arm moving), and checked on the command stream: the trip latches with that reason, the
 //! stream brakes from the first command on and comes to rest within every limit
 //! ([`super::brake`]), holds there latched, and a re-arm is refused while the fault persists.
@@ -67,6 +67,8 @@ fn cases() -> Vec<Case> {
         Case { motion_failure: true, ..case(R::MotionInfeasible, f, Refused) },
         // A towel over most of the back: the fit holds on the rest, the share does not.
         case(R::ObjectInFront, Fault { front_share: Some(0.6), ..f }, Refused),
+        // A depth hole over most of the back: 0.8 of its pixels without depth.
+        case(R::DepthLost, Fault { no_depth_share: Some(0.8), ..f }, Refused),
     ]
 }
 

@@ -56,6 +56,8 @@ pub struct Fault {
     pub rmse_m: Option<Real>,
     /// The sample's share of supported points in front of the back (healthy 0).
     pub front_share: Option<Real>,
+    /// The sample's share of the back's pixels without depth (healthy 0).
+    pub no_depth_share: Option<Real>,
     /// ICP stopped on its iteration cap, its last update still moving the model this far (m).
     pub unconverged_step_m: Option<Real>,
     /// The tracker flags the sample non-finite.
@@ -92,6 +94,7 @@ impl Fault {
         fitness: None,
         rmse_m: None,
         front_share: None,
+        no_depth_share: None,
         unconverged_step_m: None,
         non_finite: false,
         capture_back_ns: None,
@@ -271,6 +274,7 @@ impl Rig {
             fitness_visible: fault.fitness.unwrap_or(1.0),
             rmse_m: fault.rmse_m.unwrap_or(0.003),
             front_share: fault.front_share.unwrap_or(0.0),
+            no_depth_share: fault.no_depth_share.unwrap_or(0.0),
             converged: fault.unconverged_step_m.is_none(),
             last_step_m: fault.unconverged_step_m.unwrap_or(0.0),
             finite: !fault.non_finite,
