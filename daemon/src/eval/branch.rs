@@ -270,15 +270,21 @@ impl TrialHooks for BranchHooks {
             }
             _ => return,
         }
-        // Toward the camera along its view axis (−z in the camera frame): T maps the model
-        // into the current frame, so a pre-translation moves the tracked back. Toward, so the
-        // target leaves the real back into the air in front of it until the arm cannot follow
-        // (away, it pressed the ball into the real back and the force gate stopped it first:
-        // 37 of 100 named contact_force_high). ICP's divergence drifts away, as before.
-        // The bands' local transforms cannot be shifted from outside: the corrupted sample
-        // is rigid (the controller then moves the path by T alone).
-        let dir = if class == FaultClass::IkUnreachable { -1.0 } else { 1.0 };
-        let shift = nalgebra::Translation3::new(0.0, 0.0, dir * self.offset_m);
+        // The drift goes sideways, along the image's rows (±x in the camera frame, the side
+        // from `aux`): T maps the model into the current frame, so a pre-translation moves the
+        // tracked back, and the target leaves the real back into the air beside it until it
+        // leaves the workspace or the arm's reach. Away from the camera it pressed the ball
+        // into the real back (the force gate first: 37 of 100 contact_force_high); toward
+        // it, it pulled the arm into the camera's view of the back (depth_lost or fitness_low
+        // first: 7 of 100, the target still in reach). ICP's divergence drifts away, as
+        // before. The bands' local transforms cannot be shifted from outside: the corrupted
+        // sample is rigid (the controller then moves the path by T alone).
+        let shift = if class == FaultClass::IkUnreachable {
+            let side = if p.aux < 0.5 { -1.0 } else { 1.0 };
+            nalgebra::Translation3::new(side * self.offset_m, 0.0, 0.0)
+        } else {
+            nalgebra::Translation3::new(0.0, 0.0, self.offset_m)
+        };
         f.sample.transform = shift * f.sample.transform;
         f.sample.local = None;
         self.mark_affected(f.sample.t_capture_ns);
