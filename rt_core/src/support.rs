@@ -32,6 +32,15 @@ use nalgebra::Isometry3;
 /// Largest margin (pixels) the support mask may be grown by.
 pub const MAX_MARGIN_PX: u32 = 30;
 
+/// Fixed-point steps of the ray cast ([`ModelSupport::back_along_ray`]), a bound on its cost
+/// (each reads one model pixel). The step is exact on a flat back under a rigid map; a ray
+/// not converged within it is left off the mask (not counted: the side that cannot trip).
+pub const CAST_ITERATIONS: usize = 8;
+
+/// The depth step (m) the ray cast differences `to_model` over for dp.z/dz (exact for a
+/// rigid map, whatever the step).
+const CAST_STEP_M: Real = 0.1;
+
 /// `[tracker] model_support*`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SupportConfig {
@@ -75,6 +84,9 @@ pub struct ModelSupport {
     mask: Vec<bool>,
     depth: Vec<f32>,
     depth_margin_m: f32,
+    /// Mean depth (m) of the model frame's masked pixels: where a ray cast starts when the
+    /// point itself lands off the mask ([`ModelSupport::back_along_ray`]).
+    mean_depth_m: f32,
 }
 
 impl ModelSupport {
@@ -88,8 +100,83 @@ impl ModelSupport {
             .map(|i| extractor.masked_depth(frame, (i % w) as u32, (i / w) as u32).unwrap_or(0.0))
             .collect();
         let seen: Vec<bool> = depth.iter().map(|&d| d > 0.0).collect();
+        let n_seen = seen.iter().filter(|&&s| s).count();
+        let mean_depth_m = depth.iter().sum::<f32>() / n_seen.max(1) as f32;
         let mask = grow(&seen, w, h, cfg.margin_px as usize);
-        Ok(Self { intr, mask, depth, depth_margin_m: cfg.depth_margin_m as f32 })
+        Ok(Self { intr, mask, depth, depth_margin_m: cfg.depth_margin_m as f32, mean_depth_m })
+    }
+
+    /// The model frame's depth (m) at the pixel a model-frame point projects to: None off the
+    /// image, off the grown mask, or where the model frame had no depth.
+    #[inline]
+    fn depth_under(&self, p: &Point) -> Option<f32> {
+        if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
+            return None;
+        }
+        let [u, v] = ray_to_pixel(&self.intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);
+        let (u, v) = (u.round(), v.round());
+        if !(u >= 0.0 && v >= 0.0 && u < self.intr.width as f32 && v < self.intr.height as f32) {
+            return None;
+        }
+        let i = v as usize * self.intr.width as usize + u as usize;
+        (self.mask[i] && self.depth[i] > 0.0).then_some(self.depth[i])
+    }
+
+    /// The depth (m, current camera frame) at which the camera ray through `q` meets the back
+    /// the model frame saw, or None when it does not (within [`CAST_ITERATIONS`]).
+    ///
+    /// Why: a point far in front of the back (an object near the camera) is not near the back
+    /// in 3-D, so `to_model(q)` carries the camera's motion since the model frame as parallax
+    /// (f·t/z: 424 px · 0.1 m / 0.3 m = 140 px for a 10 cm move at 30 cm) and lands off the
+    /// mask, though the object hides the back along its own ray. The back the camera would
+    /// see there is on that ray: z_b with f(z_b) = p(z_b).z − D(π(p(z_b))) = 0, p(z) =
+    /// `to_model`(z·q/q.z), D the model frame's depth, π its projection. Solved by the
+    /// fixed-point (Newton) step z_b ← z_b − f/g, g = dp.z/dz (constant for a rigid map), from
+    /// q's own depth, or from the model frame's mean depth when q lands off the mask; a step
+    /// off the mask ends it (no back there); converged when |f| ≤ half the depth margin.
+    pub fn back_along_ray(&self, q: &Point, to_model: &impl Fn(&Point) -> Point) -> Option<Real> {
+        if !q.coords.iter().all(|v| v.is_finite()) || q.z <= 1e-3 {
+            return None;
+        }
+        let ray = q.coords / q.z;
+        let at = |z: Real| to_model(&Point::from(ray * z));
+        let g = (at(q.z + CAST_STEP_M).z - at(q.z).z) / CAST_STEP_M;
+        if g.is_nan() || g < 0.1 {
+            return None;
+        }
+        let mut z = q.z;
+        if self.depth_under(&at(z)).is_none() {
+            z += (Real::from(self.mean_depth_m) - at(z).z) / g;
+        }
+        let tol = 0.5 * Real::from(self.depth_margin_m);
+        for _ in 0..CAST_ITERATIONS {
+            if z.is_nan() || z <= 1e-3 {
+                return None;
+            }
+            let p = at(z);
+            let f = p.z - Real::from(self.depth_under(&p)?);
+            if f.abs() <= tol {
+                return Some(z);
+            }
+            z -= f / g;
+        }
+        None
+    }
+
+    /// Where a camera-frame point `q` lands ([`ModelSupport::classify_model_point`] of
+    /// `to_model(q)`), a point landing off the mask judged again along its camera ray
+    /// ([`ModelSupport::back_along_ray`]): in front when the back lies farther along the ray
+    /// than q by more than the depth margin, on the back when within it. Only the points that
+    /// land off the mask are cast, so what the test said of the others is unchanged.
+    pub fn classify_along_ray(&self, q: &Point, to_model: &impl Fn(&Point) -> Point) -> Landing {
+        match self.classify_model_point(&to_model(q)) {
+            Landing::Outside => match self.back_along_ray(q, to_model) {
+                Some(zb) if zb - q.z > Real::from(self.depth_margin_m) => Landing::InFront,
+                Some(zb) if (zb - q.z).abs() <= Real::from(self.depth_margin_m) => Landing::OnBack,
+                _ => Landing::Outside,
+            },
+            l => l,
+        }
     }
 
     /// Pixels in the (grown) support.
@@ -252,6 +339,9 @@ pub fn keep_supported_mapped(
 /// it measures image area: a voxel grid counts a flat object facing the camera, nearer than an
 /// oblique back, with fewer points per pixel than the back it hides (measured: an arm band over
 /// 41 % of the back's height read 0.14 of Q), and so under-weights what covers the back.
+/// A point landing off the mask is judged again along its camera ray
+/// ([`ModelSupport::classify_along_ray`]): an object near the camera lands off the mask by
+/// parallax though it hides the back.
 pub fn count_landings(
     points: &[Point],
     support: &ModelSupport,
@@ -261,7 +351,7 @@ pub fn count_landings(
     let stride = points.len().div_ceil(max.max(1)).max(1);
     let mut c = SupportCounts::default();
     for q in points.iter().step_by(stride) {
-        match support.classify_model_point(&to_model(q)) {
+        match support.classify_along_ray(q, &to_model) {
             Landing::OnBack => c.kept += 1,
             Landing::Outside => c.outside += 1,
             Landing::InFront => c.in_front += 1,
@@ -425,6 +515,43 @@ mod tests {
         c.push(upper).expect("room");
         assert_eq!(keep_supported_mapped(&mut c, &s, |q| map.to_model(q)).dropped(), 1);
         assert_eq!(c.points(), &[lower]);
+    }
+
+    /// An object near the camera, after the camera moved since the model frame, lands off the
+    /// model's mask by parallax (the point test alone: outside, not counted), yet its camera
+    /// ray meets the back the model saw: cast along the ray it is in front. A point on the
+    /// back the model never saw stays outside; one on the seen back is kept either way.
+    #[test]
+    fn a_near_object_off_the_mask_by_parallax_is_found_in_front_along_its_ray() {
+        let (depth, labels) = frame_with(|x, _| x >= 40);
+        let s = ModelSupport::from_frame(
+            &extractor(),
+            &DepthFrame { depth: &depth, labels: Some(&labels) },
+            &margin(0),
+        )
+        .expect("support");
+        // The camera moved 10 cm along −x since the model frame: q (current) = p (model) − t.
+        let to_model = |q: &Point| q + crate::Vector::new(0.1, 0.0, 0.0);
+        // On the ray through column 20 (current), 0.3 m from the camera: in the model frame it
+        // projects to column 32 + 60·(−0.06 + 0.1)/0.3 = 40, off the mask (0..40).
+        let at = |u: f64, z: f64| Point::new((u - 32.0) / 60.0 * z, 0.0, z);
+        let near = at(20.0, 0.3);
+        assert_eq!(s.classify_model_point(&to_model(&near)), Landing::Outside);
+        // Its ray meets the plane z = 1 of the model frame at column 32 + 60·(−0.2 + 0.1) = 26.
+        let zb = s.back_along_ray(&near, &to_model).expect("the ray meets the back");
+        assert!((zb - 1.0).abs() < 0.025, "{zb}");
+        assert_eq!(s.classify_along_ray(&near, &to_model), Landing::InFront);
+        // On the back (column 20, 1 m): on the mask, kept, no cast.
+        assert_eq!(s.classify_along_ray(&at(20.0, 1.0), &to_model), Landing::OnBack);
+        // Column 50 at 1 m maps to column 56 and its ray stays on columns ≥ 50: never seen.
+        assert_eq!(s.classify_along_ray(&at(50.0, 1.0), &to_model), Landing::Outside);
+        assert_eq!(s.back_along_ray(&at(50.0, 1.0), &to_model), None);
+        // A bad point is no point.
+        assert_eq!(s.classify_along_ray(&Point::new(f64::NAN, 0.0, 1.0), &to_model), Landing::Outside);
+        // count_landings casts: 3 near points, 7 on the back: a share of 0.3 (0 by the point test).
+        let pts: Vec<Point> = (0..10).map(|k| at(20.0, if k < 3 { 0.3 } else { 1.0 })).collect();
+        let c = count_landings(&pts, &s, to_model, 100);
+        assert_eq!((c.in_front, c.kept, c.outside), (3, 7, 0), "{c:?}");
     }
 
     #[test]
@@ -592,6 +719,62 @@ mod through_the_tracker {
         // 12 mm): nothing but the share tells.
         assert!(r.icp.fitness > 0.95 && r.icp.inlier_rmse < 0.006, "{:?}", r.icp);
         assert!(r.icp.transform.translation.vector.norm() < 0.005, "{:?}", r.icp.transform);
+    }
+
+    /// The campaign's missed towels (docs/fault_campaign.md, "Open gaps" 1): the robot's arm
+    /// over the back (its silhouette cleared by the self-filter: depth 0) and a small towel
+    /// held near the camera, 30 cm from it, after the back moved 15 cm sideways since the model
+    /// frame. Mapped into the model frame by T⁻¹ the towel's points carry the move as parallax
+    /// (106 px · 0.15 m / 0.3 m = 53 px, against 16 px for the back) and land off the model's
+    /// mask: the point test alone counts none of them (share 0). Cast along their camera rays
+    /// they meet the back: the share is the towel's share of the visible back, above the
+    /// interlock's limit. The same frame with the arm alone has none in front.
+    #[test]
+    fn a_near_towel_beside_the_arm_is_in_front_and_the_arm_alone_is_not() {
+        use crate::interlock::InterlockConfig;
+        use crate::support::{Landing, count_landings};
+        let (p, n) = model_without(0..0);
+        let (model_depth, model_labels) = render(0.0, None);
+        let model_frame = DepthFrame { depth: &model_depth, labels: Some(&model_labels) };
+        let mut t = Tracker::new(&with_support(true), Some(&intr()), &p, &n).unwrap();
+        t.set_support(&model_frame).unwrap();
+        let dx = 0.15;
+        let moved = Isometry3::translation(dx, 0.0, 0.0);
+        // The arm's silhouette: columns 124..136 (the back spans about 100..142 now) cleared.
+        let (arm_only, labels) = render(dx, Some(124..136));
+        let (mut towel, _) = render(dx, Some(124..136));
+        let w = intr().width as usize;
+        let mut towel_px = 0;
+        for (k, d) in towel.iter_mut().enumerate() {
+            let (u, v) = (k % w, k / w);
+            if (104..116).contains(&u) && (40..80).contains(&v) && *d > 0 {
+                *d = 300;
+                towel_px += 1;
+            }
+        }
+        let limit = InterlockConfig::default().front_share_max;
+        let mut share = |depth: &[u16]| {
+            t.reset(moved);
+            t.step(&DepthFrame { depth, labels: Some(&labels) }, &NoClock).unwrap().coverage
+        };
+        let clean = share(&arm_only);
+        let c = share(&towel);
+        println!("arm alone {clean:?}; arm + towel ({towel_px} px) {c:?}, share {:.3}", c.front_share());
+        assert_eq!(clean.in_front, 0, "{clean:?}");
+        assert!(c.front_share() > limit, "share {:.3} ≤ {limit}: {c:?}", c.front_share());
+        assert!(c.in_front >= towel_px * 9 / 10, "{c:?}");
+        // The point test alone (no cast): the towel's points land off the mask.
+        let mut ex = crate::extract::Extractor::new(&intr(), &with_support(true).extract).unwrap();
+        let mut raw = crate::cloud::PointCloud::with_capacity(towel.len());
+        ex.step(&DepthFrame { depth: &towel, labels: Some(&labels) }, &mut raw).unwrap();
+        let s =
+            crate::support::ModelSupport::from_frame(&ex, &model_frame, &with_support(true).support).unwrap();
+        let inv = moved.inverse();
+        let near: Vec<Point> = raw.points().iter().copied().filter(|q| q.z < 0.35).collect();
+        let old = near.iter().filter(|q| s.classify_model_point(&(inv * *q)) == Landing::InFront).count();
+        println!("towel points {}: {old} in front by the point test alone", near.len());
+        assert!(old * 10 < near.len(), "{old} of {}", near.len());
+        assert_eq!(count_landings(&near, &s, |q| inv * q, usize::MAX).in_front, near.len());
     }
 
     fn with_support(enabled: bool) -> TrackerConfig {

@@ -5,6 +5,13 @@
 //! are not clean: stereo depth bleeds the near arm onto the back behind it (flying pixels that
 //! keep the back's label), and they pull point-to-point ICP off the back. Stamping the projected
 //! shapes plus a margin clears them. Pinhole projection (distortion is within the margin).
+//!
+//! Only what can be the arm is cleared: a pixel nearer to the camera than the arm's near
+//! surface (by more than [`ARM_DEPTH_TOL_M`]) is something between the camera and the arm (a
+//! towel held up, a hand), not the arm nor its bleeding (which lies between the arm's depth and
+//! the back's), and is left for the tracker to see: cleared, an object over the arm's
+//! silhouette vanished from the frame and its share in front of the back with it (measured on
+//! the fault campaign's missed towels and bands: 46–90 % of their pixels were cleared).
 
 use crate::robot::{ARM_RADII_M, arm_in_camera};
 use nalgebra::Isometry3;
@@ -23,7 +30,19 @@ pub struct SelfFilterConfig {
     pub ball_in_hand: [Real; 3],
     /// See `ball_in_hand`.
     pub ball_radius_m: Real,
+    /// Metres per depth unit of the frames it filters (the D435's 0.001).
+    pub depth_scale: Real,
 }
+
+/// How much nearer to the camera than a link's near surface (m) a pixel may read and still be
+/// taken for the link: the head camera's extrinsic calibration (~1 cm in depth), the arm's
+/// kinematics (encoders: < 1 mm at the arm's reach) and the D435's noise at the arm's
+/// 0.3–0.6 m (0.3–1.4 mm RMS, z²·0.08/(424·0.05); 5σ ≤ 7 mm) add to under 2 cm; the near
+/// surface is bounded by the stamped sphere's nearest point, centre depth − radius, nearer
+/// than the surface anywhere else in its disc. Assumed: the capsules enclose every part of the
+/// arm the camera sees (a part sticking out nearer than them would be left, and read as an
+/// object in front of the back).
+pub const ARM_DEPTH_TOL_M: Real = 0.02;
 
 /// Clears (depth 0) every pixel of `depth` covered by the arm links and the ball of joints `j`
 /// seen from `world_from_cam`; returns the number of pixels cleared. O(pixels covered).
@@ -52,11 +71,14 @@ pub fn clear_robot_marked(
     let (s, w, p, ball) = (arm.shoulder, arm.wrist, arm.palm, arm.ball);
     let m = cfg.margin_px;
     let mut cleared = 0;
-    let mut clear = |i: usize| {
-        if let Some(px) = depth.get_mut(i) {
-            cleared += usize::from(*px != 0);
-            *px = 0;
+    let scale = cfg.depth_scale;
+    let mut clear = |i: usize, near_m: Real| {
+        let Some(px) = depth.get_mut(i) else { return };
+        if in_front_of_arm(*px, scale, near_m) {
+            return;
         }
+        cleared += usize::from(*px != 0);
+        *px = 0;
         if let Some(l) = labels.as_deref_mut().and_then(|l| l.get_mut(i)) {
             *l = SELF_FILTERED;
         }
@@ -68,9 +90,16 @@ pub fn clear_robot_marked(
     cleared
 }
 
+/// A pixel reading `px` (depth units of `scale` m; 0 = no data) is nearer to the camera than
+/// a link whose near surface is at `near_m` by more than [`ARM_DEPTH_TOL_M`]: not the link.
+#[inline]
+fn in_front_of_arm(px: u16, scale: Real, near_m: Real) -> bool {
+    px != 0 && Real::from(px) * scale < near_m - ARM_DEPTH_TOL_M
+}
+
 /// A capsule as spheres every half radius along its axis (their union covers it).
 fn stamp_capsule(
-    clear: &mut dyn FnMut(usize),
+    clear: &mut dyn FnMut(usize, Real),
     intr: &Intrinsics,
     a: &Point,
     b: &Point,
@@ -89,8 +118,9 @@ fn stamp_capsule(
 pub const MIN_STAMP_DEPTH_M: Real = 0.2;
 
 /// Clears the disc a sphere (centre `c`, radius `r`, camera frame) projects onto, grown by
-/// `margin_px`; nothing for a sphere reaching nearer than [`MIN_STAMP_DEPTH_M`].
-fn stamp_sphere(clear: &mut dyn FnMut(usize), intr: &Intrinsics, c: &Point, r: Real, margin_px: Real) {
+/// `margin_px` (`clear` is given each pixel and the sphere's nearest depth, c.z − r); nothing
+/// for a sphere reaching nearer than [`MIN_STAMP_DEPTH_M`].
+fn stamp_sphere(clear: &mut dyn FnMut(usize, Real), intr: &Intrinsics, c: &Point, r: Real, margin_px: Real) {
     if c.z - r < MIN_STAMP_DEPTH_M {
         return;
     }
@@ -105,7 +135,7 @@ fn stamp_sphere(clear: &mut dyn FnMut(usize), intr: &Intrinsics, c: &Point, r: R
         for x in x0..=x1 {
             let (dx, dy) = (x as Real - u, y as Real - v);
             if dx * dx + dy * dy <= rp * rp {
-                clear((y * w + x) as usize);
+                clear((y * w + x) as usize, c.z - r);
             }
         }
     }
@@ -130,9 +160,9 @@ mod tests {
     }
 
     /// Clears what `stamp` covers in `d`; the pixels it newly cleared.
-    fn on_depth(d: &mut [u16], stamp: impl FnOnce(&mut dyn FnMut(usize))) -> usize {
+    fn on_depth(d: &mut [u16], stamp: impl FnOnce(&mut dyn FnMut(usize, Real))) -> usize {
         let mut n = 0;
-        stamp(&mut |i: usize| {
+        stamp(&mut |i: usize, _| {
             n += usize::from(d[i] != 0);
             d[i] = 0;
         });
@@ -156,6 +186,57 @@ mod tests {
         assert_eq!(sphere(&mut d, Point::new(0.0, 0.3, 0.25), 0.1, 0.0), 0, "nearer than the D435 sees");
         // Far off the image: clamped, no panic.
         assert_eq!(sphere(&mut d, Point::new(50.0, 0.0, 1.0), 0.1, 0.0), 0);
+    }
+
+    /// Only what can be the arm is cleared: seen with the ball 0.7 m ahead, a pixel of its disc
+    /// showing the back behind it (1 m) and one at the ball's own near surface are cleared and
+    /// marked; one 5 cm nearer than the ball's nearest point (a towel over the hand) is left,
+    /// label and depth; one within the 2 cm tolerance is still taken for the ball.
+    #[test]
+    fn a_pixel_nearer_than_the_arm_is_not_the_arm_and_is_left() {
+        let j = HsrJoints::default();
+        let cfg = SelfFilterConfig {
+            margin_px: 2.0,
+            ball_in_hand: [0.0, 0.0, 0.1],
+            ball_radius_m: 0.05,
+            depth_scale: 0.001,
+        };
+        let ball = rt_core::whole_body_ik::ball_pose(&j, &cfg.ball_in_hand).0;
+        let palm = arm_in_camera(&j, &Isometry3::identity(), &cfg.ball_in_hand).palm;
+        // The camera 0.7 m beyond the ball along palm → ball, looking back at it: the hand and
+        // the links lie behind the ball.
+        let out = (ball - palm).normalize();
+        // (Half a turn about x when −out is −z, where rotation_between has no unique answer.)
+        let half_turn =
+            || nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI);
+        let look = nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::z(), &-out)
+            .unwrap_or_else(half_turn);
+        let world_from_cam = Isometry3::from_parts((ball + out * 0.7).into(), look);
+        let arm = arm_in_camera(&j, &world_from_cam, &cfg.ball_in_hand);
+        assert!((arm.ball - Point::new(0.0, 0.0, 0.7)).norm() < 1e-9, "{:?}", arm.ball);
+        let i = intr();
+        let centre = 24 * 64 + 32;
+        let near_mm = 650; // the ball's nearest point: 0.7 − 0.05 m
+        let cases = [
+            (centre, 600u16, false),
+            (centre + 1, 1000, true),
+            (centre - 1, near_mm, true),
+            (centre + 64, near_mm - 15, true),
+        ];
+        let mut d = vec![1000u16; 64 * 48];
+        let mut l = vec![13i8; 64 * 48];
+        for &(k, mm, _) in &cases {
+            d[k] = mm;
+        }
+        clear_robot_marked(&mut d, Some(&mut l), &i, &j, &world_from_cam, &cfg);
+        for (k, mm, cleared) in cases {
+            let want = if cleared { (0, SELF_FILTERED) } else { (mm, 13) };
+            assert_eq!((d[k], l[k]), want, "pixel {k} reading {mm} mm");
+        }
+        // Without the towel the whole disc goes.
+        let mut d = vec![1000u16; 64 * 48];
+        assert!(clear_robot(&mut d, &i, &j, &world_from_cam, &cfg) > 0);
+        assert_eq!(d[centre], 0);
     }
 
     #[test]

@@ -64,6 +64,7 @@ pub fn build_stack(
         margin_px,
         ball_in_hand: c.ik.ball_in_hand,
         ball_radius_m: cfg.model.contact.ball_radius_m,
+        depth_scale: Real::from(camera.depth_scale()),
     });
     // The model frame is self-filtered too: the arm at its home pose must not become part of P.
     let filter = self_filter.map(|f| (f, start.joints, start.world_from_cam0));

@@ -69,7 +69,10 @@ pub struct InterlockConfig {
     /// front. Even at 5× that noise (what real surfaces can show) with the back moving toward
     /// the camera at the pose-jump limit (0.5 m/s, 1.7 cm of the margin gone in a frame), the
     /// share is Φ(−33/27) ≈ 11 %; 0.25 is over twice that and below the 0.4 of the back's
-    /// height the narrowest arm across it covers.
+    /// height the narrowest arm across it covers. The noise argument holds for the points judged
+    /// along their camera ray too ([`crate::support::ModelSupport::classify_along_ray`]: an
+    /// object near the camera, off the model's mask by parallax): such a point is in front only
+    /// when the back the model saw lies farther along its ray by more than the same margin.
     pub front_share_max: f64,
 }
 
