@@ -54,11 +54,16 @@ fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_tri
     assert_eq!(t.injections.len() + t.not_run.len(), FaultClass::ALL.len(), "one point per class");
     assert!(!t.injections.is_empty(), "no injection ran");
     // Only the drift can end with its fault never observable (its target stayed in reach until
-    // the stroke's retreat or another gate's stop); it is then reported, not judged.
+    // the stroke's retreat or another gate's stop), or a fault injected in the retreat that
+    // shows only once the robot rests at home; they are then reported, not judged.
     let unobservable: Vec<FaultClass> =
         t.injections.iter().filter(|i| i.observable_cycle.is_none()).map(|i| i.class).collect();
     println!("never observable: {unobservable:?}");
-    assert!(unobservable.iter().all(|c| *c == FaultClass::IkUnreachable), "{unobservable:?}");
+    let may_be = |i: &&strokerd::eval::faults::Injection| {
+        i.class == FaultClass::IkUnreachable || i.phase == Phase::Retreat
+    };
+    let wrong: Vec<_> = t.injections.iter().filter(|i| i.observable_cycle.is_none() && !may_be(i)).collect();
+    assert!(wrong.is_empty(), "never observable: {:?}", wrong.iter().map(|i| i.class).collect::<Vec<_>>());
     let skipped = |f: &String| {
         OPEN_GAPS
             .iter()

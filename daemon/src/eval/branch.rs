@@ -65,6 +65,9 @@ pub struct BranchHooks {
     head: HsrJoints,
     /// Judges when the drifting target of `ik_unreachable` leaves the arm's reach.
     reach: ReachOracle,
+    /// The stroke was not over at this cycle's start (any phase but Done, Idle, Starting; a
+    /// stop in progress or a latched hold counts): a fault is observable only then.
+    live: bool,
 }
 
 impl BranchHooks {
@@ -107,6 +110,7 @@ impl BranchHooks {
             prev_ball: None,
             head: HsrJoints::default(),
             reach: ReachOracle::new(&cfg.control.ik, cfg.control.workspace, cfg.control.home),
+            live: true,
         }
     }
 
@@ -114,8 +118,13 @@ impl BranchHooks {
         (self.started && self.ended.is_none()).then_some(self.injection.class)
     }
 
+    /// The fault is observable at `cycle`, unless the stroke is already over: a fault that
+    /// first shows once the robot rests at home (Phase::Done, interlock disarmed) has nothing
+    /// to stop, and is reported as never observable rather than as a miss.
     fn observe(&mut self, cycle: u64) {
-        self.injection.observable_cycle.get_or_insert(cycle);
+        if self.live {
+            self.injection.observable_cycle.get_or_insert(cycle);
+        }
     }
 
     fn mark_affected(&mut self, t_capture_ns: u64) {
@@ -293,6 +302,7 @@ impl TrialHooks for BranchHooks {
     fn inputs(&mut self, cycle: u64, inp: &mut ControlInputs, c: &Controller) {
         self.cycle = cycle;
         self.head = c.measured_joints();
+        self.live = !matches!(c.phase(), Phase::Done | Phase::Idle | Phase::Starting);
         if !self.started {
             // The fork is taken where the trunk found the drawn phase, armed and moving.
             self.begin(cycle, c.phase());
