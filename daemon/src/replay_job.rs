@@ -197,19 +197,22 @@ pub fn run_replay(
     })
 }
 
-/// One line a tracked frame: its health and timing.
+/// One line a tracked frame: its health, timing and the whole pose T (model frame → this
+/// frame's camera frame: translation in m and the unit quaternion w, x, y, z), so a user can
+/// score the tracked pose against a marker or motion-capture truth.
 fn write_csv(path: &Path, frames: &[TrackedFrame]) -> std::io::Result<()> {
     let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         out,
-        "seq,t_capture_s,fitness,fitness_visible,rmse_m,iterations,converged,q_points,track_ms,tx,ty,tz"
+        "seq,t_capture_s,fitness,fitness_visible,rmse_m,iterations,converged,q_points,track_ms,tx,ty,tz,qw,qx,qy,qz"
     )?;
     for f in frames {
         let (s, r) = (&f.sample, &f.record);
         let t = s.transform.translation.vector;
+        let q = s.transform.rotation.into_inner();
         writeln!(
             out,
-            "{},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.3},{:.6},{:.6},{:.6}",
+            "{},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.3},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9}",
             s.seq,
             s.t_capture_ns as f64 / 1e9,
             s.fitness,
@@ -221,7 +224,11 @@ fn write_csv(path: &Path, frames: &[TrackedFrame]) -> std::io::Result<()> {
             r.track_ns as f64 / 1e6,
             t.x,
             t.y,
-            t.z
+            t.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k
         )?;
     }
     out.flush()

@@ -57,6 +57,14 @@ fn the_real_recording_replays_through_the_tracker() {
         assert_eq!(fields[0], "170", "the second depth frame of the file");
         let fitness: f64 = fields[2].parse().unwrap();
         assert!(fitness > 0.9, "the office does not move between the two frames: fitness {fitness}");
+        // The whole pose: translation and a unit quaternion (w, x, y, z), near identity.
+        assert!(lines[0].ends_with(",tx,ty,tz,qw,qx,qy,qz"), "{}", lines[0]);
+        assert_eq!(fields.len(), 16, "{}", lines[1]);
+        let q: Vec<f64> = fields[12..16].iter().map(|f| f.parse().unwrap()).collect();
+        let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-6, "not a unit quaternion: {q:?}");
+        let angle_deg = 2.0 * q[0].abs().min(1.0).acos().to_degrees();
+        assert!(angle_deg < 2.0, "the office does not turn between the two frames: {angle_deg}°");
     }
 }
 
