@@ -53,7 +53,7 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
             "--config",
             cfg.to_str().unwrap(),
             "--max-seconds",
-            "18",
+            "40",
             "--record",
             csv.to_str().unwrap(),
         ])
@@ -111,6 +111,9 @@ fn an_object_dropped_in_front_of_the_back_trips_and_the_stream_brakes_and_latche
         rows.len() - rest
     );
     assert!(rows.len() - rest >= 100, "the record shows the latch for at least 1 s");
+    // Nobody re-arms: the one-shot run ends by itself after `control.trip_exit_s` (3 s in
+    // config/sim.toml) at rest, well before --max-seconds.
+    assert_eq!(summary["ended_by"], "trip_not_rearmed", "{summary}");
     assert!(summary["trips"].as_array().unwrap().len() == 1, "one trip, latched");
     // The tracker thread's CPU time per step is measured for every frame (a positive figure,
     // never more than the frame's whole capture → sample latency).

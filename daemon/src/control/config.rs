@@ -41,6 +41,9 @@ pub struct ControlSection {
     /// How far the back-off goes on once the force is at the limit again (m): the back's
     /// breathing and sway, so the next breath does not press it back above the limit.
     pub release_clearance_m: Real,
+    /// A one-shot `strokerd run` ends (summary, exit 3) once the robot has held this long on
+    /// a latched stop nobody re-armed (s; 0 = wait for the operator): the simulator has none.
+    pub trip_exit_s: Real,
 }
 
 impl Default for ControlSection {
@@ -58,6 +61,7 @@ impl Default for ControlSection {
             release_max_m: 0.1,
             release_speed_m_s: 0.05,
             release_clearance_m: 0.02,
+            trip_exit_s: 0.0,
         }
     }
 }
@@ -253,6 +257,7 @@ pub fn validate(c: &ControlSection, r: &RobotSection) -> Result<ControlConfig, r
     )?;
     check_range("control.release_speed_m_s", c.release_speed_m_s, 0.005, 0.1, "0.005..=0.1 m/s")?;
     check_range("control.release_clearance_m", c.release_clearance_m, 0.0, 0.05, "0..=0.05 m")?;
+    check_range("control.trip_exit_s", c.trip_exit_s, 0.0, 3600.0, "0..=3600 s (0 = wait for the operator)")?;
     for (k, v) in r.home.into_iter().enumerate() {
         let (lo, hi) = home_range(k);
         check_range(HOME_KEYS[k], v, lo, hi, HOME_ALLOWED[k])?;

@@ -79,6 +79,8 @@ pub struct LoopStats {
     pub last: CycleRecord,
     /// A stroke reached Done.
     pub completed: bool,
+    /// How the loop ended.
+    pub ended_by: LoopEnd,
     /// Allocations on the control thread after [`WARM_UP_CYCLES`] (with an allocation probe).
     pub allocations_after_warm_up: Option<usize>,
 }
@@ -90,6 +92,46 @@ pub struct LoopExit {
     pub continuous: bool,
     /// End after this many seconds whatever the state (through the same stop).
     pub max_seconds: Option<Real>,
+    /// A one-shot run (not `continuous`) ends once the robot has held this long on a latched
+    /// stop nobody re-armed (`control.trip_exit_s`); None = wait for the operator.
+    pub trip_exit_s: Option<Real>,
+}
+
+/// Why the control loop ended (the summary's `ended_by`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LoopEnd {
+    /// The stroke reached Done (a one-shot run).
+    #[default]
+    Done,
+    /// SIGTERM/SIGINT: the shutdown stop completed.
+    Signal,
+    /// `--max-seconds` ran out: the shutdown stop completed.
+    MaxSeconds,
+    /// A one-shot run held on a latched stop for `control.trip_exit_s` without a re-arm.
+    TripNotRearmed,
+}
+
+impl LoopEnd {
+    /// Stable name (the summary's `ended_by`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LoopEnd::Done => "done",
+            LoopEnd::Signal => "signal",
+            LoopEnd::MaxSeconds => "max_seconds",
+            LoopEnd::TripNotRearmed => "trip_not_rearmed",
+        }
+    }
+}
+
+/// Whether a one-shot run has held on a latched stop for `exit.trip_exit_s` (s): `held_since`
+/// is when the present Hold began (ns), kept here; any other phase clears it.
+fn trip_exit_due(exit: &LoopExit, phase: Phase, now_ns: u64, held_since: &mut Option<u64>) -> bool {
+    if phase != Phase::Hold || exit.continuous {
+        *held_since = None;
+        return false;
+    }
+    let since = *held_since.get_or_insert(now_ns);
+    exit.trip_exit_s.is_some_and(|s| now_ns.saturating_sub(since) as Real * 1e-9 >= s)
 }
 
 /// The loop's fixed parameters.
@@ -131,6 +173,8 @@ pub fn run_control(
     let mut rec = CycleRecord::default();
     let mut prev: Option<JointCommand> = None;
     let dt = period_ns as Real * 1e-9;
+    let mut held_since = None;
+    let mut timed_out_once = false;
     loop {
         // Lateness against the deadline slept to (as cyclictest measures it): `Wake::latency_ns`
         // is counted from the grid point served, which hides an overrun of more than a period.
@@ -147,6 +191,7 @@ pub fn run_control(
             || links.pool.camera_frozen.load(Ordering::Acquire)
             || now.saturating_sub(last_frame) as Real * 1e-9 > camera_timeout_s;
         let timed_out = exit.max_seconds.is_some_and(|m| now.saturating_sub(t_start) as Real * 1e-9 > m);
+        timed_out_once |= timed_out;
         let shutdown = links.shutdown.load(Ordering::Acquire) || timed_out;
         let inputs = ControlInputs {
             now_ns: now,
@@ -201,7 +246,16 @@ pub fn run_control(
             allocs_at_warm_up = Some(p());
         }
         stats.completed |= rec.phase == Phase::Done;
-        if out.shutdown_complete || (!exit.continuous && rec.phase == Phase::Done) {
+        if out.shutdown_complete {
+            stats.ended_by = if timed_out_once { LoopEnd::MaxSeconds } else { LoopEnd::Signal };
+            break;
+        }
+        if !exit.continuous && rec.phase == Phase::Done {
+            stats.ended_by = LoopEnd::Done;
+            break;
+        }
+        if trip_exit_due(&exit, rec.phase, now, &mut held_since) {
+            stats.ended_by = LoopEnd::TripNotRearmed;
             break;
         }
     }
@@ -236,6 +290,42 @@ fn account(
         if let Some(p) = prev {
             let jerk = (cmd.acceleration[k] - p.acceleration[k]) / dt;
             stats.max_jerk_ratio = stats.max_jerk_ratio.max(jerk.abs() / limits.jerk[k]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S: u64 = 1_000_000_000;
+
+    fn exit(continuous: bool, trip_exit_s: Option<Real>) -> LoopExit {
+        LoopExit { continuous, max_seconds: None, trip_exit_s }
+    }
+
+    #[test]
+    fn a_one_shot_run_ends_after_holding_on_a_stop_for_the_bound_and_not_before() {
+        let e = exit(false, Some(3.0));
+        let mut since = None;
+        assert!(!trip_exit_due(&e, Phase::Stopping, 0, &mut since), "braking, not held");
+        assert!(!trip_exit_due(&e, Phase::Hold, S, &mut since), "held from 1 s");
+        assert!(!trip_exit_due(&e, Phase::Hold, 3 * S, &mut since), "2 s held");
+        assert!(trip_exit_due(&e, Phase::Hold, 4 * S, &mut since), "3 s held");
+        // A re-arm (any phase but Hold) clears it: the next Hold counts from its own start.
+        assert!(!trip_exit_due(&e, Phase::Approach, 5 * S, &mut since));
+        assert!(!trip_exit_due(&e, Phase::Hold, 6 * S, &mut since));
+        assert!(!trip_exit_due(&e, Phase::Hold, 8 * S, &mut since));
+        assert!(trip_exit_due(&e, Phase::Hold, 9 * S, &mut since));
+    }
+
+    #[test]
+    fn the_service_and_a_zero_bound_wait_for_the_operator() {
+        for e in [exit(true, Some(3.0)), exit(false, None)] {
+            let mut since = None;
+            for t in 0..100 {
+                assert!(!trip_exit_due(&e, Phase::Hold, t * S, &mut since), "{e:?} at {t} s");
+            }
         }
     }
 }

@@ -196,7 +196,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
             .map_err(|e| RunError::Thread("tracker", e))?
     };
     let limits = cfg.motion;
-    let exit = LoopExit { continuous: opts.continuous, max_seconds: opts.max_seconds };
+    let trip_exit_s = (c.control.trip_exit_s > 0.0).then_some(c.control.trip_exit_s);
+    let exit = LoopExit { continuous: opts.continuous, max_seconds: opts.max_seconds, trip_exit_s };
     let (period, cam_timeout) = (c.period_ns(), c.control.camera_timeout_s);
     let control = {
         let (pool, samples, records, commands, replies, health) = (

@@ -114,6 +114,7 @@ impl RunSummary {
         let json = json!({
             "outcome": outcome,
             "final_phase": stats.final_phase.name(),
+            "ended_by": stats.ended_by.name(),
             "phases": c.phases.iter().map(|p| p.name()).collect::<Vec<_>>(),
             "stroke_length_m": stroke_length_m,
             "s_reached_m": stats.last.s_m,
