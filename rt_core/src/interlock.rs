@@ -88,6 +88,11 @@ impl Interlock {
         self.reference = p;
     }
 
+    /// The point whose motion is the back's translational speed (model frame, m).
+    pub fn reference_point(&self) -> Point {
+        self.reference
+    }
+
     /// Checks every condition for this cycle and advances the state machine.
     pub fn evaluate(&mut self, inp: &CycleInputs) -> Verdict {
         self.take_sample(inp.sample);
