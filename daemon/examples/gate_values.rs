@@ -39,11 +39,17 @@ struct Probe {
     rows: Vec<Row>,
     prev: Option<rt_core::track_sample::TrackSample>,
     reference: Option<rt_core::Point>,
+    trip: Option<rt_core::interlock::Trip>,
+    trip_t_s: f64,
 }
 
 impl TrialHooks for Probe {
     fn inputs(&mut self, _cycle: u64, inp: &mut ControlInputs, c: &Controller) {
         self.reference = Some(c.interlock().reference_point());
+        if let (None, rt_core::interlock::InterlockState::Tripped(t)) = (self.trip, c.interlock().state()) {
+            self.trip = Some(t);
+            self.trip_t_s = self.prev.map_or(0.0, |p| p.t_capture_ns as f64 * 1e-9);
+        }
         let Some(s) = inp.sample else { return };
         let reference = self.reference.unwrap_or_default();
         if let Some(p) = self.prev {
@@ -168,7 +174,13 @@ fn main() {
                 r.path_max_m * 1e3
             );
             // Healthy tracking only: up to the trip (after it the robot stands where it stopped).
-            let end = if r.trip_code != 0 { r.trip_t_s } else { f64::INFINITY };
+            let end = if probe.trip.is_some() { probe.trip_t_s } else { f64::INFINITY };
+            if let Some(t) = probe.trip {
+                println!(
+                    "trip {:?} value {:.3} limit {:.3} on the sample captured at {:.2} s",
+                    t.reason, t.value, t.limit, probe.trip_t_s
+                );
+            }
             let rows: Vec<Row> = probe.rows.into_iter().filter(|x| x.t_s <= end).collect();
             summary(&label, &rows);
             all.extend(rows);
