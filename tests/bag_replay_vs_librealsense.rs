@@ -231,8 +231,8 @@ fn a_librealsense_recording_replays_through_the_tracker_threads() {
     let (mut depth, mut truth) = (vec![0u16; n], vec![0i8; n]);
     rec.read(0, &mut depth, &mut truth).unwrap();
     let seg = cfg.segmenter.geometric;
-    let mut g =
-        strokerd::camera::geometric_mask::GeometricMask::new(seg, &cfg.extract, rec.width, rec.height);
+    let intr = BagReplay::open(&bag, ReplaySpeed::Fast).unwrap().intrinsics();
+    let mut g = strokerd::camera::geometric_mask::GeometricMask::new(seg, &cfg.extract, &intr);
     let mut labels = vec![0i8; n];
     let rep = g.step(&depth, rec.depth_scale, &mut labels);
     let both = labels.iter().zip(&truth).filter(|(a, b)| **a == 13 && **b == 13).count();

@@ -348,8 +348,12 @@ pub struct MaskSection {
     pub segmenter: String,
     /// The geometric segmenter's largest depth step between neighbours of one surface (m).
     pub geometric_max_step_m: f32,
-    /// Fewest pixels of the region it takes for the back.
+    /// Fewest pixels of the region(s) it takes for the back.
     pub geometric_min_pixels: u32,
+    /// Smallest area facing the camera it takes for a back (m²).
+    pub geometric_min_area_m2: f32,
+    /// Largest such area (m²); a larger surface is the room.
+    pub geometric_max_area_m2: f32,
     /// The external segmenter's socket (with segmenter = "external").
     pub external_socket: String,
     /// Largest capture-time difference between a depth frame and its mask (s).
@@ -376,6 +380,8 @@ impl Default for MaskSection {
             segmenter: "auto".into(),
             geometric_max_step_m: 0.02,
             geometric_min_pixels: 2000,
+            geometric_min_area_m2: 0.05,
+            geometric_max_area_m2: 0.7,
             external_socket: "/run/strokerd/segmenter.sock".into(),
             external_tolerance_s: 0.05,
             external_wait_s: 0.15,
@@ -953,6 +959,10 @@ impl MaskSection {
         rt_core::error::check_range("mask.geometric_max_step_m", step, 0.001, 0.5, "0.001..=0.5 m")?;
         let px = self.geometric_min_pixels as f64;
         rt_core::error::check_range("mask.geometric_min_pixels", px, 1.0, 1e7, "1..=10000000 pixels")?;
+        let (lo, hi) = (self.geometric_min_area_m2 as f64, self.geometric_max_area_m2 as f64);
+        rt_core::error::check_range("mask.geometric_min_area_m2", lo, 0.001, 10.0, "0.001..=10 m²")?;
+        let above_min = "0.001..=10 m², above geometric_min_area_m2";
+        rt_core::error::check_range("mask.geometric_max_area_m2", hi, lo.max(0.001), 10.0, above_min)?;
         // The first kept part id labels the region (validated with the labels above: 0..=23).
         let label = self.labels.first().copied().unwrap_or(13) as i8;
         Ok(SegmenterConfig {
@@ -960,6 +970,8 @@ impl MaskSection {
             geometric: GeometricConfig {
                 max_step_m: self.geometric_max_step_m,
                 min_pixels: self.geometric_min_pixels,
+                min_area_m2: self.geometric_min_area_m2,
+                max_area_m2: self.geometric_max_area_m2,
                 label,
             },
             external,
@@ -1037,6 +1049,10 @@ mod tests {
         assert!(e.to_string().contains("mask.geometric_max_step_m"), "{e}");
         let e = Config::from_toml("[mask]\ngeometric_min_pixels = 0\n", "f.toml").unwrap_err();
         assert!(e.to_string().contains("mask.geometric_min_pixels"), "{e}");
+        let e = Config::from_toml("[mask]\ngeometric_min_area_m2 = 0.0\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("mask.geometric_min_area_m2"), "{e}");
+        let e = Config::from_toml("[mask]\ngeometric_max_area_m2 = 0.04\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("mask.geometric_max_area_m2"), "{e}");
         let c =
             Config::from_toml("[mask]\nlabels = [12, 13]\nsegmenter = \"geometric\"\n", "f.toml").unwrap();
         assert_eq!(c.segmenter.mode, crate::camera::segmenting::SegmenterMode::Geometric);

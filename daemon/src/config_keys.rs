@@ -49,6 +49,15 @@ pub fn file_key(key: &'static str) -> &'static str {
     FILE_KEYS.iter().find(|(internal, _)| *internal == key).map_or(key, |(_, file)| file)
 }
 
+/// A file key (`tracker.index_cell_m`) as a person finds it in the file: `[tracker]
+/// index_cell_m`, the section's header and the key under it.
+pub fn as_written(file_key: &str) -> String {
+    match file_key.rsplit_once('.') {
+        Some((section, key)) => format!("[{section}] {key}"),
+        None => file_key.to_string(),
+    }
+}
+
 /// `e` with its key translated to the file's.
 pub fn in_file_terms(e: Error) -> Error {
     match e {
@@ -187,6 +196,8 @@ mod tests {
         assert_eq!(file_key("camera.depth_scale"), "mask.depth_scale");
         assert_eq!(file_key("ik.weights"), "robot.ik_weights");
         assert_eq!(file_key("interlock.fitness_min"), "interlock.fitness_min");
+        assert_eq!(as_written(file_key("icp.index_cell_m")), "[tracker] index_cell_m");
+        assert_eq!(as_written("model.bpa.radii_voxels"), "[model.bpa] radii_voxels");
         for (internal, file) in FILE_KEYS {
             assert_ne!(internal, file, "only keys whose names differ are listed");
             assert!(!FILE_KEYS.iter().any(|(i, _)| i == file), "{file} would be translated again");

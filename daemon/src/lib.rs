@@ -3,6 +3,7 @@
 pub mod backend_config;
 pub mod bind_ip;
 pub mod camera;
+pub mod capacity_hints;
 pub mod config;
 pub mod config_keys;
 pub mod control;

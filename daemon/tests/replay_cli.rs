@@ -1,6 +1,10 @@
 //! `strokerd replay` as a user runs it on the real D435 recording: the model from its first
-//! frame, the second tracked through the capture and tracker threads, one CSV line for it; and
-//! clear errors for a truncated file and bad arguments.
+//! frame, the second tracked through the capture and tracker threads, one CSV line for it; on a
+//! librealsense-written recording of the simulated person before a wall in range, the back
+//! tracked (not the wall) and the wall alone told in words; and clear errors for a truncated
+//! file and bad arguments.
+
+mod common_run;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -58,6 +62,62 @@ fn the_real_recording_replays_through_the_tracker() {
         let fitness: f64 = fields[2].parse().unwrap();
         assert!(fitness > 0.9, "the office does not move between the two frames: fitness {fitness}");
     }
+}
+
+/// The simulator's still person, back 1 m away, before a wall at 1.6 m (inside the default
+/// 2 m range), 0.5 s at 640x480, written as a .bag by librealsense (scripts/write_rs_bag.py).
+fn wall_recording(dir: &Path) -> PathBuf {
+    let cfg = dir.join("wall.toml");
+    std::fs::write(&cfg, "[sim]\nresolution = \"640x480\"\nwall_m = 1.6\n").unwrap();
+    let sim = dir.join("sim");
+    let o = strokerd()
+        .args(["sim", "--seconds", "0.5", "--motion", "still", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bag = dir.join("wall.bag");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/write_rs_bag.py");
+    let o = Command::new(common_run::testdata_value("rsbag_python"))
+        .arg(script)
+        .arg(&sim)
+        .arg(&bag)
+        .arg("--no-colour")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    bag
+}
+
+#[test]
+fn a_back_before_a_wall_in_range_is_tracked_and_a_wall_alone_is_told_in_words() {
+    let dir = tmp("wall");
+    let bag = wall_recording(&dir);
+    // The defaults: the wall is the largest surface in range, the back is the back.
+    let csv = dir.join("frames.csv");
+    let o = strokerd().arg("replay").arg(&bag).args(["--speed", "fast", "--csv"]).arg(&csv).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("14 delivered, 14 tracked, 0 dropped"), "{stdout}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (fitness, tz): (f64, f64) = (f[2].parse().unwrap(), f[11].parse().unwrap());
+        assert!(fitness > 0.95 && tz.abs() < 0.01, "a still back: {line}");
+    }
+    // With the person out of range only the wall is left: said in words, with a code.
+    let cfg = dir.join("far.toml");
+    std::fs::write(&cfg, "[mask]\nmin_depth_m = 1.3\n").unwrap();
+    let o = strokerd().arg("replay").arg(&bag).arg("--config").arg(&cfg).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("error 611: model: no back-sized surface in range: largest region")
+            && stderr.contains("at 1.60 m"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -1,7 +1,11 @@
 //! The simulated camera as the daemon will use it: deterministic frames, no allocation per
 //! frame after warm-up, and `strokerd sim` writing a recording that reads back.
 
+use rt_core::Point;
 use std::process::Command;
+use strokerd::camera::geometric_mask::GeometricMask;
+use strokerd::camera::segmenting::Segmenting;
+use strokerd::camera::sim::occluder::Primitive;
 use strokerd::camera::sim::scene::{SimCamera, SimConfig};
 use strokerd::camera::sim::{Axes, SpeedLevel, WaistMotion};
 use strokerd::camera::{CameraBackend, FrameSlot};
@@ -49,6 +53,49 @@ fn frames_allocate_nothing_after_warm_up() {
         }
     });
     assert_eq!(n, 0, "allocations in 30 simulated frames");
+}
+
+/// The geometric fallback segmenter on the simulated camera (its labels ignored), with the wall
+/// in range and an arm across the back every other frame: choosing afresh, keeping the pieces
+/// of the split back and, on a frame of the wall alone, saying why nothing is the back — all
+/// without an allocation after construction.
+#[test]
+fn the_geometric_segmenter_allocates_nothing_per_frame() {
+    let cfg =
+        strokerd::config::Config::from_toml("[mask]\nsegmenter = \"geometric\"\n", "geometric.toml").unwrap();
+    let arm = Primitive::Capsule {
+        a: Point::new(-0.7, 0.0, 0.8),
+        b: Point::new(0.7, 0.0, 0.8),
+        radius: 0.04,
+        label: -1,
+    };
+    let sim = |arm: Option<Primitive>| {
+        let mut c = SimConfig { wall_m: 1.6, ..moving() };
+        if let Some(a) = arm {
+            c.occluders.push(a).unwrap();
+        }
+        Segmenting::new(SimCamera::new(&c), &cfg.segmenter, &cfg.extract)
+    };
+    let (mut clear, mut split) = (sim(None), sim(Some(arm)));
+    let i = clear.intrinsics();
+    let (mut a, mut b) = (FrameSlot::new(i.width, i.height), FrameSlot::new(i.width, i.height));
+    let mut wall = FrameSlot::new(i.width, i.height);
+    wall.depth.iter_mut().for_each(|d| *d = 1600);
+    let mut mask = GeometricMask::new(cfg.segmenter.geometric, &cfg.extract, &i);
+    let mut labels = vec![0i8; a.len()];
+    let (_, n) = alloc_counter::count_in(|| {
+        for k in 0..5 {
+            clear.next_frame(&mut a).unwrap();
+            split.next_frame(&mut b).unwrap();
+            assert!(clear.no_back().is_none() && split.no_back().is_none(), "frame {k}");
+            let whole = mask.step(&a.depth, 0.001, &mut labels);
+            assert!(!whole.continued && whole.pieces == 1, "frame {k}: {whole:?}");
+            let pieces = mask.step(&b.depth, 0.001, &mut labels);
+            assert!(pieces.continued && pieces.pieces >= 2, "frame {k}: {pieces:?}");
+            assert!(mask.step(&wall.depth, 0.001, &mut labels).no_back.is_some());
+        }
+    });
+    assert_eq!(n, 0, "allocations in 5 x 2 frames, each segmented twice, and 5 walls");
 }
 
 #[test]

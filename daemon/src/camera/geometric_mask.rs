@@ -1,13 +1,19 @@
 //! The geometric fallback segmenter, for frames that come without part labels (a recording, a
-//! camera with no BodyPix running): of the pixels inside `[mask]`'s depth range and ROI, the
-//! largest 4-connected region whose neighbouring depths differ by less than a step is taken for
-//! the back and labelled with the mask's part id; everything else is background (−1).
+//! camera with no BodyPix running): the pixels inside `[mask]`'s depth range and ROI are cut
+//! into 4-connected regions whose neighbouring depths differ by less than a step, each region
+//! is measured (area in m², depth, centroid, overlap with the last frame's back), and the ones
+//! that look like a back ([`super::back_select`]) are labelled with the mask's part id;
+//! everything else is background (−1). When none looks like a back the report says why
+//! ([`NoBack`]).
 //!
-//! A person's back in front of the head camera is the largest smooth surface within the range;
-//! the arm in front of it, the room behind it and objects beside it are cut off by their depth
-//! steps. Written by hand: a breadth-first flood fill over preallocated buffers (no crate labels
+//! The arm in front of a back, the room behind it and objects beside it are cut off by their
+//! depth steps; which of the remaining surfaces is the back is decided by size, place, depth and
+//! continuity, not by pixel count (the largest region in range was the wall behind the person).
+//! Written by hand: a breadth-first flood fill over preallocated buffers (no crate labels
 //! connected components of a depth image with a depth-step predicate and no allocation).
 
+use super::back_select::{self, BackLooks, CONTINUITY_DEPTH_M, Frame, NoBack, Region, Selection};
+use rt_core::camera::Intrinsics;
 use rt_core::extract::ExtractConfig;
 
 /// The segmenter's settings (`[mask] geometric_*`).
@@ -15,21 +21,53 @@ use rt_core::extract::ExtractConfig;
 pub struct GeometricConfig {
     /// Largest depth difference between 4-neighbours of one surface (m).
     pub max_step_m: f32,
-    /// Fewest pixels of a region taken for the back; a smaller largest region labels nothing.
+    /// Fewest pixels of the back (its pieces together); fewer labels nothing.
     pub min_pixels: u32,
-    /// The part id given to the region (the first of `[mask] labels`).
+    /// Smallest area facing the camera that is taken for a back (m²).
+    pub min_area_m2: f32,
+    /// Largest such area (m²): a larger surface is the room.
+    pub max_area_m2: f32,
+    /// The part id given to the back (the first of `[mask] labels`).
     pub label: i8,
 }
 
 /// What one frame gave.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GeometricReport {
     /// Pixels inside the depth range and ROI.
     pub candidates: u32,
     /// Regions found among them.
     pub regions: u32,
-    /// Pixels of the region labelled (0 when none was large enough).
+    /// Regions large enough to be a piece of the back but left out because the region table was
+    /// full (only with a tiny `geometric_min_pixels`): they cannot be chosen.
+    pub overflow: u32,
+    /// Pixels labelled as the back (0 when nothing looked like one).
     pub labelled: u32,
+    /// Regions labelled (more than one: the back's pieces around an occluder).
+    pub pieces: u32,
+    /// Whether they were found again from the last frame's back (else chosen on this frame).
+    pub continued: bool,
+    /// Area of the labelled regions (m²).
+    pub area_m2: f64,
+    /// Why nothing was labelled, when nothing was.
+    pub no_back: Option<NoBack>,
+}
+
+/// Marks a visited pixel whose region is not kept in the table (too small: never the back).
+const NOT_KEPT: u32 = u32::MAX;
+
+/// Marks a pixel inside the depth range and ROI not yet visited.
+const CANDIDATE: u32 = u32::MAX - 1;
+
+/// Most regions kept in one frame (a table of 48-byte entries; 407 040 pixels of 848x480 hold
+/// at most 6 361 regions of the default 250 pixels).
+const MAX_REGIONS: usize = 8192;
+
+/// The smallest region kept as a possible piece of the back: an eighth of the back's fewest
+/// pixels (a piece of a split back), at least 64 pixels (or `min_pixels` when that is smaller).
+/// Smaller regions are noise or small objects.
+pub fn piece_pixels(min_pixels: u32) -> u32 {
+    (min_pixels / 8).max(min_pixels.min(64)).max(1)
 }
 
 /// The segmenter with its buffers, sized once for one image size.
@@ -38,80 +76,164 @@ pub struct GeometricMask {
     extract: ExtractConfig,
     width: u32,
     height: u32,
-    /// Region id per pixel (0 = not a candidate / not visited yet).
+    fx: f32,
+    fy: f32,
+    /// Per pixel: 0 = not a candidate, [`CANDIDATE`] = not visited yet, [`NOT_KEPT`], else 1 +
+    /// the index of its region in `regions` (at most [`MAX_REGIONS`]).
     region: Vec<u32>,
-    /// The flood fill's queue of pixel indices.
+    /// The flood fill's queue of pixel indices; after a fill, exactly the region's pixels.
     queue: Vec<u32>,
+    /// This frame's regions of at least [`piece_pixels`] (capacity fixed in `new`).
+    regions: Vec<Region>,
+    /// The last frame's back: its depth where it was labelled, 0 elsewhere.
+    previous: Vec<u16>,
+    /// Pixels labelled in the last frame (0 = none: nothing to continue).
+    previous_pixels: u32,
 }
 
 impl GeometricMask {
-    /// Sizes every buffer for `width` x `height`.
-    pub fn new(cfg: GeometricConfig, extract: &ExtractConfig, width: u32, height: u32) -> Self {
-        let n = width as usize * height as usize;
-        Self { cfg, extract: *extract, width, height, region: vec![0; n], queue: Vec::with_capacity(n) }
+    /// Sizes every buffer for images of `intr`'s size.
+    pub fn new(cfg: GeometricConfig, extract: &ExtractConfig, intr: &Intrinsics) -> Self {
+        let n = intr.width as usize * intr.height as usize;
+        let table = (n / piece_pixels(cfg.min_pixels) as usize + 1).min(MAX_REGIONS);
+        Self {
+            cfg,
+            extract: *extract,
+            width: intr.width,
+            height: intr.height,
+            fx: intr.fx,
+            fy: intr.fy,
+            region: vec![0; n],
+            queue: Vec::with_capacity(n),
+            regions: Vec::with_capacity(table),
+            previous: vec![0; n],
+            previous_pixels: 0,
+        }
     }
 
-    /// Writes `labels` (−1 everywhere but the largest smooth region) from `depth` in units of
-    /// `depth_scale` m. Both must be `width` x `height` (else nothing is labelled).
+    /// This frame's regions of at least [`piece_pixels`] (for diagnostics and tests).
+    pub fn regions(&self) -> &[Region] {
+        &self.regions
+    }
+
+    /// Forgets the last frame's back (the next frame is judged on its own): for a stream whose
+    /// frames were labelled by someone else in between.
+    pub fn forget(&mut self) {
+        self.previous_pixels = 0;
+    }
+
+    /// Writes `labels` (the back's part id on the regions that look like a back, −1 elsewhere)
+    /// from `depth` in units of `depth_scale` m. Both must be `width` x `height` (else nothing
+    /// is labelled).
     pub fn step(&mut self, depth: &[u16], depth_scale: f32, labels: &mut [i8]) -> GeometricReport {
         let n = self.region.len();
         labels.iter_mut().for_each(|l| *l = -1);
         if depth.len() != n || labels.len() != n {
+            self.previous_pixels = 0;
             return GeometricReport::default();
         }
         let (w, h) = (self.width as usize, self.height as usize);
         let e = self.extract;
+        // Clamped to the image (an ROI beyond it searches nothing there, never past the buffers).
         let (x0, y0, x1, y1) = e.roi.map_or((0, 0, w, h), |r| {
-            (r.x0 as usize, r.y0 as usize, (r.x1 as usize).min(w), (r.y1 as usize).min(h))
+            let (x1, y1) = ((r.x1 as usize).min(w), (r.y1 as usize).min(h));
+            ((r.x0 as usize).min(x1), (r.y0 as usize).min(y1), x1, y1)
         });
-        let metres = |d: u16| d as f32 * depth_scale;
-        let candidate = move |i: usize| {
-            let (x, y) = (i % w, i / w);
-            let z = metres(depth[i]);
-            depth[i] != 0
-                && x >= x0
-                && x < x1
-                && y >= y0
-                && y < y1
-                && z >= e.min_depth_m
-                && z <= e.max_depth_m
-        };
+        // Candidates first, row by row over the ROI (the fill then tests a mark, not the range).
         self.region.iter_mut().for_each(|r| *r = 0);
+        for y in y0..y1 {
+            let row = y * w + x0..y * w + x1;
+            for (r, &d) in self.region[row.clone()].iter_mut().zip(&depth[row]) {
+                let z = d as f32 * depth_scale;
+                if d != 0 && z >= e.min_depth_m && z <= e.max_depth_m {
+                    *r = CANDIDATE;
+                }
+            }
+        }
+        self.regions.clear();
         let mut rep = GeometricReport::default();
-        let (mut best, mut best_size) = (0u32, 0u32);
+        let piece = piece_pixels(self.cfg.min_pixels);
+        let mut largest: Option<Region> = None;
         for seed in 0..n {
-            if self.region[seed] != 0 || !candidate(seed) {
+            if self.region[seed] != CANDIDATE {
                 continue;
             }
             rep.regions += 1;
-            let id = rep.regions;
-            let size = self.fill(seed, id, depth, depth_scale, &candidate);
-            rep.candidates += size;
-            if size > best_size {
-                (best, best_size) = (id, size);
+            let id = self.regions.len() as u32 + 1;
+            let r = self.fill(seed, id, depth, depth_scale);
+            rep.candidates += r.pixels;
+            if largest.is_none_or(|l| r.area_m2 > l.area_m2) {
+                largest = Some(r);
+            }
+            let full = self.regions.len() == self.regions.capacity();
+            if r.pixels < piece || full {
+                rep.overflow += u32::from(r.pixels >= piece);
+                self.queue.iter().for_each(|&i| self.region[i as usize] = NOT_KEPT);
+                continue;
+            }
+            // Within the capacity reserved in `new` (checked above): never reallocates.
+            self.regions.push(r);
+        }
+        self.count_continued(depth, depth_scale);
+        let looks = BackLooks {
+            min_area_m2: self.cfg.min_area_m2,
+            max_area_m2: self.cfg.max_area_m2,
+            min_pixels: self.cfg.min_pixels,
+        };
+        let frame = Frame {
+            previous: self.previous_pixels,
+            rect: [x0 as f64, y0 as f64, x1 as f64, y1 as f64],
+            range: (e.min_depth_m, e.max_depth_m),
+            largest,
+        };
+        match back_select::select(&mut self.regions, &frame, &looks) {
+            Selection::Continued => rep.continued = true,
+            Selection::Fresh => {}
+            Selection::None(why) => rep.no_back = Some(why),
+        }
+        for r in self.regions.iter().filter(|r| r.chosen) {
+            rep.pieces += 1;
+            rep.area_m2 += r.area_m2;
+        }
+        let regions = &self.regions;
+        let chosen = |r: u32| r != 0 && regions.get(r as usize - 1).is_some_and(|g| g.chosen);
+        for ((l, p), (&r, &d)) in labels.iter_mut().zip(&mut self.previous).zip(self.region.iter().zip(depth))
+        {
+            if chosen(r) {
+                *l = self.cfg.label;
+                *p = d;
+                rep.labelled += 1;
+            } else {
+                *p = 0;
             }
         }
-        if best_size >= self.cfg.min_pixels {
-            for (l, &r) in labels.iter_mut().zip(&self.region) {
-                if r == best {
-                    *l = self.cfg.label;
-                }
-            }
-            rep.labelled = best_size;
-        }
+        self.previous_pixels = rep.labelled;
         rep
     }
 
-    /// Floods region `id` from `seed`; returns its size.
-    fn fill(
-        &mut self,
-        seed: usize,
-        id: u32,
-        depth: &[u16],
-        scale: f32,
-        candidate: &impl Fn(usize) -> bool,
-    ) -> u32 {
+    /// Counts, for every kept region, its pixels that were the back in the last frame at the
+    /// same depth: one pass in pixel order (in the fill's order the last frame's mask would be
+    /// read at random).
+    fn count_continued(&mut self, depth: &[u16], scale: f32) {
+        if self.previous_pixels == 0 {
+            return;
+        }
+        for ((&r, &p), &d) in self.region.iter().zip(&self.previous).zip(depth) {
+            if p != 0 && d.abs_diff(p) as f32 * scale < CONTINUITY_DEPTH_M {
+                // Kept regions only (ids 1..=len); the sentinels are beyond the table.
+                if let Some(g) = (r as usize).checked_sub(1).and_then(|k| self.regions.get_mut(k)) {
+                    g.continued += 1;
+                }
+            }
+        }
+    }
+
+    /// Floods region `id` from `seed` over the candidates and measures it on the way: its
+    /// pixels, area, mean depth and centroid.
+    fn fill(&mut self, seed: usize, id: u32, depth: &[u16], scale: f32) -> Region {
         let (w, n) = (self.width as usize, self.region.len());
+        // Sums in depth units and pixels, as integers: exact, and no float chain per pixel.
+        let (mut sum_d2, mut sum_d, mut sum_x, mut sum_y) = (0u64, 0u64, 0u64, 0u64);
         self.queue.clear();
         self.queue.push(seed as u32);
         self.region[seed] = id;
@@ -119,8 +241,15 @@ impl GeometricMask {
         while head < self.queue.len() {
             let i = self.queue[head] as usize;
             head += 1;
-            let z = depth[i] as f32 * scale;
-            let (x, y) = (i % w, i / w);
+            let d = depth[i];
+            let z = d as f32 * scale;
+            // 32-bit division (pixel indices fit): the fill's one division per pixel.
+            let y = (i as u32 / w as u32) as usize;
+            let x = i - y * w;
+            sum_d2 += d as u64 * d as u64;
+            sum_d += d as u64;
+            sum_x += x as u64;
+            sum_y += y as u64;
             let nbrs = [
                 (x > 0).then(|| i - 1),
                 (x + 1 < w).then(|| i + 1),
@@ -128,82 +257,25 @@ impl GeometricMask {
                 (i + w < n).then(|| i + w),
             ];
             for j in nbrs.into_iter().flatten() {
-                if self.region[j] == 0
-                    && candidate(j)
-                    && (depth[j] as f32 * scale - z).abs() < self.cfg.max_step_m
-                {
+                if self.region[j] == CANDIDATE && (depth[j] as f32 * scale - z).abs() < self.cfg.max_step_m {
                     self.region[j] = id;
                     // Capacity n: every pixel is queued at most once, so this never reallocates.
                     self.queue.push(j as u32);
                 }
             }
         }
-        self.queue.len() as u32
+        let (k, scale) = (self.queue.len().max(1) as f64, scale as f64);
+        Region {
+            pixels: self.queue.len() as u32,
+            area_m2: back_select::area_m2(sum_d2 as f64 * scale * scale, self.fx, self.fy),
+            depth_m: sum_d as f64 * scale / k,
+            centre: [sum_x as f64 / k, sum_y as f64 / k],
+            continued: 0,
+            chosen: false,
+        }
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn cfg() -> GeometricConfig {
-        GeometricConfig { max_step_m: 0.02, min_pixels: 10, label: 13 }
-    }
-
-    /// A 40x30 image: wall at 2.5 m (out of range), a "back" at 1.0 m over x 5..30, an "arm"
-    /// at 0.8 m over x 12..16 across it, a small box at 1.2 m in a corner.
-    fn scene() -> Vec<u16> {
-        let (w, h) = (40, 30);
-        let mut d = vec![2500u16; w * h];
-        for y in 0..h {
-            for x in 0..w {
-                let i = y * w + x;
-                if (5..30).contains(&x) {
-                    d[i] = 1000 + (x as u16 % 3); // a smooth, slightly rough surface
-                }
-                if (12..16).contains(&x) && y < 20 {
-                    d[i] = 800;
-                }
-                if x >= 35 && y >= 26 {
-                    d[i] = 1200;
-                }
-            }
-        }
-        d
-    }
-
-    #[test]
-    fn the_largest_smooth_region_in_range_is_the_back() {
-        let d = scene();
-        let mut g = GeometricMask::new(cfg(), &ExtractConfig::default(), 40, 30);
-        let mut labels = vec![0i8; d.len()];
-        let rep = g.step(&d, 0.001, &mut labels);
-        // Back: 25 columns x 30 rows less the arm's 4 x 20; the arm and the box are regions too.
-        assert_eq!(rep.labelled, 25 * 30 - 4 * 20);
-        assert_eq!(rep.regions, 3);
-        assert_eq!(labels[10 * 40 + 6], 13, "back");
-        assert_eq!(labels[10 * 40 + 13], -1, "arm in front");
-        assert_eq!(labels[10 * 40 + 2], -1, "wall out of range");
-        assert_eq!(labels[28 * 40 + 37], -1, "box");
-        // Allocation-free after construction: the queue's capacity is untouched.
-        let cap = g.queue.capacity();
-        g.step(&d, 0.001, &mut labels);
-        assert_eq!(g.queue.capacity(), cap);
-    }
-
-    #[test]
-    fn a_too_small_region_or_a_wrong_size_labels_nothing() {
-        let d = scene();
-        let mut g = GeometricMask::new(
-            GeometricConfig { min_pixels: 10_000, ..cfg() },
-            &ExtractConfig::default(),
-            40,
-            30,
-        );
-        let mut labels = vec![0i8; d.len()];
-        assert_eq!(g.step(&d, 0.001, &mut labels).labelled, 0);
-        assert!(labels.iter().all(|&l| l == -1));
-        let mut short = vec![0i8; 10];
-        assert_eq!(g.step(&d[..10], 0.001, &mut short), GeometricReport::default());
-    }
-}
+#[path = "geometric_mask_tests.rs"]
+mod tests;

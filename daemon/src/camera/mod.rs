@@ -4,6 +4,7 @@
 //! A backend fills a caller-owned [`FrameSlot`] in place: the capture thread allocates its slots
 //! once and never again, whichever backend feeds it.
 
+pub mod back_select;
 pub mod bag_replay;
 pub mod external_masks;
 pub mod frame;
@@ -82,6 +83,12 @@ pub trait CameraBackend: Send {
     /// starts: a recording played at recorded speed restarts its clock here, so that start-up
     /// does not make the frames after it late (and dropped).
     fn startup_done(&mut self) {}
+    /// Why the last frame's labels hold no back, when this backend segments frames itself and
+    /// found nothing that looks like one (the geometric fallback): start-up reports it instead
+    /// of failing later on an empty or a wrong cloud.
+    fn no_back(&self) -> Option<back_select::NoBack> {
+        None
+    }
 }
 
 #[cfg(test)]

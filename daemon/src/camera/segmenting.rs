@@ -2,7 +2,8 @@
 //! simulator's, or BodyPix masks matched to the frame) when it has them, else — or always, when
 //! configured — the geometric fallback segmenter's ([`super::geometric_mask`]).
 
-use super::geometric_mask::{GeometricConfig, GeometricMask};
+use super::back_select::NoBack;
+use super::geometric_mask::{GeometricConfig, GeometricMask, GeometricReport};
 use super::{CameraBackend, CameraError, FrameInfo, FrameSlot};
 use rt_core::camera::Intrinsics;
 use rt_core::extract::ExtractConfig;
@@ -35,13 +36,20 @@ pub struct Segmenting<C> {
     inner: C,
     mode: SegmenterMode,
     mask: GeometricMask,
+    /// The geometric segmenter's report on the last frame (None: the frame's own labels).
+    last: Option<GeometricReport>,
 }
 
 impl<C: CameraBackend> Segmenting<C> {
     /// Wraps `inner`, sizing the geometric segmenter for its images.
     pub fn new(inner: C, cfg: &SegmenterConfig, extract: &ExtractConfig) -> Self {
         let i = inner.intrinsics();
-        Self { mode: cfg.mode, mask: GeometricMask::new(cfg.geometric, extract, i.width, i.height), inner }
+        Self { mode: cfg.mode, mask: GeometricMask::new(cfg.geometric, extract, &i), inner, last: None }
+    }
+
+    /// The geometric segmenter's report on the last frame, when it labelled that frame.
+    pub fn last_report(&self) -> Option<&GeometricReport> {
+        self.last.as_ref()
     }
 }
 
@@ -66,9 +74,17 @@ impl<C: CameraBackend> CameraBackend for Segmenting<C> {
         let mut info = self.inner.next_frame(slot)?;
         // (External masks are a backend of their own, `ExternalMasks`, and never reach here.)
         if self.mode == SegmenterMode::Geometric || !info.has_labels {
-            self.mask.step(&slot.depth, self.inner.depth_scale(), &mut slot.labels);
+            self.last = Some(self.mask.step(&slot.depth, self.inner.depth_scale(), &mut slot.labels));
             info.has_labels = true;
+        } else {
+            // Labelled by the source: the next unlabelled frame has no last back to continue.
+            self.mask.forget();
+            self.last = None;
         }
         Ok(info)
+    }
+
+    fn no_back(&self) -> Option<NoBack> {
+        self.last.and_then(|r| r.no_back)
     }
 }

@@ -61,8 +61,9 @@ pub enum RunError {
     /// The model could not be built from the first frame.
     #[error(transparent)]
     Model(#[from] model_init::ModelInitError),
-    /// The tracker rejected its config or the model.
-    #[error("tracker: {0}")]
+    /// The tracker rejected its config or the model (a capacity error says what it likely
+    /// means and which file keys change it).
+    #[error("tracker: {}", crate::capacity_hints::explained(.0))]
     Tracker(rt_core::Error),
     /// The controller could not be built.
     #[error(transparent)]
@@ -92,6 +93,8 @@ impl RunError {
     pub fn code(&self) -> u16 {
         match self {
             RunError::Sim(_) => 1200,
+            // The segmenter's own code says which (610-612): nothing looked like a back.
+            RunError::Model(model_init::ModelInitError::NoBack(e)) => e.code(),
             RunError::Model(_) => 1201,
             RunError::Tracker(_) => 1202,
             RunError::Control(_) => 1203,

@@ -36,6 +36,9 @@ pub enum ModelInitError {
     /// The camera gave no first frame.
     #[error("model: no first frame from the camera: {0}")]
     Camera(#[from] crate::camera::CameraError),
+    /// The camera's own segmenter found nothing that looks like a back in the model frame.
+    #[error("model: {0}")]
+    NoBack(crate::camera::back_select::NoBack),
     /// A model stage failed (which one is named).
     #[error("model: {stage}: {source}")]
     Stage {
@@ -63,13 +66,16 @@ pub fn build_initial_model(
 }
 
 /// The first half of [`build_initial_model`]: the model frame, captured into `slot` and
-/// self-filtered.
+/// self-filtered; refused, with the segmenter's reason, when its labels hold no back.
 pub fn capture_model_frame(
     cam: &mut dyn CameraBackend,
     slot: &mut FrameSlot,
     filter: Option<&ModelFrameFilter>,
 ) -> Result<FrameInfo, ModelInitError> {
     let info = cam.next_frame(slot)?;
+    if let Some(why) = cam.no_back() {
+        return Err(ModelInitError::NoBack(why));
+    }
     if let Some((f, joints, world_from_cam)) = filter {
         clear_robot_marked(
             &mut slot.depth,
