@@ -18,6 +18,7 @@ use crate::run::RunError;
 use crate::run::model_init::build_initial_model;
 use crate::run::stack::tracker_for_model;
 use crossbeam::queue::ArrayQueue;
+use rt_core::degraded::DegradedTerm;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -81,6 +82,8 @@ pub struct ReplaySummary {
     pub colour: bool,
     /// Wall time of the replay after the model (s).
     pub wall_s: f64,
+    /// The tracker terms switched off at start-up for want of data in the model frame.
+    pub disabled_terms: Vec<DegradedTerm>,
 }
 
 impl ReplaySummary {
@@ -89,6 +92,16 @@ impl ReplaySummary {
         self.samples.iter().fold((f64::INFINITY, f64::INFINITY), |(a, b), s| {
             (a.min(s.sample.fitness), b.min(s.sample.fitness_visible))
         })
+    }
+
+    /// The terms switched off, as `outline (no_outline), …`, or `none`.
+    pub fn disabled_text(&self) -> String {
+        if self.disabled_terms.is_empty() {
+            return "none".into();
+        }
+        let off: Vec<String> =
+            self.disabled_terms.iter().map(|d| format!("{} ({})", d.term.name(), d.reason.name())).collect();
+        off.join(", ")
     }
 
     /// Median and largest tracker step (ms).
@@ -120,6 +133,7 @@ pub fn run_replay(
     let mut slot = FrameSlot::new(intr.width, intr.height);
     let init = build_initial_model(cfg, &mut cam, &mut slot, None).map_err(RunError::from)?;
     let (mut tracker, _) = tracker_for_model(cfg, &intr, cam.depth_scale(), &init, &slot)?;
+    let disabled_terms = tracker.disabled_terms().to_vec();
     cam.startup_done();
 
     let pool = Arc::new(FramePool::new(cfg.control.control.frame_pool, intr.width, intr.height));
@@ -194,6 +208,7 @@ pub fn run_replay(
         samples: got,
         colour,
         wall_s,
+        disabled_terms,
     })
 }
 

@@ -21,7 +21,7 @@ pub struct SimSection {
     pub fps: f64,
     /// Distance from the camera to the back's centre (m).
     pub distance_m: f64,
-    /// Distance of the wall behind (m).
+    /// Distance of the wall behind (m); beyond the sensor's 10 m range it has no depth.
     pub wall_m: f64,
     /// Full pose of the back in the camera frame instead of `distance_m`:
     /// `[x, y, z, roll_deg, pitch_deg, yaw_deg]` (e.g. a head camera looking down at the back).
@@ -154,12 +154,14 @@ impl SimSection {
             return Err(bad("sim.fps", self.fps, "30, 60 or 90 (D435 depth modes)"));
         }
         check_range("sim.distance_m", self.distance_m, 0.3, 3.0, "0.3..=3 m")?;
+        // Beyond the simulated D435's 10 m range the wall has no depth: a room with nothing
+        // behind the back (the outline term then has no edge to find).
         check_range(
             "sim.wall_m",
             self.wall_m,
             self.distance_m + 0.3,
-            10.0,
-            "0.3 m beyond the back ..= 10 m",
+            30.0,
+            "0.3 m beyond the back ..= 30 m",
         )?;
         check_range("sim.pitch_deg_s", self.pitch_deg_s, -10.0, 10.0, "-10..=10 deg/s")?;
         check_range("sim.yaw_deg_s", self.yaw_deg_s, -10.0, 10.0, "-10..=10 deg/s")?;

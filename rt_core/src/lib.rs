@@ -14,6 +14,7 @@ pub mod camera;
 pub mod cell_reach;
 pub mod clock;
 pub mod cloud;
+pub mod degraded;
 pub mod depth_loss;
 pub mod dijkstra;
 pub mod eigen3;

@@ -6,18 +6,25 @@
 //!
 //! Every buffer is sized in [`Tracker::new`]; [`Tracker::step`] allocates nothing. Stage times
 //! come from the caller's clock (rt_core reads none).
+//!
+//! The optional terms are given their model data at start-up ([`Tracker::set_spine`],
+//! [`Tracker::set_outline`], [`Tracker::set_appearance`]); one whose data the model frame lacks
+//! switches itself off and is listed by [`Tracker::disabled_terms`] ([`crate::degraded`]).
+
+#[cfg(test)]
+mod degrade_tests;
+mod setup;
 
 use crate::boundary::{BoundaryConfig, Outliner};
 use crate::camera::Intrinsics;
 use crate::clock::Clock;
 use crate::cloud::PointCloud;
+use crate::degraded::{DegradedTerms, Reason, Term};
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
 use crate::icp::{Icp, IcpConfig, IcpReport};
 use crate::segmented::photometric::ColourInput;
-use crate::segmented::{
-    Axis, MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker,
-};
+use crate::segmented::{MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker};
 use crate::support::{ModelSupport, SupportConfig, SupportCounts, count_landings, keep_supported_mapped};
 use crate::thinning::thin_to_cap;
 use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
@@ -151,6 +158,8 @@ pub struct Tracker {
     outline_raw: PointCloud,
     outline: PointCloud,
     outliner: Option<Outliner>,
+    /// The optional terms switched off for want of data (at start-up).
+    disabled: DegradedTerms,
 }
 
 impl Tracker {
@@ -168,6 +177,10 @@ impl Tracker {
         let raw_cap =
             intrinsics.map_or((cfg.max_points * 8).max(848 * 480), |i| (i.width * i.height) as usize);
         let icp_cfg = IcpConfig { max_points: cfg.max_points, ..cfg.icp };
+        let mut disabled = DegradedTerms::default();
+        if cfg.visibility.enabled && intrinsics.is_none() {
+            disabled.record(Term::Visibility, Reason::CloudsOnly);
+        }
         Ok(Self {
             cfg: *cfg,
             extractor,
@@ -182,6 +195,7 @@ impl Tracker {
             outline_raw: PointCloud::with_capacity(OUTLINE_RAW_CAP),
             outline: PointCloud::with_capacity(cfg.segmented.outline_max_points),
             outliner: intrinsics.map(|i| Outliner::new(&cfg.outline, i.width, i.height)).transpose()?,
+            disabled,
         })
     }
 
@@ -203,78 +217,6 @@ impl Tracker {
     /// The depth intrinsics it extracts with (None when built for clouds only).
     pub fn intrinsics(&self) -> Option<Intrinsics> {
         self.extractor.as_ref().map(|e| *e.intrinsics())
-    }
-
-    /// Records the frame P was built from as the model's support (allocates: call at start-up);
-    /// used when `support.enabled`. Errors on a frame that does not fit the intrinsics.
-    pub fn set_support(&mut self, model_frame: &DepthFrame) -> Result<(), Error> {
-        let ex = self
-            .extractor
-            .as_ref()
-            .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
-        self.support = Some(ModelSupport::from_frame(ex, model_frame, &self.cfg.support)?);
-        Ok(())
-    }
-
-    /// Lays the refinement's bands along `axis` (P's frame; the stroke path's spine) when
-    /// `segmented.enabled` (allocates: call at start-up).
-    pub fn set_spine(&mut self, axis: &Axis) -> Result<(), Error> {
-        if !self.cfg.segmented.enabled {
-            return Ok(());
-        }
-        // The bands fit with the global ICP's objective and kernel.
-        let cfg = SegmentedConfig {
-            max_points: self.cfg.max_points,
-            objective: self.cfg.icp.objective,
-            kernel: self.cfg.icp.kernel,
-            ..self.cfg.segmented
-        };
-        let (index, p, n) = (self.cfg.icp.index, self.icp.model_points(), self.icp.model_normals());
-        // The same threshold: the ICP's index serves the bands too (building one is most of
-        // the start-up time).
-        self.segments = Some(if index.max_distance_m == cfg.threshold_m {
-            SegmentedTracker::with_index(&cfg, p, n, axis.origin, axis.dir, self.icp.index().clone())?
-        } else {
-            SegmentedTracker::new(&cfg, p, n, axis.origin, axis.dir, &index)?
-        });
-        Ok(())
-    }
-
-    /// Gives the bands the model's outline: the back's edge in the frame P was built from
-    /// (after [`Tracker::set_spine`], when `segmented.outline_weight` > 0; allocates: call at
-    /// start-up). Errors on a frame that does not fit the intrinsics.
-    pub fn set_outline(&mut self, model_frame: &DepthFrame) -> Result<(), Error> {
-        let (Some(seg), Some(ex), Some(o)) =
-            (self.segments.as_mut(), self.extractor.as_ref(), self.outliner.as_mut())
-        else {
-            return Ok(());
-        };
-        if self.cfg.segmented.outline_weight <= 0.0 {
-            return Ok(());
-        }
-        let mut all = PointCloud::with_capacity(OUTLINE_RAW_CAP);
-        o.step(ex, model_frame, &mut all)?;
-        if all.is_empty() {
-            return Err(Error::Empty { what: "outline of the model frame (no labelled edge)" });
-        }
-        seg.set_outline(all.points())
-    }
-
-    /// Gives the bands' photometric term the model's appearance: `rgb` is the colour image
-    /// (RGB8, aligned to depth) of `model_frame`, the frame P was built from (after
-    /// [`Tracker::set_spine`]; when `segmented.photo_weight` > 0 with point to plane; allocates:
-    /// call at start-up). Errors on images that do not fit the intrinsics, or when no model
-    /// point sees any texture.
-    pub fn set_appearance(&mut self, model_frame: &DepthFrame, rgb: &[u8]) -> Result<(), Error> {
-        let (Some(seg), Some(ex)) = (self.segments.as_mut(), self.extractor.as_ref()) else {
-            return Ok(());
-        };
-        seg.set_appearance(&ColourInput { rgb, frame: model_frame, extractor: ex }, self.icp.model_points())
-    }
-
-    /// Model points the bands' photometric term uses (0 when it is off).
-    pub fn photo_points(&self) -> usize {
-        self.segments.as_ref().map_or(0, SegmentedTracker::photo_points)
     }
 
     /// The warm start the next frame will use (the last frame's T).
@@ -327,8 +269,10 @@ impl Tracker {
             .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
         let extract = ex.step(frame, &mut self.raw)?;
         self.outline.clear();
-        if let (true, Some(o)) =
-            (self.cfg.segmented.outline_weight > 0.0 && self.segments.is_some(), self.outliner.as_mut())
+        // Only once the bands have the model's outline: without it (switched off for want of
+        // one) a frame's outline would not be used.
+        let outlined = self.segments.as_ref().is_some_and(SegmentedTracker::has_outline);
+        if let (true, Some(o)) = (self.cfg.segmented.outline_weight > 0.0 && outlined, self.outliner.as_mut())
         {
             o.step(ex, frame, &mut self.outline_raw)?;
             thin_to_cap(self.outline_raw.points(), self.cfg.segmented.outline_max_points, &mut self.outline);

@@ -214,7 +214,7 @@ fn tracker_step_with_the_photometric_term_allocates_nothing() {
     let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
     tracker.set_spine(&Axis::new(Point::new(0.0, -0.25, 1.0), Vector::new(0.0, 1.0, 0.0)).unwrap()).unwrap();
     let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
-    tracker.set_appearance(&frame, &rgb).unwrap(); // start-up: allocates
+    tracker.set_appearance(&frame, Some(&rgb)).unwrap(); // start-up: allocates
     assert!(tracker.photo_points() > 100, "{}", tracker.photo_points());
     tracker.step_coloured(&frame, Some(&rgb), &NoClock).unwrap(); // warm-up
     let mut residuals = usize::MAX;
@@ -226,5 +226,35 @@ fn tracker_step_with_the_photometric_term_allocates_nothing() {
     });
     println!("200 frames with the photometric term: {allocs} allocations, fewest residuals {residuals}");
     assert!(residuals > 100, "the term was used: {residuals}");
+    assert_eq!(allocs, 0);
+}
+
+/// Degraded (issue 25): a model frame with nothing behind the back switches the outline term
+/// off at start-up; the bands then step without it, allocating nothing either.
+#[test]
+fn tracker_step_with_the_outline_switched_off_allocates_nothing() {
+    use rt_core::degraded::{Reason, Term};
+    use rt_core::segmented::{Axis, SegmentedConfig};
+    let Scene { intr, depth, labels, p, normals, .. } = scene();
+    let cfg = TrackerConfig {
+        segmented: SegmentedConfig { enabled: true, outline_weight: 10.0, ..SegmentedConfig::default() },
+        ..TrackerConfig::default()
+    };
+    let mut tracker = Tracker::new(&cfg, Some(&intr), &p, &normals).unwrap();
+    tracker.set_spine(&Axis::new(Point::new(0.0, -0.25, 1.0), Vector::new(0.0, 1.0, 0.0)).unwrap()).unwrap();
+    let frame = DepthFrame { depth: &depth, labels: Some(&labels) };
+    tracker.set_outline(&frame).unwrap(); // start-up: no edge, the term goes off
+    let off: Vec<_> = tracker.disabled_terms().iter().map(|d| (d.term, d.reason)).collect();
+    assert_eq!(off, [(Term::Outline, Reason::NoOutline)]);
+    tracker.step(&frame, &NoClock).unwrap(); // warm-up
+    let mut worst: Real = 1.0;
+    let ((), allocs) = alloc_counter::count_in(|| {
+        for _ in 0..200 {
+            let rep = tracker.step(&frame, &NoClock).unwrap();
+            worst = worst.min(rep.segmented.map_or(0.0, |(_, s)| s.fitness));
+        }
+    });
+    println!("200 frames with the outline off: {allocs} allocations, worst band fitness {worst:.3}");
+    assert!(worst > 0.9, "tracked: {worst}");
     assert_eq!(allocs, 0);
 }

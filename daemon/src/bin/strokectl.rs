@@ -222,6 +222,12 @@ fn print_status(out: &mut String, v: &Value) {
         fixed(&v["fitness"], 3),
         num(&v["deadline_misses"])
     );
+    // A daemon older than the list has none: print nothing rather than a wrong "none".
+    if let Some(terms) = v["disabled_terms"].as_array() {
+        let off: Vec<String> =
+            terms.iter().map(|d| format!("{} ({})", text(&d["term"]), text(&d["reason"]))).collect();
+        let _ = writeln!(out, "terms off:  {}", if off.is_empty() { "none".into() } else { off.join(", ") });
+    }
     let rt = &v["rt"];
     let _ = writeln!(
         out,

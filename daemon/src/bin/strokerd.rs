@@ -286,7 +286,7 @@ fn replay(
             out!(
                 "replay {}: {} ({} depth frames, colour {}): model from frame 0, then {} delivered, {} tracked, \
                  {} dropped in {:.2} s; fitness min {fit:.3} (visible {vis:.3}); tracker median {med:.2} ms, \
-                 worst {max:.2} ms",
+                 worst {max:.2} ms; terms off: {}",
                 bag.display(),
                 s.device_name.as_deref().unwrap_or("unnamed device"),
                 s.frames_in_file,
@@ -295,6 +295,7 @@ fn replay(
                 s.tracked,
                 s.dropped,
                 s.wall_s,
+                s.disabled_text(),
             );
             ExitCode::SUCCESS
         }

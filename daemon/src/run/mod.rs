@@ -123,6 +123,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let start = stack::StartPose { joints: start, world_from_cam0, world: world.as_ref(), cache: None };
     let stack = stack::build_stack(cfg, camera.as_mut(), &start, &mut slot)?;
     camera.startup_done();
+    let disabled_terms = stack.tracker.disabled_terms().to_vec();
     let stack::Stack {
         init,
         mut tracker,
@@ -153,6 +154,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         commands.clone(),
         replies.clone(),
     )?;
+    server.set_disabled_terms(&disabled_terms);
     let mut csv = match &opts.record_csv {
         Some(p) => Some(RecordCsv::create(p).map_err(|e| RunError::Record(p.clone(), e))?),
         None => None,
@@ -308,6 +310,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunSummary, RunError> {
         counters.errors.load(Ordering::Relaxed),
         shutdown.load(Ordering::Acquire),
         opts.alloc_probe.map(|_| counters.allocations_after_warm_up.load(Ordering::Relaxed)),
+        &disabled_terms,
     ))
 }
 

@@ -93,9 +93,10 @@ pub fn build_stack(
     Ok(Stack { init, tracker, controller, truth, stroke_length_m, self_filter, spine, world_model })
 }
 
-/// The tracker for `init`'s model, with its model support, spine and outline from the model
-/// frame in `slot`, warmed up on that frame (its first real frame allocates nothing) and reset
-/// to identity; and the spine axis its bands lie along.
+/// The tracker for `init`'s model, with its model support, spine, outline and appearance from
+/// the model frame in `slot`, warmed up on that frame (its first real frame allocates nothing)
+/// and reset to identity; and the spine axis its bands lie along. An optional term the frame
+/// has no data for is switched off and logged ([`Tracker::disabled_terms`]).
 pub fn tracker_for_model(
     cfg: &Config,
     intr: &rt_core::camera::Intrinsics,
@@ -119,16 +120,11 @@ pub fn tracker_for_model(
     let frame = DepthFrame { depth: &slot.depth, labels };
     tracker.set_outline(&frame).map_err(RunError::Tracker)?;
     let colour = init.has_colour.then_some(slot.colour.as_slice());
-    if let Some(rgb) = colour {
-        match tracker.set_appearance(&frame, rgb) {
-            Ok(()) => {}
-            // A plain gown (or a colour image with no texture where the back is) leaves the
-            // photometric term nothing to compare: track on depth alone, and say so.
-            Err(e @ rt_core::Error::Empty { .. }) => {
-                eprintln!("strokerd: warning: {e}; the bands fit depth only");
-            }
-            Err(e) => return Err(RunError::Tracker(e)),
-        }
+    tracker.set_appearance(&frame, colour).map_err(RunError::Tracker)?;
+    // Degrade, never refuse: a term the model frame has no data for is off; say so (the
+    // summary and `status` list it too), and track with the rest.
+    for d in tracker.disabled_terms() {
+        eprintln!("strokerd: warning: tracker: {d}; tracking goes on without it");
     }
     tracker.step_coloured(&frame, colour, &MonotonicClock).map_err(RunError::Tracker)?;
     tracker.reset(nalgebra::Isometry3::identity());

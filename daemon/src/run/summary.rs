@@ -1,8 +1,10 @@
-//! The one-line JSON summary `strokerd run` prints at exit: outcome, the latched trip, timing
-//! and following accuracy.
+//! The one-line JSON summary `strokerd run` prints at exit: outcome, the latched trip, timing,
+//! following accuracy and the tracker terms switched off at start-up.
 
 use super::control_loop::LoopStats;
 use crate::telemetry::record::{CycleRecord, Phase, RtStatus};
+use crate::telemetry::render::disabled_terms_json;
+use rt_core::degraded::DegradedTerm;
 use rt_core::interlock::TripReason;
 use serde_json::{Value, json};
 
@@ -92,6 +94,7 @@ impl RunSummary {
         tracker_errors: u64,
         signalled: bool,
         tracker_allocations: Option<u64>,
+        disabled_terms: &[DegradedTerm],
     ) -> Self {
         let trips: Vec<Value> = c
             .trips
@@ -139,6 +142,7 @@ impl RunSummary {
                               "cycles": stats.truth_cycles},
             "max_contact_force_n": stats.max_force_n,
             "robot_send_errors": stats.send_errors,
+            "disabled_terms": disabled_terms_json(disabled_terms),
             "allocations_after_warm_up": {"control": stats.allocations_after_warm_up, "tracker": tracker_allocations},
             "rt": {"memory_locked": rt.memory_locked, "control_fifo": rt.control_fifo,
                    "tracker_fifo": rt.tracker_fifo, "capture_fifo": rt.capture_fifo},

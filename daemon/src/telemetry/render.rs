@@ -4,6 +4,7 @@
 use super::histogram::LatencyHistogram;
 use super::record::{CycleRecord, RtStatus, TripRecord};
 use super::stats::{PHASES, Stats};
+use rt_core::degraded::DegradedTerm;
 use rt_core::interlock::{NO_SEQ, TripReason};
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
@@ -53,8 +54,21 @@ pub fn failing_names(mask: u32) -> Vec<&'static str> {
     TripReason::iter_mask(mask).map(|r| r.name()).collect()
 }
 
-/// The `status` body.
-pub fn status_json(stats: &Stats, rt: &RtStatus, uptime_s: f64) -> Value {
+/// The tracker terms switched off at start-up for want of data, each as {term, term_code,
+/// reason, reason_code} (an empty array when every configured term is on): in `status` and in
+/// the run summary.
+pub fn disabled_terms_json(terms: &[DegradedTerm]) -> Value {
+    terms
+        .iter()
+        .map(|d| {
+            json!({"term": d.term.name(), "term_code": d.term.code(),
+                   "reason": d.reason.name(), "reason_code": d.reason.code()})
+        })
+        .collect()
+}
+
+/// The `status` body; `disabled` are the tracker terms switched off at start-up.
+pub fn status_json(stats: &Stats, rt: &RtStatus, uptime_s: f64, disabled: &[DegradedTerm]) -> Value {
     let last = stats.last;
     json!({
         "version": env!("CARGO_PKG_VERSION"),
@@ -68,6 +82,7 @@ pub fn status_json(stats: &Stats, rt: &RtStatus, uptime_s: f64) -> Value {
         "trip_history": stats.trip_history().map(trip_json).collect::<Vec<_>>(),
         "deadline_misses": stats.deadline_misses,
         "fitness": finite_or_null(stats.last_fitness()),
+        "disabled_terms": disabled_terms_json(disabled),
         "rt": {
             "memory_locked": rt.memory_locked,
             "control_fifo": rt.control_fifo,
@@ -250,7 +265,7 @@ mod tests {
             ..Default::default()
         };
         s.ingest(&r);
-        let v = status_json(&s, &RtStatus::default(), 1.5);
+        let v = status_json(&s, &RtStatus::default(), 1.5, &[]);
         assert_eq!(v["phase"], "hold");
         assert_eq!(v["failing"], json!(["fitness_low", "frame_stale"]));
         assert_eq!(v["trip"]["reason"], "fitness_low");
@@ -260,13 +275,25 @@ mod tests {
     }
 
     #[test]
+    fn status_lists_the_terms_switched_off_with_their_codes() {
+        use rt_core::degraded::{Reason, Term};
+        let off = [DegradedTerm { term: Term::Outline, reason: Reason::NoOutline }];
+        let v = status_json(&Stats::new(), &RtStatus::default(), 0.0, &off);
+        assert_eq!(
+            v["disabled_terms"],
+            json!([{"term": "outline", "term_code": 1, "reason": "no_outline", "reason_code": 1}])
+        );
+        assert_eq!(status_json(&Stats::new(), &RtStatus::default(), 0.0, &[])["disabled_terms"], json!([]));
+    }
+
+    #[test]
     fn empty_stats_render_without_panicking() {
         let s = Stats::new();
         let v = stats_json(&s, &ServerCounters::default());
         assert_eq!(v["histograms_us"]["icp"]["count"], 0);
         assert_eq!(v["fitness"]["min"], Value::Null);
         assert!(render_summary(&s).contains("no trip latched"));
-        assert_eq!(status_json(&s, &RtStatus::default(), 0.0)["phase"], "unknown");
+        assert_eq!(status_json(&s, &RtStatus::default(), 0.0, &[])["phase"], "unknown");
         let r = CycleRecord { s_m: f64::NAN, ..Default::default() };
         assert_eq!(sample_json(&r, f64::NAN)["s_m"], Value::Null);
     }

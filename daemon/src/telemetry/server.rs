@@ -27,6 +27,7 @@ use super::render::{ServerCounters, render_summary, sample_json, stats_json, sta
 use super::rt_status::LiveRtStatus;
 use super::stats::{RECENT, Stats};
 use crossbeam::queue::ArrayQueue;
+use rt_core::degraded::DegradedTerm;
 use serde_json::{Value, json};
 use std::io::ErrorKind;
 use std::os::fd::AsRawFd;
@@ -84,6 +85,8 @@ pub struct TelemetryServer {
     tap: Option<Arc<ArrayQueue<CycleRecord>>>,
     /// The request line being handled (capacity `max_request_bytes`, reused for every line).
     line: Vec<u8>,
+    /// The tracker terms switched off at start-up, for `status`.
+    disabled_terms: Vec<DegradedTerm>,
 }
 
 impl TelemetryServer {
@@ -129,6 +132,7 @@ impl TelemetryServer {
             pollfds: Vec::with_capacity(cfg.max_clients + STOP_SLOTS + 1),
             tap: None,
             line: Vec::with_capacity(cfg.max_request_bytes),
+            disabled_terms: Vec::new(),
         })
     }
 
@@ -136,6 +140,12 @@ impl TelemetryServer {
     /// main thread keeps its run summary and record file from it.
     pub fn set_tap(&mut self, tap: Arc<ArrayQueue<CycleRecord>>) {
         self.tap = Some(tap);
+    }
+
+    /// The tracker terms switched off at start-up ([`rt_core::tracker::Tracker::disabled_terms`]):
+    /// `status` lists them, so an operator sees that the tracking runs degraded.
+    pub fn set_disabled_terms(&mut self, terms: &[DegradedTerm]) {
+        self.disabled_terms = terms.to_vec();
     }
 
     /// Serves until `stop` is set, then drains the records queue one last time.
@@ -345,7 +355,8 @@ impl TelemetryServer {
         match req.kind {
             RequestKind::Status => {
                 let rt = self.rt.snapshot();
-                let body = status_json(&self.stats, &rt, self.started.elapsed().as_secs_f64());
+                let up = self.started.elapsed().as_secs_f64();
+                let body = status_json(&self.stats, &rt, up, &self.disabled_terms);
                 self.clients[i].send(&ok_reply(&req.id, "status", body));
             }
             RequestKind::Stats => {

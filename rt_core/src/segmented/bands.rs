@@ -12,6 +12,9 @@ use crate::{Point, Real, Vector};
 /// Largest band count (fixed-size arrays everywhere).
 pub const MAX_SEGMENTS: usize = 8;
 
+/// Least extent of the model along the spine axis that bands can be laid over (m).
+pub const MIN_EXTENT_M: Real = 1e-3;
+
 /// The spine axis in P's frame: origin and unit direction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Axis {
@@ -79,7 +82,7 @@ impl Bands {
             return Err(Error::InvalidConfig { key, value: count as f64, allowed });
         }
         let extent = s_max - s_min;
-        if extent.is_nan() || extent < 1e-3 {
+        if extent.is_nan() || extent < MIN_EXTENT_M {
             return Err(Error::OutOfRange {
                 what: "model extent along the spine axis (m)",
                 value: extent,

@@ -2,7 +2,8 @@
 //! centroid (the offset its pair sums are taken about) and the anchor points of each band
 //! boundary, which carry the smoothness pseudo-pairs tying neighbouring bands together.
 
-use super::bands::{Axis, Bands, MAX_SEGMENTS};
+use super::bands::{Axis, Bands, MAX_SEGMENTS, MIN_EXTENT_M};
+use crate::degraded::Reason;
 use crate::error::Error;
 use crate::{Point, Real, Vector};
 use nalgebra::{Matrix3, SymmetricEigen};
@@ -115,4 +116,27 @@ impl Layout {
         let (centroids, model_weight) = band_centroids(p, &axis, &bands);
         Ok(Self { axis, bands, centroids, model_weight, anchors })
     }
+}
+
+/// Why P cannot carry the bands' deformation, if it cannot: it spans less than
+/// [`MIN_EXTENT_M`] along `axis` (no bands to lay), or fewer than two of the `count` bands hold
+/// `min_points` of its points (a band with fewer pairs is never fitted, and with one fitted band
+/// every band takes its transform: no bending). None when P suffices, or when `count` itself
+/// is invalid (the construction then reports that). Start-up only: one pass over P.
+pub fn shortfall(p: &[Point], axis: &Axis, count: usize, min_points: usize) -> Option<Reason> {
+    let (lo, hi) = p
+        .iter()
+        .map(|q| axis.coordinate(q))
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |a, s| (a.0.min(s), a.1.max(s)));
+    let extent = hi - lo;
+    if extent.is_nan() || extent < MIN_EXTENT_M {
+        return Some(Reason::ShortAlongSpine);
+    }
+    let bands = Bands::new(count, lo, hi).ok()?;
+    let mut held = [0usize; MAX_SEGMENTS];
+    for q in p {
+        held[bands.band_of(axis.coordinate(q))] += 1;
+    }
+    let fitted = held.iter().take(count).filter(|&&n| n >= min_points).count();
+    (fitted < 2).then_some(Reason::TooFewPoints)
 }

@@ -179,12 +179,18 @@ impl SegmentedTracker {
     /// camera frame). Does nothing when
     /// `cfg.photo_weight` is 0 or the objective is point to point. Allocates: call at start-up.
     pub fn set_appearance(&mut self, model: &ColourInput, p: &[Point]) -> Result<(), Error> {
-        if self.cfg.photo_weight <= 0.0 || self.cfg.objective != Objective::PointToPlane {
+        if !self.wants_appearance() {
             return Ok(());
         }
         let (w, g, n) = (self.cfg.photo_weight, self.cfg.photo_min_gradient, self.cfg.photo_max_points);
         self.photo = Some(Photometric::new(model, p, &self.layout, w, g, n)?);
         Ok(())
+    }
+
+    /// Whether the photometric term is configured (`cfg.photo_weight` > 0 with point to plane):
+    /// whether [`SegmentedTracker::set_appearance`] has anything to set.
+    pub fn wants_appearance(&self) -> bool {
+        self.cfg.photo_weight > 0.0 && self.cfg.objective == Objective::PointToPlane
     }
 
     /// The photometric term's brightness offsets, the other state a frame carries into the
@@ -236,6 +242,12 @@ impl SegmentedTracker {
         let cfg = IndexConfig { max_distance_m: self.cfg.outline_threshold_m, ..IndexConfig::default() };
         self.outline = Some(ModelIndex::build(&cfg, edges)?);
         Ok(())
+    }
+
+    /// Whether the outline term has the model's outline ([`SegmentedTracker::set_outline`]):
+    /// without it a frame's outline points are not used.
+    pub fn has_outline(&self) -> bool {
+        self.outline.is_some()
     }
 
     /// Refines the global T (`global`, from ICP on the same Q) band by band into `out`.
