@@ -152,6 +152,11 @@ pub struct TrackerSection {
     pub delta_translation_m: Real,
     /// Fewer correspondences: no update.
     pub min_correspondences: usize,
+    /// Motion prior of the point-to-plane step: how fast the back plausibly turns (deg/s,
+    /// 1σ) …
+    pub motion_prior_deg_s: Real,
+    /// … and its centroid moves (m/s, 1σ) beyond the warm start; either 0 = no prior.
+    pub motion_prior_m_s: Real,
     /// Cell of the model index (m).
     pub index_cell_m: Real,
     /// Per-query candidate cap of the model index.
@@ -226,6 +231,8 @@ impl Default for TrackerSection {
             delta_rotation_rad: 1e-4,
             delta_translation_m: 5e-5,
             min_correspondences: t.icp.min_correspondences,
+            motion_prior_deg_s: 0.0,
+            motion_prior_m_s: 0.0,
             index_cell_m: t.icp.index.cell_m,
             index_max_candidates: t.icp.index.max_candidates,
             self_filter_margin_px: 4.0,
@@ -774,6 +781,14 @@ impl FileConfig {
         extract.validate(&probe)?;
         let t = &self.tracker;
         let bad = |key, allowed| rt_core::Error::InvalidConfig { key, value: f64::NAN, allowed };
+        // In the file's unit (deg); rt_core checks the radians it is given again.
+        rt_core::error::check_range(
+            "tracker.motion_prior_deg_s",
+            t.motion_prior_deg_s,
+            0.0,
+            45.0,
+            "0..=45 deg/s (0 = off)",
+        )?;
         let objective = match t.objective.as_str() {
             "point_to_point" => Objective::PointToPoint,
             "point_to_plane" => Objective::PointToPlane,
@@ -801,6 +816,10 @@ impl FileConfig {
             delta_translation_m: t.delta_translation_m,
             min_correspondences: t.min_correspondences,
             max_points: t.max_points,
+            prior: rt_core::icp::prior::MotionPrior {
+                rad_s: t.motion_prior_deg_s.to_radians(),
+                m_s: t.motion_prior_m_s,
+            },
         };
         let visibility = VisibilityConfig {
             threshold_m: t.max_correspondence_m,

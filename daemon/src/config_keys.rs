@@ -23,6 +23,7 @@ pub const FILE_KEYS: &[(&str, &str)] = &[
     ("icp.max_iterations", "tracker.max_iterations"),
     ("icp.max_points", "tracker.max_points"),
     ("icp.min_correspondences", "tracker.min_correspondences"),
+    ("icp.motion_prior_m_s", "tracker.motion_prior_m_s"),
     ("icp.relative_fitness", "tracker.relative_fitness"),
     ("icp.relative_rmse", "tracker.relative_rmse"),
     ("ik.ball_in_hand", "robot.ball_in_hand"),

@@ -214,6 +214,12 @@ impl Tracker {
         self.last = t;
     }
 
+    /// The time since the frame the warm start came from (s): scales ICP's motion prior
+    /// ([`crate::icp::prior`]); 1/30 s until set.
+    pub fn set_frame_interval(&mut self, dt_s: Real) {
+        self.icp.set_frame_interval(dt_s);
+    }
+
     /// The depth intrinsics it extracts with (None when built for clouds only).
     pub fn intrinsics(&self) -> Option<Intrinsics> {
         self.extractor.as_ref().map(|e| *e.intrinsics())

@@ -309,6 +309,10 @@ impl<'a> Lockstep<'a> {
                 continue;
             }
             frozen |= st.freeze.repeated(&slot.depth);
+            // As the daemon's tracker thread: the motion prior scales with the frame interval.
+            if st.last_frame_ns > 0 {
+                tracker.set_frame_interval(info.t_capture_ns.saturating_sub(st.last_frame_ns) as f64 * 1e-9);
+            }
             st.last_frame_ns = info.t_capture_ns;
             let joints = robot.joints();
             let t0 = Instant::now();

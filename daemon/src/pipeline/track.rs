@@ -202,6 +202,7 @@ pub fn run_tracker(
     let blank = CameraPose { t_ns: 0, world_from_cam: Isometry3::identity(), joints: HsrJoints::default() };
     let mut poses = PoseHistory::new(blank);
     let mut prev: Option<FrameCamera> = None;
+    let mut last_capture_ns: Option<u64> = None;
     while !stop.load(Ordering::Acquire) {
         let Some((mut slot, info)) = pool.take_newest() else {
             // Idle until the next frame: 1 ms is a thirtieth of a frame period.
@@ -219,6 +220,9 @@ pub fn run_tracker(
         let cam = poses.at(info.t_capture_ns).map(|p| p.world_from_cam);
         tracker.reset(anchored_warm_start(recovery, &poses, prev, info.t_capture_ns, &tracker.warm_start()));
         prev = cam.map(|c| (info.t_capture_ns, c));
+        if let Some(t) = last_capture_ns.replace(info.t_capture_ns) {
+            tracker.set_frame_interval(info.t_capture_ns.saturating_sub(t) as f64 * 1e-9);
+        }
         let frame = DepthFrame {
             depth: &slot.depth,
             labels: if info.has_labels { Some(&slot.labels) } else { None },

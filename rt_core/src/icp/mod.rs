@@ -22,6 +22,7 @@
 pub mod health;
 pub mod kernel;
 pub mod plane;
+pub mod prior;
 pub mod umeyama;
 
 use crate::clock::Clock;
@@ -68,6 +69,8 @@ pub struct IcpConfig {
     pub min_correspondences: usize,
     /// Largest Q the tracker passes (buffers are sized for it).
     pub max_points: usize,
+    /// The point-to-plane step's motion prior ([`prior`]); zero = none.
+    pub prior: prior::MotionPrior,
 }
 
 impl Default for IcpConfig {
@@ -87,6 +90,7 @@ impl Default for IcpConfig {
             // Q is thinned to this: on the bench back 13 k → 6 k points left the rotation error
             // vs ground truth unchanged (0.071° slow, 0.079° fast) at half the time.
             max_points: 6_000,
+            prior: prior::MotionPrior::default(),
         }
     }
 }
@@ -102,6 +106,8 @@ impl IcpConfig {
         check_range("icp.delta_translation_m", self.delta_translation_m, 0.0, 1.0, "0..=1 m")?;
         check_range("icp.min_correspondences", self.min_correspondences as f64, 3.0, 1e6, "3..=1000000")?;
         check_range("icp.max_points", self.max_points as f64, 1.0, 1e7, "1..=10000000")?;
+        check_range("icp.motion_prior_rad_s", self.prior.rad_s, 0.0, 1.0, "0..=1 rad/s (0 = off)")?;
+        check_range("icp.motion_prior_m_s", self.prior.m_s, 0.0, 1.0, "0..=1 m/s (0 = off)")?;
         match self.kernel {
             Kernel::None => Ok(()),
             Kernel::Huber { k } => check_range("icp.kernel_scale_m", k, 1e-5, 1.0, "1e-5..=1 m"),
@@ -133,7 +139,12 @@ pub struct Icp {
     rms_radius: Real,
     /// Model point matched by each q in the last pass (u32::MAX = none).
     corr: Vec<u32>,
+    /// Time since the frame before (s): scales the motion prior ([`Icp::set_frame_interval`]).
+    frame_interval_s: Real,
 }
+
+/// The frame interval assumed until one is set (s): the D435 at 30 fps.
+const DEFAULT_FRAME_INTERVAL_S: Real = 1.0 / 30.0;
 
 impl Icp {
     /// Builds the model index over P (`points`, with `normals` for point-to-plane and the
@@ -163,7 +174,14 @@ impl Icp {
             centroid,
             rms_radius,
             corr: Vec::with_capacity(cfg.max_points),
+            frame_interval_s: DEFAULT_FRAME_INTERVAL_S,
         })
+    }
+
+    /// The time between the frame the warm start came from and the next one (s): the motion
+    /// prior lets the pose move by its rates times this.
+    pub fn set_frame_interval(&mut self, dt_s: Real) {
+        self.frame_interval_s = dt_s;
     }
 
     /// The configuration in use.
@@ -214,7 +232,16 @@ impl Icp {
             let c1 = clock.now_ns();
             let next = match self.cfg.objective {
                 Objective::PointToPoint => rigid_from_sums(&pass.pairs),
-                Objective::PointToPlane => pass.plane.step(&t, &(t * self.centroid)),
+                Objective::PointToPlane => {
+                    let c = t * self.centroid;
+                    let mut sums = pass.plane;
+                    if self.cfg.prior.enabled() {
+                        let e = prior::offset(&t, init, &c);
+                        let sigma = self.cfg.prior.per_frame(self.frame_interval_s);
+                        prior::add_prior(&mut sums, sigma, rmse(&pass).powi(2), &e);
+                    }
+                    sums.step(&t, &c)
+                }
             };
             t_solve += clock.now_ns().saturating_sub(c1);
             let Some(next) = next else { break };
