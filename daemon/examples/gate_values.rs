@@ -32,6 +32,7 @@ struct Row {
     no_depth: f64,
     phase: &'static str,
     q_points: u32,
+    fitness_raw: f64,
 }
 
 #[derive(Default)]
@@ -71,6 +72,7 @@ impl TrialHooks for Probe {
                 no_depth: s.no_depth_share,
                 phase: c.phase().name(),
                 q_points: inp.frame.map_or(0, |f| f.points),
+                fitness_raw: s.fitness,
             });
         }
         self.prev = Some(s);
@@ -118,7 +120,7 @@ fn summary(label: &str, rows: &[Row]) {
     if std::env::var_os("GATE_VALUES_ALL").is_some() {
         for r in rows {
             println!(
-                "  t {:6.2} {:9} {:6.1} deg/s ({:5.2},{:5.2},{:5.2}) {:.3} m/s fit {:.3} rmse {:.2} q {}",
+                "  t {:6.2} {:9} {:6.1} deg/s ({:5.2},{:5.2},{:5.2}) {:.3} m/s fit {:.3} raw {:.3} rmse {:.2} q {}",
                 r.t_s,
                 r.phase,
                 r.ang_deg_s,
@@ -127,6 +129,7 @@ fn summary(label: &str, rows: &[Row]) {
                 r.axis[2],
                 r.speed_m_s,
                 r.fitness_visible,
+                r.fitness_raw,
                 r.rmse_mm,
                 r.q_points
             );

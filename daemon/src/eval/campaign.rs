@@ -18,10 +18,11 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// Injections of every class forked off one clean stroke by default: 100 per class then take
-/// 20 clean strokes. The issue's 15 minutes on two cores hold ~3 000 simulated seconds; the
-/// 1 600 branches take ~2 200 of them, a clean stroke ~31 (docs/fault_campaign.md, "Budget").
-pub const DEFAULT_PER_STROKE: u32 = 5;
+/// Injections of every class forked off one clean stroke by default: one, so 100 per class run
+/// 100 clean strokes, as many fault-free strokes as injections of a class (the false-trip
+/// check). That costs ~22 minutes on two cores, over the 15 the issue allows; `--per-stroke 5`
+/// fits them with 20 clean strokes (docs/fault_campaign.md, "Budget").
+pub const DEFAULT_PER_STROKE: u32 = 1;
 
 /// What the campaign runs.
 #[derive(Debug, Clone, PartialEq)]
