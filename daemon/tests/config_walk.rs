@@ -11,13 +11,15 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use strokerd::config::{Config, ConfigError, FileConfig};
 
-/// The shipped configs.
+/// The shipped configs (the sweep's matrix, config/sweep.toml, is no daemon config: its own
+/// loader and tests, daemon/tests/sweep.rs, check it).
 fn shipped() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| !p.ends_with("sweep.toml"))
         .collect();
     files.sort();
     assert!(files.len() >= 2, "config/*.toml: {files:?}");

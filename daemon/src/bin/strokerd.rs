@@ -107,27 +107,29 @@ enum Command {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
-        /// Runs per Table I pattern and mode (the paper: 5).
-        #[arg(long, default_value_t = 5)]
-        runs: u32,
+        /// Runs per Table I pattern and mode (the paper: 5) [default: 5]; with --sweep, runs
+        /// per pattern and grid point [default: the sweep file's].
+        #[arg(long)]
+        runs: Option<u32>,
         /// Runs per Table II condition and mode.
         #[arg(long, default_value_t = 1)]
         condition_runs: u32,
-        /// Seed of the first run.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// paper | strokerd | both.
-        #[arg(long, default_value = "both")]
-        mode: String,
+        /// Seed of the first run [default: 1; with --sweep, the sweep file's].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// paper | strokerd | both [default: both; --sweep runs strokerd only].
+        #[arg(long)]
+        mode: Option<String>,
         /// Success tolerance: the ball's largest distance from the true path while following (m).
         #[arg(long, default_value_t = 0.03)]
         tolerance_m: f64,
         /// Length of the conditions without a stroke, C1-C3 (s).
         #[arg(long, default_value_t = 30.0)]
         track_only_s: f64,
-        /// A stroke not done within this many simulated seconds fails.
-        #[arg(long, default_value_t = 60.0)]
-        max_s: f64,
+        /// A stroke not done within this many simulated seconds fails [default: 60; with
+        /// --sweep, the sweep file's].
+        #[arg(long)]
+        max_s: Option<f64>,
         /// Modelled capture-to-sample latency (s).
         #[arg(long, default_value_t = 0.04)]
         latency_s: f64,
@@ -156,6 +158,11 @@ enum Command {
         /// towel, arm_across, ... (docs/fault_campaign.md, "Classes").
         #[arg(long = "class")]
         class: Vec<String>,
+        /// Run the robustness sweep in this file instead (config/sweep.toml,
+        /// docs/robustness.md): strokes at grid points around the [sim] defaults, one knob at a
+        /// time plus combined corners, in strokerd mode.
+        #[arg(long, conflicts_with_all = ["campaign", "only", "condition_runs", "track_only_s", "injections", "per_stroke", "class"])]
+        sweep: Option<PathBuf>,
     },
     /// Replay a RealSense .bag recording through the model and the tracker threads (no robot):
     /// the model from its first depth frame, then every later frame tracked; prints a summary
@@ -233,6 +240,52 @@ fn run_campaign(config: &PathBuf, opts: &strokerd::eval::campaign::CampaignOptio
                 out!("  {}", f.display());
             }
             ExitCode::from(if r.failures.is_empty() { 0 } else { 3 })
+        }
+        Err(e) => {
+            err!("strokerd: error {}: {e}", e.code());
+            ExitCode::from(if matches!(e, strokerd::eval::EvalError::Option { .. }) { 2 } else { 1 })
+        }
+    }
+}
+
+/// What the command line changes of a sweep file's `[sweep]`.
+struct SweepOverrides {
+    runs: Option<u32>,
+    seed: Option<u64>,
+    max_s: Option<f64>,
+}
+
+/// `strokerd eval --sweep`: prints the table and, apart, what the run cost; exit 0 when every
+/// stroke ran (whatever their outcome: the table is the finding), 2 for a bad sweep file.
+fn run_sweep(
+    config: &PathBuf,
+    file: &std::path::Path,
+    over: SweepOverrides,
+    opts: &strokerd::eval::sweep::SweepOptions,
+) -> ExitCode {
+    let cfg = match load(Some(config)) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let mut plan = match strokerd::eval::sweep_config::load_sweep(file, &cfg) {
+        Ok(p) => p,
+        Err(e) => {
+            err!("strokerd: error {}: {e}", e.code());
+            return ExitCode::from(2);
+        }
+    };
+    plan.runs = over.runs.unwrap_or(plan.runs);
+    plan.seed = over.seed.unwrap_or(plan.seed);
+    plan.max_s = over.max_s.unwrap_or(plan.max_s);
+    match strokerd::eval::sweep::run_sweep(&cfg, &plan, opts) {
+        Ok(r) => {
+            out!("{}", r.table);
+            out!("{}", r.cost);
+            out!("wrote:");
+            for f in &r.files {
+                out!("  {}", f.display());
+            }
+            ExitCode::SUCCESS
         }
         Err(e) => {
             err!("strokerd: error {}: {e}", e.code());
@@ -331,7 +384,26 @@ fn main() -> ExitCode {
             injections,
             per_stroke,
             class,
+            sweep,
         } => {
+            if let Some(file) = sweep {
+                if let Some(m) = mode.as_deref()
+                    && m != "strokerd"
+                {
+                    err!("strokerd: error 1400: --mode {m}: the sweep runs strokerd's tracker only");
+                    return ExitCode::from(2);
+                }
+                let opts = strokerd::eval::sweep::SweepOptions {
+                    tolerance_m,
+                    latency_s,
+                    through_retreat,
+                    jobs,
+                    out,
+                };
+                return run_sweep(&config, &file, SweepOverrides { runs, seed, max_s }, &opts);
+            }
+            let (runs, seed, max_s) = (runs.unwrap_or(5), seed.unwrap_or(1), max_s.unwrap_or(60.0));
+            let mode = mode.unwrap_or_else(|| "both".into());
             if campaign {
                 use strokerd::eval::faults::FaultClass;
                 let mut classes = Vec::new();

@@ -177,7 +177,7 @@ pub fn run_campaign(base: &Config, opts: &CampaignOptions) -> Result<CampaignRep
 }
 
 /// CPU seconds this process used so far (user + system, every thread).
-fn cpu_s() -> Real {
+pub(crate) fn cpu_s() -> Real {
     // SAFETY: getrusage writes one plain struct we own; RUSAGE_SELF is always valid.
     let mut u: libc::rusage = unsafe { std::mem::zeroed() };
     if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {

@@ -3,7 +3,8 @@
 //! the same seeds ([`scenario`]): the success rate over Table I's nine patterns and the
 //! fitness and orientation error of Table II's six conditions ([`summary`]), printed in the
 //! paper's layout beside its numbers ([`tables`]), written as CSV/JSON ([`output`]) and drawn
-//! as PNG plots ([`plots`]).
+//! as PNG plots ([`plots`]). Beside them, the fault campaign ([`campaign`]) and the robustness
+//! sweep over the simulator's settings ([`sweep`]).
 
 pub mod branch;
 pub mod campaign;
@@ -19,6 +20,12 @@ pub mod reach_oracle;
 pub mod scenario;
 pub mod stepper;
 pub mod summary;
+pub mod sweep;
+pub mod sweep_config;
+pub mod sweep_knob;
+pub mod sweep_plot;
+pub mod sweep_reach;
+pub mod sweep_table;
 pub mod tables;
 pub mod trunk;
 
