@@ -12,6 +12,7 @@ pub mod boundary;
 pub mod bpa;
 pub mod camera;
 pub mod cell_reach;
+pub mod chord_resample;
 pub mod clock;
 pub mod cloud;
 pub mod degraded;

@@ -125,7 +125,8 @@ impl PathBuilder {
                 capacity: out.capacity(),
             });
         }
-        resample(&self.a, h, out)?;
+        // By chord, not arc: the trajectory needs even chord spacing (see `chord_resample`).
+        crate::chord_resample::resample_by_chord(&self.a, h, out)?;
         let length = out.last().map_or(0.0, |s| s.arc_length);
         Ok(PathReport { raw_length, length, samples: out.len() })
     }
