@@ -77,7 +77,11 @@ fn librealsense_plays_a_recording_through_the_live_backend() {
         rec.read(info.seq, &mut depth, &mut labels).unwrap();
         let differ = d.iter().zip(&depth).filter(|(a, b)| a != b).count();
         assert_eq!(differ, 0, "frame {}: {differ} depth pixels differ from what was written", info.seq);
-        assert!(info.has_colour, "colour aligned to depth");
+        // A frame librealsense paired with another instant's colour arrives without colour
+        // (the backend checks the timestamps); it is counted below, not compared.
+        if !info.has_colour {
+            continue;
+        }
         // Aligned to depth, each depth pixel takes the colour its own 3-D point projects to:
         // with the recording's identical intrinsics and identity extrinsics that is the same
         // pixel, or a neighbour where librealsense's pixel-edge rounding lands next to it.
@@ -117,6 +121,10 @@ fn librealsense_plays_a_recording_through_the_live_backend() {
     );
 
     assert!(seen.windows(2).all(|p| p[0] < p[1]), "in order: {seen:?}");
+    let without = got.iter().filter(|(i, ..)| !i.has_colour).count();
+    eprintln!("{without} of {} frames without colour (paired with another instant's)", got.len());
+    assert_eq!(without as u64, cam.colour_mismatched, "every frame without colour is a mismatch");
+    assert!(2 * without <= got.len(), "most frames come with their own colour: {without}");
     assert!(colour_near as f64 >= 0.99 * colour_px as f64, "{colour_near} of {colour_px}");
 
     // The file has ended: no frame for LOST_AFTER_MS, the backend lets the camera go and opens

@@ -87,6 +87,9 @@ pub struct RealSenseCamera {
     /// The last delivered frame's own cost (ns): align to depth and the copies into the slot,
     /// from the frames' arrival to the slot filled (the wait for the frames excluded).
     pub last_process_ns: u64,
+    /// Frames delivered without colour because librealsense paired them with a colour frame
+    /// more than half a period away.
+    pub colour_mismatched: u64,
 }
 
 fn device_err(what: impl std::fmt::Display) -> CameraError {
@@ -171,6 +174,7 @@ impl RealSenseCamera {
             reconnects: 0,
             last_error: None,
             last_process_ns: 0,
+            colour_mismatched: 0,
         })
     }
 
@@ -290,7 +294,17 @@ impl CameraBackend for RealSenseCamera {
         }
         copy_depth(d, &mut slot.depth).map_err(device_err)?;
         let colour = aligned.frames_of_type::<ColorFrame>();
+        // librealsense's syncer can pair a depth frame with a neighbouring colour frame when
+        // frames are dropped (seen in playback at recorded speed: one frame of 23 with another
+        // frame's colour): colour more than half a period from the depth is not this instant's,
+        // and the frame goes on without it (`colour_mismatched` counts them).
+        let half_period_ms = 500.0 / f64::from(self.settings.fps.max(1));
+        let in_step = |c: &ColorFrame| (c.timestamp() - d.timestamp()).abs() <= half_period_ms;
         let has_colour = match colour.first() {
+            Some(c) if !in_step(c) => {
+                self.colour_mismatched += 1;
+                false
+            }
             Some(c) if (c.width() as u32, c.height() as u32) == (i.width, i.height) => {
                 copy_rows(c, 3, &mut slot.colour).map_err(device_err)?;
                 true
