@@ -13,7 +13,7 @@
 
 use crate::Real;
 use crate::error::Error;
-use crate::path::{PathSample, arc_lengths, nlerp};
+use crate::path::{PathSample, arc_lengths, nlerp, push};
 
 /// Where the walk leaves the sphere of radius `h` about `p` on the segment a→b, as the segment
 /// parameter t ∈ [t0, 1] (the larger root of |a + t (b − a) − p|² = h²), when b is outside.
@@ -59,18 +59,6 @@ pub fn resample_by_chord(src: &[PathSample], h: Real, out: &mut Vec<PathSample>)
         push(out, last)?;
     }
     arc_lengths(out);
-    Ok(())
-}
-
-fn push(v: &mut Vec<PathSample>, s: PathSample) -> Result<(), Error> {
-    if v.len() == v.capacity() {
-        return Err(Error::Capacity {
-            what: "stroke path samples",
-            got: v.len() + 1,
-            capacity: v.capacity(),
-        });
-    }
-    v.push(s);
     Ok(())
 }
 

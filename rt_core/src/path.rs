@@ -136,7 +136,8 @@ fn sample(position: Point, normal: Vector) -> PathSample {
     PathSample { position, normal, arc_length: 0.0 }
 }
 
-fn push(v: &mut Vec<PathSample>, s: PathSample) -> Result<(), Error> {
+/// Pushes within the buffer's capacity (the path's buffers are sized once), else an error.
+pub(crate) fn push(v: &mut Vec<PathSample>, s: PathSample) -> Result<(), Error> {
     if v.len() == v.capacity() {
         return Err(Error::Capacity {
             what: "stroke path samples",
