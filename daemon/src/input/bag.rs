@@ -16,6 +16,7 @@ use rt_core::extract::DepthFrame;
 
 use super::bag_check::check_bag;
 use super::bag_image::{check_layout, depth_into, is_colour_encoding};
+use super::bag_snapshot::BagSnapshot;
 use super::error::InputError;
 use super::ros_msg::{CameraInfo, Image, decode_f32, decode_key_value};
 
@@ -117,9 +118,10 @@ pub fn read_bag_depth(path: impl AsRef<Path>, frame_index: usize) -> Result<BagD
 
 /// One pass over the bag's messages, keeping depth frame `want` (if it exists).
 fn scan_bag(path: &Path, want: usize) -> Result<Scan<'_>, InputError> {
-    check_bag(path)?;
-    let bag =
-        RosBag::new(path).map_err(|e| InputError::BagFormat { path: path.into(), what: e.to_string() })?;
+    let mut snap = BagSnapshot::take(path)?;
+    check_bag(snap.file(), path)?;
+    let bag = RosBag::new(snap.proc_path())
+        .map_err(|e| InputError::BagFormat { path: path.into(), what: e.to_string() })?;
     let mut scan = Scan::new(path, want);
     for record in bag.chunk_records() {
         let record = record.map_err(|source| InputError::BagRecord { path: path.into(), source })?;

@@ -5,8 +5,8 @@
 //! unindexed bag panics there; and it reserves a chunk's declared uncompressed `size` before
 //! decompressing, so a hostile size reserves up to 4 GiB. This walk reads only record headers
 //! (with seeks, never the chunk payloads) and rejects both cases, naming the record that breaks.
-//! A file that changes between this check and the mapping is out of scope (the mapping itself
-//! would then fault).
+//! It runs on the reader's sealed copy (`bag_snapshot`), the same bytes that are then mapped,
+//! so nothing can change between the check and the mapping.
 
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
@@ -30,10 +30,10 @@ pub(crate) struct BagLayout {
     pub chunks: usize,
 }
 
-/// Walks the bag header and every record of the chunk section with bounds checks.
-pub(crate) fn check_bag(path: &Path) -> Result<BagLayout, InputError> {
+/// Walks the bag header and every record of the chunk section of `file` with bounds checks;
+/// errors name `path` (the user's file, of which `file` is the sealed copy).
+pub(crate) fn check_bag(file: &mut File, path: &Path) -> Result<BagLayout, InputError> {
     let io = |op, source| InputError::Io { path: path.into(), op, source };
-    let mut file = File::open(path).map_err(|e| io("open", e))?;
     let file_len = file.metadata().map_err(|e| io("stat", e))?.len();
     let format = |what: String| InputError::BagFormat { path: path.into(), what };
     if file_len == 0 {
@@ -41,12 +41,13 @@ pub(crate) fn check_bag(path: &Path) -> Result<BagLayout, InputError> {
     }
     let mut magic = [0u8; MAGIC.len()];
     if file_len < MAGIC.len() as u64 || {
+        file.seek(SeekFrom::Start(0)).map_err(|e| io("seek", e))?;
         file.read_exact(&mut magic).map_err(|e| io("read", e))?;
         magic != MAGIC
     } {
         return Err(format("the file does not start with \"#ROSBAG V2.0\"".into()));
     }
-    let mut walker = Walker { file: &mut file, path, file_len };
+    let mut walker = Walker { file, path, file_len };
     let head = walker.record(MAGIC.len() as u64, "bag header", u64::MAX)?;
     if head.op != Some(0x03) {
         return Err(format(format!("the first record has op {:?}, not the bag header (3)", head.op)));

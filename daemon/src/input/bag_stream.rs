@@ -11,6 +11,7 @@ use rosbag::{ChunkRecord, MessageRecord, RosBag};
 use super::bag::BagStreams;
 use super::bag_check::check_bag;
 use super::bag_image::{depth_into, rgb_into};
+use super::bag_snapshot::BagSnapshot;
 use super::error::InputError;
 use super::ros_msg::Image;
 
@@ -47,9 +48,10 @@ pub fn stream_bag_images(
     mut rgb: Option<&mut [u8]>,
     mut f: impl FnMut(BagImage<'_>) -> ControlFlow<()>,
 ) -> Result<(), InputError> {
-    check_bag(path)?;
-    let bag =
-        RosBag::new(path).map_err(|e| InputError::BagFormat { path: path.into(), what: e.to_string() })?;
+    let mut snap = BagSnapshot::take(path)?;
+    check_bag(snap.file(), path)?;
+    let bag = RosBag::new(snap.proc_path())
+        .map_err(|e| InputError::BagFormat { path: path.into(), what: e.to_string() })?;
     let bad =
         |topic: &str, what: String| InputError::BagMessage { path: path.into(), topic: topic.into(), what };
     let (dw, dh) = (streams.intrinsics.width, streams.intrinsics.height);

@@ -154,3 +154,33 @@ fn hostile_chunk_size_is_rejected_before_decompression() {
     assert!(matches!(e, InputError::BagFormat { .. }) && e.to_string().contains("claims 4294967295"), "{e}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// A bag truncated by someone else while it is being read: the reader works on its sealed copy,
+/// so it reads every frame of the file as it was opened (before `bag_snapshot`, the mapped file
+/// shrank under the reader and the next access ended the process with SIGBUS).
+#[test]
+fn bag_truncated_while_streamed_is_read_from_the_copy() {
+    let Some(path) = real_bag() else { return };
+    let dir = scratch("shrink");
+    let copy = dir.join("shrinking.bag");
+    std::fs::copy(&path, &copy).unwrap();
+    let streams = super::probe_bag(&copy).unwrap();
+    let (w, h) = (streams.intrinsics.width as usize, streams.intrinsics.height as usize);
+    let mut depth = vec![0u16; w * h];
+    let mut frames = Vec::new();
+    super::stream_bag_images(&copy, &streams, &mut depth, None, |img| {
+        if let super::BagImage::Depth { seq, .. } = img {
+            frames.push(seq);
+        }
+        // After the first frame, cut the file to its first 100 bytes, under the reader.
+        std::fs::OpenOptions::new().write(true).open(&copy).unwrap().set_len(100).unwrap();
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
+    assert_eq!(frames, [169, 170]);
+    assert_eq!(std::fs::metadata(&copy).unwrap().len(), 100);
+    // The cut file, read afresh, is named as truncated.
+    let e = read_bag_depth(&copy, 0).unwrap_err();
+    assert!(matches!(e, InputError::BagTruncated { .. }), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -15,6 +15,7 @@ mod bag;
 mod bag_check;
 pub(crate) mod bag_image;
 mod bag_rewrite;
+mod bag_snapshot;
 mod bag_stream;
 #[cfg(test)]
 mod bag_tests;
