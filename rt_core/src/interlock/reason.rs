@@ -89,13 +89,17 @@ impl TripReason {
     /// Which failing reason is reported (and latched) when several fail in the same cycle: causes
     /// before their symptoms. Commands first (shutdown, operator), then lost links (a lost camera
     /// explains a stale frame), untrustworthy time (it makes ages and speeds meaningless), the
-    /// loop's own health, harm to the person (force), the robot's limits, and last the tracking
-    /// quality, ordered so that a stale or non-finite sample is named before the numbers it
-    /// carries, and a frame that lacked depth over most of the back before what the fit made of
-    /// the rest (the remnant's fit slides: a pose jump, no convergence, a low score are its
-    /// symptoms). ObjectInFront is the last: a fit that fails is named first, because a whole
-    /// back displaced toward the camera (a sudden move) also puts every point in front; the
-    /// share is named when it alone fails, the fit holding on the uncovered rest of the back.
+    /// loop's own health, harm to the person (force), the robot's measured state (a joint at its
+    /// range) and the stream's failure of the last cycle's target, then the tracking quality,
+    /// ordered so that a stale or non-finite sample is named before the numbers it carries, and
+    /// a frame that lacked depth over most of the back before what the fit made of the rest (the
+    /// remnant's fit slides: a pose jump, no convergence, a low score are its symptoms).
+    /// ObjectInFront follows the fit's gates: a fit that fails is named first, because a whole
+    /// back displaced toward the camera (a sudden move) also puts every point in front. Last come
+    /// the failures of this cycle's target (outside the workspace, no IK solution): the target is
+    /// computed from this cycle's sample, so when a tracking gate rejects that sample, a target
+    /// the arm cannot reach is its symptom (the campaign's sudden_move seed 182138: a 6.3 cm jump
+    /// named ik_infeasible); when the tracking holds, they are named alone.
     pub const PRIORITY: [TripReason; Self::COUNT] = [
         Self::Shutdown,
         Self::OperatorStop,
@@ -105,8 +109,6 @@ impl TripReason {
         Self::DeadlineOverrun,
         Self::ContactForceHigh,
         Self::JointLimit,
-        Self::WorkspaceLimit,
-        Self::IkInfeasible,
         Self::MotionInfeasible,
         Self::FrameStale,
         Self::IcpNonFinite,
@@ -116,6 +118,8 @@ impl TripReason {
         Self::FitnessLow,
         Self::RmseHigh,
         Self::ObjectInFront,
+        Self::WorkspaceLimit,
+        Self::IkInfeasible,
     ];
 
     /// Stable numeric code (1..=19).

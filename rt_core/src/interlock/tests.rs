@@ -299,8 +299,44 @@ fn a_failing_fit_is_named_before_the_object_in_front() {
     }
     let mask = TripReason::ObjectInFront.bit() | TripReason::RmseHigh.bit();
     assert_eq!(TripReason::first_in(mask), Some(TripReason::RmseHigh));
-    assert_eq!(TripReason::PRIORITY.last(), Some(&TripReason::ObjectInFront));
     assert_eq!(TripReason::first_in(TripReason::ObjectInFront.bit()), Some(TripReason::ObjectInFront));
+}
+
+#[test]
+fn a_rejected_sample_is_named_before_the_target_it_made() {
+    // The cycle's target is computed from the cycle's sample: a jump that the pose gate rejects
+    // also puts the target out of reach; the jump is named (the campaign's sudden_move seed
+    // 182138 was named ik_infeasible). With the tracking healthy, the target's failure is named.
+    type Fault = fn(&mut CycleInputs);
+    let tracking: [(TripReason, Fault); 4] = [
+        (TripReason::FitnessLow, |i| sample_mut(i).fitness = 0.1),
+        (TripReason::RmseHigh, |i| sample_mut(i).rmse_m = 0.02),
+        (TripReason::IcpNonFinite, |i| sample_mut(i).finite = false),
+        (TripReason::ObjectInFront, |i| sample_mut(i).front_share = 0.9),
+    ];
+    let target: [(TripReason, Fault); 2] = [
+        (TripReason::IkInfeasible, |i| i.ik_infeasible = true),
+        (TripReason::WorkspaceLimit, |i| i.workspace_limit = true),
+    ];
+    for (reason, fault) in tracking {
+        for (symptom, target_fault) in target {
+            let v = Harness::armed().step(|i| {
+                fault(i);
+                target_fault(i);
+            });
+            assert_eq!(v.trip.map(|t| t.reason), Some(reason), "{:#x}", v.failing);
+            assert_ne!(v.failing & symptom.bit(), 0);
+            let alone = Harness::armed().step(target_fault);
+            assert_eq!(alone.trip.map(|t| t.reason), Some(symptom));
+        }
+    }
+    // The robot's measured state and the force stay before the tracking.
+    let v = Harness::armed().step(|i| {
+        i.joint_limit = true;
+        sample_mut(i).fitness = 0.1;
+    });
+    assert_eq!(v.trip.map(|t| t.reason), Some(TripReason::JointLimit));
+    assert_eq!(TripReason::PRIORITY.last(), Some(&TripReason::IkInfeasible));
 }
 
 #[test]

@@ -5,12 +5,13 @@
 
 use super::brake::{assert_stops_from, longest_stop_cycles};
 use super::rig::{Fault, Rig, assert_within_limits, auto, still};
-use crate::control::ControlSection;
 use crate::control::controller::reply_code;
+use crate::control::{ControlSection, RobotSection};
 use crate::motion::MotionError;
 use crate::telemetry::record::{ArmState, OperatorCommand, Phase};
 use rt_core::Vector;
-use rt_core::interlock::TripReason;
+use rt_core::interlock::{InterlockConfig, TripReason};
+use rt_core::progress::StrokeConfig;
 
 /// What a re-arm meets while the fault is still injected.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,10 +53,13 @@ fn cases() -> Vec<Case> {
         case(R::PoseJump, Fault { jump_m: Some(0.03), ..f }, Refused),
         case(R::IcpNotConverged, Fault { unconverged_step_m: Some(0.01), ..f }, Refused),
         case(R::IcpNonFinite, Fault { non_finite: true, ..f }, Refused),
-        // The ball 0.7 m higher (z ≈ 1.49 m): inside the workspace box, out of the arm's reach.
-        case(R::IkInfeasible, Fault { offset: Some(Vector::new(0.0, 0.0, 0.7)), ..f }, OnTheTarget),
+        // The back out of view for 150 ms, then 0.7 m higher (z ≈ 1.49 m, inside the workspace
+        // box): the tracking IK cannot follow the leap. At 4.7 m/s it is a pose jump too, named
+        // first, so this case's rig has the pose gate at its 5 m/s ceiling. (Drifting there at
+        // 0.3 m/s the arm does follow: inside the box the whole body reaches.)
+        case(R::IkInfeasible, Fault { leap: Some(Vector::new(0.0, 0.0, 0.7)), ..f }, OnTheTarget),
         case(R::JointLimit, Fault { joint_beyond: Some((3, 0.001)), ..f }, Refused),
-        // 0.9 m sideways: y ≈ 0.98 m, beyond the box's 0.6 m.
+        // Drifting 0.9 m sideways: y ≈ 0.98 m, beyond the box's 0.6 m.
         case(R::WorkspaceLimit, Fault { offset: Some(Vector::new(0.0, 0.9, 0.0)), ..f }, OnTheTarget),
         case(R::ContactForceHigh, Fault { force_n: Some(30.0), ..f }, Refused),
         case(R::DeadlineOverrun, Fault { deadline_misses: 1, ..f }, Refused),
@@ -109,15 +113,29 @@ fn run(c: &Case) -> String {
     // super::release); here the stop itself is judged, so the release is off.
     let mut rig = match c.reason {
         TripReason::ContactForceHigh => mid_stroke_with(ControlSection { release_max_m: 0.0, ..auto() }),
+        TripReason::IkInfeasible => {
+            let lifted = InterlockConfig { max_speed_m_s: 5.0, ..InterlockConfig::default() };
+            let mut rig = Rig::with_interlock(
+                auto(),
+                &RobotSection::default(),
+                &StrokeConfig::default(),
+                &lifted,
+                still,
+                -Vector::z(),
+            );
+            assert!(rig.run_until(6000, |r| r.phase == Phase::Follow && r.s_m > 0.05), "reaches Follow");
+            rig
+        }
         _ => mid_stroke(),
     };
     let fault_at = rig.commands.len();
     if c.motion_failure {
         rig.ctl.inject_motion_failure(Some(MotionError::Calculation { result: -110 }));
     }
-    // The fault, until the interlock trips (the slowest, frame_stale, takes 0.2 s).
+    // The fault, until the interlock trips (frame_stale takes 0.2 s; the back drifting out of
+    // reach at 0.3 m/s takes up to 3 s).
     let mut trip = None;
-    for i in 0..60 {
+    for i in 0..300 {
         let command = if i == 0 { c.command } else { None };
         let out = rig.step(c.fault, command);
         if out.verdict.tripped_now {
@@ -126,7 +144,7 @@ fn run(c: &Case) -> String {
             break;
         }
     }
-    let trip = trip.unwrap_or_else(|| panic!("{name}: no trip within 60 cycles"));
+    let trip = trip.unwrap_or_else(|| panic!("{name}: no trip within 300 cycles"));
     let r = &rig.records[trip];
     assert_eq!(
         (r.trip.reason_code, r.phase, r.arm),
@@ -212,7 +230,12 @@ fn run(c: &Case) -> String {
                 let out = rig.step(c.fault, None);
                 out.verdict.tripped_now.then(|| (out.verdict.trip.map(|t| t.reason), rig.commands.len() - 1))
             });
-            let (reason, at) = again.unwrap_or_else(|| panic!("{name}: the approach never trips"));
+            let (reason, at) = again.unwrap_or_else(|| {
+                panic!(
+                    "{name}: the approach never trips: {:?}",
+                    rig.records.last().map(|r| (r.phase, r.arm, r.s_m, r.trip.reason_code))
+                )
+            });
             assert_eq!(reason, Some(c.reason), "{name}: the approach trips the same reason");
             assert!(rig.run_until_with(c.fault, settle, |r| r.phase == Phase::Hold), "{name}: rest again");
             for _ in 0..20 {

@@ -22,6 +22,13 @@ use rt_core::{Point, Real, Vector};
 pub const CYCLE_NS: u64 = 10_000_000;
 /// The control cycle (s).
 pub const DT: Real = CYCLE_NS as Real * 1e-9;
+/// A sample every third cycle (a 33 Hz camera).
+const SAMPLE_EVERY: usize = 3;
+const SAMPLE_PERIOD_S: Real = SAMPLE_EVERY as Real * DT;
+/// Speed of [`Fault::offset`]'s drift (m/s): under the 0.5 m/s pose-jump gate.
+pub const DRIFT_M_S: Real = 0.3;
+/// Samples withheld before [`Fault::leap`] shows.
+pub const LEAP_GAP_SAMPLES: u32 = 5;
 
 /// A 0.2 m stroke along `dir` (unit, in the x-z plane; straight down in most tests) from 0.1 m
 /// above the ball of a reachable arm pose, the approach axis +x made perpendicular to it.
@@ -70,8 +77,14 @@ pub struct Fault {
     pub no_samples: bool,
     /// Every other sample shows the back displaced this far sideways (+y, m): an ICP flip.
     pub jump_m: Option<Real>,
-    /// Every sample shows the back displaced by this (world, m).
+    /// The back drifts toward this displacement (world, m) at [`DRIFT_M_S`], under the pose-jump
+    /// gate, as a person moving out of the arm's reach does (an instant displacement would be a
+    /// pose jump, named before the target it makes).
     pub offset: Option<Vector>,
+    /// The back out of view for [`LEAP_GAP_SAMPLES`] samples (150 ms, under the staleness limit),
+    /// then back displaced by this (world, m): a leap the tracking IK cannot follow, at 4.7 m/s
+    /// for 0.7 m (a pose jump, unless the rig's pose gate is lifted to its 5 m/s ceiling).
+    pub leap: Option<Vector>,
     /// The measured contact force (healthy 3 N).
     pub force_n: Option<Real>,
     /// Deadlines missed since the previous cycle.
@@ -102,6 +115,7 @@ impl Fault {
         no_samples: false,
         jump_m: None,
         offset: None,
+        leap: None,
         force_n: None,
         deadline_misses: 0,
         camera_lost: false,
@@ -125,6 +139,10 @@ pub struct Rig {
     pub joints: HsrJoints,
     pub seq: u64,
     last_capture_ns: u64,
+    /// How far the back has drifted so far toward [`Fault::offset`] (m).
+    drifted: Vector,
+    /// Samples withheld so far for the current [`Fault::leap`] (past the gap: it shows).
+    leap_wait: u32,
     /// World motion of the back (applied to the model) as a function of time (s).
     back: fn(Real) -> Isometry3<Real>,
     pub records: Vec<CycleRecord>,
@@ -168,11 +186,22 @@ impl Rig {
         back: fn(Real) -> Isometry3<Real>,
         dir: Vector,
     ) -> Self {
+        Self::with_interlock(control, robot, stroke, &InterlockConfig::default(), back, dir)
+    }
+
+    /// [`Rig::with_robot`] judged by its own interlock settings.
+    pub fn with_interlock(
+        control: ControlSection,
+        robot: &RobotSection,
+        stroke: &StrokeConfig,
+        interlock: &InterlockConfig,
+        back: fn(Real) -> Isometry3<Real>,
+        dir: Vector,
+    ) -> Self {
         let cfg = validate(&control, robot).unwrap();
         let limits = JointLimits::default();
         let model = reachable_model_along(&cfg, dir);
-        let ctl =
-            Controller::new(&cfg, &InterlockConfig::default(), stroke, &limits, model, &cfg.home).unwrap();
+        let ctl = Controller::new(&cfg, interlock, stroke, &limits, model, &cfg.home).unwrap();
         Self {
             ctl,
             joints: cfg.home,
@@ -181,6 +210,8 @@ impl Rig {
             now: 1_000_000_000,
             seq: 0,
             last_capture_ns: 0,
+            drifted: Vector::zeros(),
+            leap_wait: 0,
             back,
             records: Vec::new(),
             commands: Vec::new(),
@@ -192,8 +223,15 @@ impl Rig {
     pub fn step(&mut self, fault: Fault, command: Option<OperatorCommand>) -> ControlOutput {
         self.now += CYCLE_NS;
         let t_s = (self.now - 1_000_000_000) as Real * 1e-9;
-        let sample =
-            (self.records.len().is_multiple_of(3) && !fault.no_samples).then(|| self.sample(&fault, t_s));
+        let slot = self.records.len().is_multiple_of(SAMPLE_EVERY) && !fault.no_samples;
+        if fault.leap.is_none() {
+            self.leap_wait = 0;
+        }
+        let in_gap = fault.leap.is_some() && self.leap_wait < LEAP_GAP_SAMPLES;
+        if slot && in_gap {
+            self.leap_wait += 1;
+        }
+        let sample = (slot && !in_gap).then(|| self.sample(&fault, t_s));
         let command = command.map(|c| {
             self.next_id += 1;
             CommandRequest { id: self.next_id, command: c }
@@ -257,7 +295,11 @@ impl Rig {
         self.seq += 1;
         let cam = head_camera_pose(&self.joints, &self.cfg.mount);
         let cam0 = head_camera_pose(&self.cfg.home, &self.cfg.mount);
-        let mut shift = fault.offset.unwrap_or_else(Vector::zeros);
+        let goal = fault.offset.unwrap_or_else(Vector::zeros);
+        let to_go = goal - self.drifted;
+        let step = DRIFT_M_S * SAMPLE_PERIOD_S;
+        self.drifted += if to_go.norm() <= step { to_go } else { to_go * (step / to_go.norm()) };
+        let mut shift = self.drifted + fault.leap.unwrap_or_else(Vector::zeros);
         if let Some(j) = fault.jump_m.filter(|_| self.seq.is_multiple_of(2)) {
             shift.y += j;
         }
