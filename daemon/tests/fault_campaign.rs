@@ -28,9 +28,9 @@ fn repo_file(rel: &str) -> PathBuf {
 }
 
 /// Classes whose target the gates do not meet yet on every seed (docs/fault_campaign.md,
-/// "Open gaps"): a small arm band over the back while the robot's own arm is there can be
-/// named fitness_low or late. The towel, the depth hole and the unreachable target are judged.
-const OPEN_GAPS: &[FaultClass] = &[FaultClass::ArmAcross];
+/// "Open gaps"), reported and not judged. None: arm_across left it when the frame's own
+/// occlusion edges judged the band where the model frame saw no back (`rt_core::occluder`).
+const OPEN_GAPS: &[FaultClass] = &[];
 
 #[test]
 fn one_injection_of_every_class_meets_the_targets_and_the_clean_stroke_never_trips() {

@@ -32,6 +32,7 @@ pub mod mesh;
 pub mod model;
 pub mod nn_index;
 pub mod normals;
+pub mod occluder;
 pub mod path;
 pub mod progress;
 pub mod resolved_rate;

@@ -90,6 +90,11 @@ pub struct ModelSupport {
 }
 
 impl ModelSupport {
+    /// The depth margin (m): how far from the back a point still is the back.
+    pub fn depth_margin_m(&self) -> f32 {
+        self.depth_margin_m
+    }
+
     /// From the frame P was built from, masked by `extractor` (the same test that built P).
     pub fn from_frame(extractor: &Extractor, frame: &DepthFrame, cfg: &SupportConfig) -> Result<Self, Error> {
         cfg.validate()?;
@@ -341,11 +346,14 @@ pub fn keep_supported_mapped(
 /// 41 % of the back's height read 0.14 of Q), and so under-weights what covers the back.
 /// A point landing off the mask is judged again along its camera ray
 /// ([`ModelSupport::classify_along_ray`]): an object near the camera lands off the mask by
-/// parallax though it hides the back.
+/// parallax though it hides the back. One still off the mask is in front when `across(q)`
+/// finds the back behind it in the frame itself ([`crate::occluder::across_the_back`]: where
+/// the model frame saw no back, it has no depth to compare with).
 pub fn count_landings(
     points: &[Point],
     support: &ModelSupport,
     to_model: impl Fn(&Point) -> Point,
+    across: impl Fn(&Point) -> bool,
     max: usize,
 ) -> SupportCounts {
     let stride = points.len().div_ceil(max.max(1)).max(1);
@@ -353,6 +361,7 @@ pub fn count_landings(
     for q in points.iter().step_by(stride) {
         match support.classify_along_ray(q, &to_model) {
             Landing::OnBack => c.kept += 1,
+            Landing::Outside if across(q) => c.in_front += 1,
             Landing::Outside => c.outside += 1,
             Landing::InFront => c.in_front += 1,
             Landing::Behind => c.behind += 1,
@@ -467,12 +476,12 @@ mod tests {
         }
         // Counted without being moved, every k-th point when there are more than `max`.
         let pts: Vec<Point> = (0..10).map(|k| at(20.0, if k < 4 { 0.5 } else { 1.0 })).collect();
-        let all = count_landings(&pts, &s, |q| *q, 100);
+        let all = count_landings(&pts, &s, |q| *q, |_| false, 100);
         assert_eq!((all.in_front, all.kept, all.front_share()), (4, 6, 0.4));
-        let half = count_landings(&pts, &s, |q| *q, 5);
+        let half = count_landings(&pts, &s, |q| *q, |_| false, 5);
         assert_eq!((half.in_front, half.kept), (2, 3), "points 0, 2, 4, 6, 8");
-        assert_eq!(count_landings(&pts, &s, |q| *q, 0).on_support(), 1, "max 0 tests one point");
-        assert_eq!(count_landings(&[], &s, |q| *q, 5), SupportCounts::default());
+        assert_eq!(count_landings(&pts, &s, |q| *q, |_| false, 0).on_support(), 1, "max 0 tests one point");
+        assert_eq!(count_landings(&[], &s, |q| *q, |_| false, 5), SupportCounts::default());
         // Nothing on the support: the share is 0, not NaN.
         let none = SupportCounts { outside: 7, ..SupportCounts::default() };
         assert_eq!((none.on_support(), none.front_share()), (0, 0.0));
@@ -550,7 +559,7 @@ mod tests {
         assert_eq!(s.classify_along_ray(&Point::new(f64::NAN, 0.0, 1.0), &to_model), Landing::Outside);
         // count_landings casts: 3 near points, 7 on the back: a share of 0.3 (0 by the point test).
         let pts: Vec<Point> = (0..10).map(|k| at(20.0, if k < 3 { 0.3 } else { 1.0 })).collect();
-        let c = count_landings(&pts, &s, to_model, 100);
+        let c = count_landings(&pts, &s, to_model, |_| false, 100);
         assert_eq!((c.in_front, c.kept, c.outside), (3, 7, 0), "{c:?}");
     }
 
@@ -774,7 +783,7 @@ mod through_the_tracker {
         let old = near.iter().filter(|q| s.classify_model_point(&(inv * *q)) == Landing::InFront).count();
         println!("towel points {}: {old} in front by the point test alone", near.len());
         assert!(old * 10 < near.len(), "{old} of {}", near.len());
-        assert_eq!(count_landings(&near, &s, |q| inv * q, usize::MAX).in_front, near.len());
+        assert_eq!(count_landings(&near, &s, |q| inv * q, |_| false, usize::MAX).in_front, near.len());
     }
 
     fn with_support(enabled: bool) -> TrackerConfig {

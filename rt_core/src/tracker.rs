@@ -23,6 +23,7 @@ use crate::degraded::{DegradedTerms, Reason, Term};
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
 use crate::icp::{Icp, IcpConfig, IcpReport};
+use crate::occluder::across_the_back;
 use crate::segmented::photometric::ColourInput;
 use crate::segmented::{MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker};
 use crate::support::{ModelSupport, SupportConfig, SupportCounts, count_landings, keep_supported_mapped};
@@ -284,7 +285,7 @@ impl Tracker {
             thin_to_cap(self.outline_raw.points(), self.cfg.segmented.outline_max_points, &mut self.outline);
         }
         let c1 = clock.now_ns();
-        let mut rep = self.track_raw(clock, rgb.map(|rgb| (frame, rgb)))?;
+        let mut rep = self.track_raw(clock, Some(frame), rgb)?;
         rep.extract = Some(extract);
         rep.time_extract_ns = c1.saturating_sub(c0);
         if self.cfg.visibility.enabled
@@ -317,14 +318,16 @@ impl Tracker {
         for p in cloud {
             let _ = self.raw.push(*p);
         }
-        self.track_raw(clock, None)
+        self.track_raw(clock, None, None)
     }
 
     fn track_raw(
         &mut self,
         clock: &dyn Clock,
-        colour: Option<(&DepthFrame, &[u8])>,
+        frame: Option<&DepthFrame>,
+        rgb: Option<&[u8]>,
     ) -> Result<TrackReport, Error> {
+        let colour = frame.zip(rgb);
         let c1 = clock.now_ns();
         let voxel = match self.voxel.step(self.raw.points(), &mut self.down) {
             Ok(v) => v,
@@ -337,18 +340,25 @@ impl Tracker {
         };
         let thinned = thin_to_cap(self.down.points(), self.cfg.max_points, &mut self.q);
         let max = self.cfg.max_points;
+        // Off the model's mask, an object across the back is found in the frame itself.
+        let across = |q: &Point| match (frame, self.extractor.as_ref(), &self.support) {
+            (Some(f), Some(ex), Some(s)) => {
+                across_the_back(ex.intrinsics(), &|u, v| ex.masked_depth(f, u, v), q, s.depth_margin_m())
+            }
+            _ => false,
+        };
         let (support, coverage) = match (&self.support, self.cfg.support.enabled) {
             (Some(s), true) => match self.segments.as_ref() {
                 Some(seg) if self.cfg.support.banded && seg.config().enabled => {
                     let map = seg.start_map(&self.last);
                     let to_model = |q: &Point| map.to_model(q);
-                    let coverage = count_landings(self.raw.points(), s, to_model, max);
+                    let coverage = count_landings(self.raw.points(), s, to_model, across, max);
                     (keep_supported_mapped(&mut self.q, s, to_model), coverage)
                 }
                 _ => {
                     let inv = self.last.inverse();
                     let to_model = |q: &Point| inv * q;
-                    let coverage = count_landings(self.raw.points(), s, to_model, max);
+                    let coverage = count_landings(self.raw.points(), s, to_model, across, max);
                     (keep_supported_mapped(&mut self.q, s, to_model), coverage)
                 }
             },
