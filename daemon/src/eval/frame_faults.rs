@@ -38,8 +38,10 @@ pub fn corrupt(class: FaultClass, p: &Params, wall_mm: u16, slot: &mut FrameSlot
                 }
                 FaultClass::Towel => {
                     let r = sub_rect(b, p.magnitude, p.magnitude, p.aux);
-                    let near = nearest_back(slot, r);
-                    let d = near.saturating_sub((30.0 + 70.0 * p.aux) as u16).max(1);
+                    // From the back's median depth under the towel, as for arm_across: the
+                    // nearest pixel labelled as the back is often the robot's own arm.
+                    let back = median_back(slot, r);
+                    let d = back.saturating_sub((30.0 + 70.0 * p.aux) as u16).max(1);
                     fill(slot, r, d, Some(TORSO_BACK));
                 }
                 _ => {
@@ -87,21 +89,6 @@ fn sub_rect(
     let ox = x0 as Real + (bw - w).max(0.0) * aux;
     let oy = y0 as Real + (bh - h).max(0.0) * (1.0 - aux);
     (ox as usize, oy as usize, (ox + w) as usize, (oy + h) as usize)
-}
-
-/// Smallest non-zero depth of the back's pixels in `r` (mm).
-fn nearest_back(slot: &FrameSlot, r: (usize, usize, usize, usize)) -> u16 {
-    let w = slot.width as usize;
-    let mut m = u16::MAX;
-    for y in r.1..=r.3.min(slot.height as usize - 1) {
-        for x in r.0..=r.2.min(w - 1) {
-            let i = y * w + x;
-            if slot.labels[i] == TORSO_BACK && slot.depth[i] > 0 {
-                m = m.min(slot.depth[i]);
-            }
-        }
-    }
-    if m == u16::MAX { 1000 } else { m }
 }
 
 /// Median non-zero depth of the back's pixels in `r` (mm; 1000 when there are none).
