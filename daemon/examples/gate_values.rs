@@ -27,6 +27,13 @@ struct Row {
     rmse_mm: f64,
     speed_m_s: f64,
     ang_deg_s: f64,
+    /// The estimates' noise: σ of the turn (deg) and of the reference point's move (mm).
+    turn_sigma_deg: f64,
+    move_sigma_mm: f64,
+    /// Speed over the gate's limit (the angular one with its noise term at `pose_noise_sigmas`,
+    /// the translation's alone): trips above 1.
+    ang_ratio: f64,
+    speed_ratio: f64,
     axis: [f64; 3],
     front: f64,
     no_depth: f64,
@@ -42,6 +49,17 @@ struct Probe {
     reference: Option<rt_core::Point>,
     trip: Option<rt_core::interlock::Trip>,
     trip_t_s: f64,
+    /// The config's `[interlock] pose_noise_sigmas`.
+    sigmas: f64,
+}
+
+impl Probe {
+    /// The pose-jump gate's limit (as `checks::pose_jump`): `limit` plus `k` σ over dt, at
+    /// most doubled.
+    fn limit(&self, limit: f64, sigma: f64, dt_s: f64) -> f64 {
+        let noise = self.sigmas * sigma / dt_s;
+        limit + if noise > 0.0 { noise.min(limit) } else { 0.0 }
+    }
 }
 
 impl TrialHooks for Probe {
@@ -67,6 +85,10 @@ impl TrialHooks for Probe {
                 rmse_mm: s.rmse_m * 1e3,
                 speed_m_s: m.speed_m_s,
                 ang_deg_s: m.angular_speed_deg_s,
+                turn_sigma_deg: m.turned_sigma_deg,
+                move_sigma_mm: m.moved_sigma_m * 1e3,
+                ang_ratio: m.angular_speed_deg_s / self.limit(90.0, m.turned_sigma_deg, m.dt_s),
+                speed_ratio: m.speed_m_s / 0.5,
                 axis,
                 front: s.front_share,
                 no_depth: s.no_depth_share,
@@ -95,6 +117,10 @@ fn summary(label: &str, rows: &[Row]) {
         ("rmse_mm", col(|r| r.rmse_mm)),
         ("speed_m_s", col(|r| r.speed_m_s)),
         ("ang_deg_s", col(|r| r.ang_deg_s)),
+        ("turn_sigma_deg", col(|r| r.turn_sigma_deg)),
+        ("move_sigma_mm", col(|r| r.move_sigma_mm)),
+        ("ang_ratio", col(|r| r.ang_ratio)),
+        ("speed_ratio", col(|r| r.speed_ratio)),
         ("front_share", col(|r| r.front)),
         ("no_depth_share", col(|r| r.no_depth)),
     ] {
@@ -154,6 +180,7 @@ fn main() {
             "label_grow_px" => cfg.sim.label_grow_px = f() as i32,
             "label_blobs" => cfg.sim.label_blobs = f() as u32,
             "fps" => cfg.sim.fps = f(),
+            "pose_noise_sigmas" => cfg.interlock.pose_noise_sigmas = f(),
             "seeds" => seeds = v.split(',').map(|s| s.parse().expect("seed")).collect(),
             "patterns" => patterns = v.split(',').map(|s| s.parse().expect("pattern")).collect(),
             _ => panic!("{k}: unknown key"),
@@ -166,7 +193,7 @@ fn main() {
             let spec =
                 TrialSpec { kind: TrialKind::Success(Pattern::all()[p]), mode: Mode::Strokerd, run: 0, seed };
             let c = trial_config(&cfg, &spec);
-            let mut probe = Probe::default();
+            let mut probe = Probe { sigmas: c.interlock.pose_noise_sigmas, ..Probe::default() };
             let r = run_trial_hooked(&c, &spec, &opts, None, &mut probe).expect("trial runs");
             let label = format!(
                 "seed {seed} {}: completed {} trip {} at {:.2} s, path max {:.1} mm",

@@ -278,6 +278,8 @@ pub struct InterlockConfigSection {
     pub max_speed_m_s: f64,
     /// Stop when the back turns faster (deg/s).
     pub max_angular_speed_deg_s: f64,
+    /// Estimate-noise standard deviations the pose-jump gate allows on top of its limits.
+    pub pose_noise_sigmas: f64,
     /// Stop above this contact force (N).
     pub contact_force_max_n: f64,
     /// Deadline misses allowed per window.
@@ -306,6 +308,7 @@ impl Default for InterlockConfigSection {
             stale_max_s: d.stale_max_s,
             max_speed_m_s: d.max_speed_m_s,
             max_angular_speed_deg_s: d.max_angular_speed_deg_s,
+            pose_noise_sigmas: d.pose_noise_sigmas,
             contact_force_max_n: d.contact_force_max_n,
             deadline_overrun_budget: d.deadline_overrun_budget,
             deadline_window: d.deadline_window,
@@ -873,6 +876,7 @@ impl FileConfig {
             stale_max_s: i.stale_max_s,
             max_speed_m_s: i.max_speed_m_s,
             max_angular_speed_deg_s: i.max_angular_speed_deg_s,
+            pose_noise_sigmas: i.pose_noise_sigmas,
             contact_force_max_n: i.contact_force_max_n,
             deadline_overrun_budget: i.deadline_overrun_budget,
             deadline_window: i.deadline_window,

@@ -184,6 +184,7 @@ const IN_RANGE: &[(&str, &[&str], &str)] = &[
     ("tracker.delta_rotation_rad", &["zero"], "0 = run to the other criteria or the cap"),
     ("tracker.delta_translation_m", &["zero"], "0 = run to the other criteria or the cap"),
     ("tracker.self_filter_margin_px", &["zero"], "0 = off (the paper's method)"),
+    ("interlock.pose_noise_sigmas", &["zero"], "0 = the angular limit alone"),
     ("tracker.visibility_window_px", &["zero"], "0..=5: a 1x1 window"),
     ("tracker.visibility_min_share", &["zero"], "0..=1: no floor"),
     ("tracker.model_support_margin_px", &["zero"], "0..=30: the model frame's own mask"),

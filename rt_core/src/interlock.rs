@@ -19,6 +19,7 @@
 mod checks;
 mod config;
 mod cycle;
+mod jump_noise;
 mod reason;
 mod window;
 
@@ -252,7 +253,10 @@ impl Interlock {
                 if let Some(p) = &self.previous {
                     let m = motion(p, s, &self.reference);
                     if m.dt_s > 0.0 {
-                        set(R::PoseJump, pose_jump(&m, c.max_speed_m_s, c.max_angular_speed_deg_s));
+                        set(
+                            R::PoseJump,
+                            pose_jump(&m, c.max_speed_m_s, c.max_angular_speed_deg_s, c.pose_noise_sigmas),
+                        );
                     } else {
                         set(R::ClockBackwards, Some(Fault { value: m.dt_s, limit: 0.0 }));
                     }

@@ -4,9 +4,9 @@
 //! tracker fills it from its ICP report, the daemon hands the newest one to the interlock and the
 //! trajectory update.
 
-use crate::Real;
 use crate::segmented::SegmentedPose;
-use nalgebra::Isometry3;
+use crate::{Point, Real};
+use nalgebra::{Isometry3, Matrix6};
 
 /// One tracking result: the pose change T of the back (P → Q) and how far it can be trusted.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,6 +45,13 @@ pub struct TrackSample {
     /// Q's), when the tracker computes them: the stroke path moves with these, `transform`
     /// stays the whole back's motion the interlock judges.
     pub local: Option<SegmentedPose>,
+    /// Covariance of `transform` (ICP's point-to-plane estimate,
+    /// [`crate::icp::covariance::pose_covariance`]): rotation ω (rad) about [`Self::pivot`] and
+    /// translation τ (m), both in the sample's frame, y ↦ y + ω × (y − pivot) + τ. None when the
+    /// tracker has none: the pose-jump gate then allows no noise at all.
+    pub covariance: Option<Matrix6<Real>>,
+    /// The point the covariance's rotations are about (the model's centroid at T).
+    pub pivot: Point,
 }
 
 impl TrackSample {
@@ -63,6 +70,8 @@ impl TrackSample {
             front_share: 0.0,
             no_depth_share: 0.0,
             local: None,
+            covariance: None,
+            pivot: Point::origin(),
         }
     }
 }

@@ -5,18 +5,31 @@
 //! with the torso and the base, so the back's own motion in `odom` is
 //! T_w = world←cam(t_capture) · T · (world←cam0)⁻¹. The interlock judges T_w (a torso lift is
 //! not the person moving) and the stroke path, stored in `odom` at model time, moves by it.
+//!
+//! T's covariance follows: a perturbation of T in the camera frame (a rotation ω about the
+//! pivot c, a translation τ) is, conjugated by world←cam, the rotation R ω about world←cam · c
+//! and the translation R τ, R the camera's rotation: Σ_w = diag(R, R) Σ diag(R, R)ᵀ.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Matrix6};
 use rt_core::Real;
 use rt_core::track_sample::TrackSample;
 
-/// `s` with its transform expressed in the world frame (see the module doc).
+/// `s` with its transform (and its covariance) expressed in the world frame (module doc).
 pub fn to_world(
     s: &TrackSample,
     world_from_cam: &Isometry3<Real>,
     world_from_cam0: &Isometry3<Real>,
 ) -> TrackSample {
-    TrackSample { transform: world_from_cam * s.transform * world_from_cam0.inverse(), ..*s }
+    let r = world_from_cam.rotation.to_rotation_matrix();
+    let mut rr = Matrix6::<Real>::zeros();
+    rr.fixed_view_mut::<3, 3>(0, 0).copy_from(r.matrix());
+    rr.fixed_view_mut::<3, 3>(3, 3).copy_from(r.matrix());
+    TrackSample {
+        transform: world_from_cam * s.transform * world_from_cam0.inverse(),
+        covariance: s.covariance.map(|c| rr * c * rr.transpose()),
+        pivot: world_from_cam * s.pivot,
+        ..*s
+    }
 }
 
 #[cfg(test)]

@@ -67,6 +67,8 @@ pub fn sample_of(seq: u64, t_capture_ns: u64, rep: &TrackReport, done_ns: u64) -
             front_share: rep.coverage.front_share(),
             no_depth_share: rep.extract.map_or(0.0, |e| no_depth_share(&e)),
             local: rep.segmented.map(|(pose, _)| pose),
+            covariance: icp.covariance,
+            pivot: icp.pivot,
         },
         record: FrameRecord {
             seq,

@@ -36,6 +36,11 @@ pub struct IcpReport {
     /// correspondence; rotations scaled by P's RMS radius): near 0 means a direction the
     /// geometry does not pin (a cylinder along its axis).
     pub min_eigenvalue: Real,
+    /// Covariance of T (rotation about [`IcpReport::pivot`], then translation; Q's frame):
+    /// [`super::covariance::pose_covariance`]; None when the pairs do not determine the pose.
+    pub covariance: Option<Matrix6<Real>>,
+    /// The model's centroid at T: the point the covariance's rotations are about.
+    pub pivot: crate::Point,
     /// Time in correspondence search (ns, from the caller's clock).
     pub time_associate_ns: u64,
     /// Time in the solves (ns).

@@ -19,6 +19,7 @@
 //! at most 25 distance evaluations; the benchmark `icp_tracker` measures it on adversarial input.
 //! Zero heap allocations per frame: every buffer is sized in [`Icp::new`].
 
+pub mod covariance;
 pub mod health;
 pub mod kernel;
 pub mod plane;
@@ -265,7 +266,7 @@ impl Icp {
             }
         }
         let c3 = clock.now_ns();
-        let min_eig = self.constraint_min_eigenvalue(q, &t, pass.inliers);
+        let (min_eig, covariance) = self.constraint(q, &t, pass.inliers, rmse(&pass));
         t_solve += clock.now_ns().saturating_sub(c3);
         let dev = orthonormality_error(&t);
         if !t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|x| x.is_finite()) {
@@ -287,6 +288,8 @@ impl Icp {
             last_step_m,
             last_step_rad,
             min_eigenvalue: min_eig,
+            covariance,
+            pivot: t * self.centroid,
             time_associate_ns: t_assoc,
             time_solve_ns: t_solve,
         })
@@ -343,10 +346,17 @@ impl Icp {
         pass
     }
 
-    /// Smallest eigenvalue of Σ J̃ J̃ᵀ / N_K over the last pass's pairs, J̃ = [(y − c) × n / L; n].
-    fn constraint_min_eigenvalue(&self, q: &[Point], t: &Isometry3<Real>, inliers: usize) -> Real {
+    /// Smallest eigenvalue of Σ J̃ J̃ᵀ / N_K over the last pass's pairs, J̃ = [(y − c) × n / L; n],
+    /// and the covariance of T they give with the residual RMS `rmse_m` (covariance.rs).
+    fn constraint(
+        &self,
+        q: &[Point],
+        t: &Isometry3<Real>,
+        inliers: usize,
+        rmse_m: Real,
+    ) -> (Real, Option<Matrix6<Real>>) {
         if inliers == 0 {
-            return 0.0;
+            return (0.0, None);
         }
         let c = t * self.centroid;
         let mut h = Matrix6::<Real>::zeros();
@@ -362,7 +372,7 @@ impl Icp {
             }
             h += jr * jr.transpose();
         }
-        min_eigenvalue(&(h / inliers as Real))
+        (min_eigenvalue(&(h / inliers as Real)), covariance::pose_covariance(&h, rmse_m, self.rms_radius))
     }
 }
 

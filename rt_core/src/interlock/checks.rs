@@ -2,6 +2,7 @@
 //!
 //! Every comparison is written so that NaN fails: `!(value >= min)`, never `value < min`.
 
+use super::jump_noise;
 use crate::track_sample::TrackSample;
 use crate::{Point, Real};
 use nalgebra::UnitQuaternion;
@@ -87,6 +88,12 @@ pub struct Motion {
     pub speed_m_s: f64,
     /// Angular speed (deg/s).
     pub angular_speed_deg_s: f64,
+    /// Standard deviation of the reference point's displacement along its own direction that
+    /// the two estimates' noise alone gives (m; 0 without covariances: [`jump_noise`]).
+    /// Reported for the gate's measurements, not gated ([`pose_jump`]).
+    pub moved_sigma_m: f64,
+    /// The same for the rotation angle, about the rotation's own axis (deg).
+    pub turned_sigma_deg: f64,
 }
 
 /// Motion from `a` to `b` (by seq) of the relative transform D = T_b·T_a⁻¹: the reference point
@@ -95,16 +102,38 @@ pub struct Motion {
 /// slow bow about the waist, 1 m from the camera, from reading as a fast translation.
 pub fn motion(a: &TrackSample, b: &TrackSample, reference: &Point) -> Motion {
     let dt_s = elapsed_s(a.t_capture_ns, b.t_capture_ns);
-    let moved = (b.transform * reference - a.transform * reference).norm();
-    let turned = rotation_angle(&(b.transform.rotation * a.transform.rotation.inverse()));
-    Motion { dt_s, speed_m_s: moved / dt_s, angular_speed_deg_s: turned.to_degrees() / dt_s }
+    let moved = b.transform * reference - a.transform * reference;
+    let turn = b.transform.rotation * a.transform.rotation.inverse();
+    let turned = rotation_angle(&turn);
+    let axis = turn.axis().map_or(nalgebra::Vector3::z(), |a| a.into_inner());
+    let (moved_sigma_m, turned_sigma_rad) = jump_noise::sigmas(a, b, reference, &moved, &axis);
+    Motion {
+        dt_s,
+        speed_m_s: moved.norm() / dt_s,
+        angular_speed_deg_s: turned.to_degrees() / dt_s,
+        moved_sigma_m,
+        turned_sigma_deg: turned_sigma_rad.to_degrees(),
+    }
 }
 
 /// Pose jump: the translational or angular speed above its limit (NaN fails). Reports the one
 /// that exceeds its limit by the larger ratio. Only meaningful for dt > 0.
-pub fn pose_jump(m: &Motion, max_speed_m_s: f64, max_angular_deg_s: f64) -> Option<Fault> {
+///
+/// The angular limit is the physical one plus what the two estimates' own noise turns the back
+/// by, `sigmas` standard deviations of it over dt ([`jump_noise`]), at most the physical limit
+/// again: beyond twice the back's fastest plausible turn the data cannot tell a real turn from
+/// noise, and a tracker that cannot is not one to follow. Measured (docs/gates.md): at 2.5× the
+/// D435's noise, with the arm over the back, a still back's estimate turns 1–4° a frame about
+/// the spine, 3–4 of its predicted σ; the 90 °/s limit alone tripped every such stroke. The
+/// translation keeps its physical limit alone: the faults a pose jump must catch (a sudden
+/// move, an ICP run-away) are translations, and the predicted translation noise at the
+/// reference point (σ 1–4 mm) would allow up to 0.6 m/s more, more than a run-away's 2 cm/frame.
+pub fn pose_jump(m: &Motion, max_speed_m_s: f64, max_angular_deg_s: f64, sigmas: f64) -> Option<Fault> {
+    let noise = sigmas * m.turned_sigma_deg / m.dt_s;
+    // NaN or negative noise allows nothing (f64::min would pass a NaN's partner through).
+    let ang_limit = max_angular_deg_s + if noise > 0.0 { noise.min(max_angular_deg_s) } else { 0.0 };
     let lin = above(m.speed_m_s, max_speed_m_s);
-    let ang = above(m.angular_speed_deg_s, max_angular_deg_s);
+    let ang = above(m.angular_speed_deg_s, ang_limit);
     match (lin, ang) {
         (Some(l), Some(a)) => Some(if a.value / a.limit > l.value / l.limit { a } else { l }),
         (l, a) => l.or(a),

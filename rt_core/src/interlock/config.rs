@@ -36,6 +36,11 @@ pub struct InterlockConfig {
     /// Fastest plausible rotation of the back between two samples (deg/s). Default 90: the
     /// paper's waist moves at ≤ 1.06 deg/s; 90 deg/s is 3° per frame at 30 fps.
     pub max_angular_speed_deg_s: f64,
+    /// Standard deviations of the two estimates' own rotation noise (each sample's covariance)
+    /// the pose-jump gate allows on top of the angular limit, at most doubling it
+    /// (`checks::pose_jump`). Default 5: a Gaussian tail of 3·10⁻⁷ a sample (0.03 an hour at
+    /// 30 fps); the measured tail is heavier (docs/gates.md). 0 = the limit alone.
+    pub pose_noise_sigmas: f64,
     /// Highest acceptable contact force magnitude (N). Default 20: a firm stroke with a soft ball,
     /// an order of magnitude below the ISO/TS 15066 body-region limits for the back.
     pub contact_force_max_n: f64,
@@ -87,6 +92,7 @@ impl Default for InterlockConfig {
             stale_max_s: 0.2,
             max_speed_m_s: 0.5,
             max_angular_speed_deg_s: 90.0,
+            pose_noise_sigmas: 5.0,
             contact_force_max_n: 20.0,
             deadline_overrun_budget: 5,
             deadline_window: 100,
@@ -113,6 +119,7 @@ impl InterlockConfig {
             720.0,
             "1..=720 deg/s",
         )?;
+        check_range("interlock.pose_noise_sigmas", self.pose_noise_sigmas, 0.0, 8.0, "0..=8")?;
         check_range("interlock.contact_force_max_n", self.contact_force_max_n, 0.1, 150.0, "0.1..=150 N")?;
         let window = f64::from(self.deadline_window);
         check_range("interlock.deadline_window", window, 1.0, f64::from(MAX_DEADLINE_WINDOW), "1..=1024")?;

@@ -1,7 +1,7 @@
 use super::window::MissWindow;
 use super::*;
 use crate::Vector;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector6};
 
 const CYCLE_NS: u64 = 10_000_000; // 100 Hz
 const LATENCY_NS: u64 = 5_000_000;
@@ -534,10 +534,10 @@ fn pose_jump_maths() {
     let a = TrackSample::identity(1, 0);
     let m = motion(&a, &rotated(2, dt, 10.0, on_back), &on_back);
     assert!((m.angular_speed_deg_s - 300.0).abs() < 1e-3 && m.speed_m_s < 1e-9, "{m:?}");
-    assert!(checks::pose_jump(&m, 0.5, 90.0).is_some());
+    assert!(checks::pose_jump(&m, 0.5, 90.0, 5.0).is_some());
     let m = motion(&a, &rotated(2, dt, 0.5, on_back), &on_back);
     assert!((m.angular_speed_deg_s - 15.0).abs() < 1e-3);
-    assert!(checks::pose_jump(&m, 0.5, 90.0).is_none());
+    assert!(checks::pose_jump(&m, 0.5, 90.0, 5.0).is_none());
     // About the camera origin the back (1 m away) also translates: 2·sin(5°) m in 33 ms.
     let m = motion(&a, &rotated(2, dt, 10.0, Point::origin()), &on_back);
     assert!((m.speed_m_s - 2.0 * 5f64.to_radians().sin() * 30.0).abs() < 1e-6, "{m:?}");
@@ -546,12 +546,53 @@ fn pose_jump_maths() {
         transform: Isometry3::translation(d, 0.0, 0.0),
         ..TrackSample::identity(2, dt)
     };
-    let f = checks::pose_jump(&motion(&a, &moved(0.02), &on_back), 0.5, 90.0).unwrap();
+    let f = checks::pose_jump(&motion(&a, &moved(0.02), &on_back), 0.5, 90.0, 5.0).unwrap();
     assert!((f.value - 0.6).abs() < 1e-6 && f.limit == 0.5);
-    assert!(checks::pose_jump(&motion(&a, &moved(0.01), &on_back), 0.5, 90.0).is_none());
+    assert!(checks::pose_jump(&motion(&a, &moved(0.01), &on_back), 0.5, 90.0, 5.0).is_none());
     // Small-angle accuracy of the angle formula.
     let q = UnitQuaternion::from_axis_angle(&Vector::x_axis(), 1e-7);
     assert!((rotation_angle(&q) - 1e-7).abs() < 1e-15);
+}
+
+#[test]
+fn the_pose_gate_allows_the_noise_the_covariances_predict_and_no_more() {
+    let dt = 33_333_333;
+    let on_back = Point::new(0.0, 0.0, 1.0);
+    // 1° σ about y (a cylinder's weak axis), 0.1 mm σ in translation, pivot at the back.
+    let cov = |s: TrackSample| {
+        let d = [1e-10, 1f64.to_radians().powi(2), 1e-10, 1e-8, 1e-8, 1e-8];
+        TrackSample { covariance: Some(Matrix6::from_diagonal(&Vector6::from(d))), pivot: on_back, ..s }
+    };
+    let a = cov(TrackSample::identity(1, 0));
+    // A 4° turn in a frame (120 °/s) about the weak axis: σ of the difference √2°, 5σ over dt
+    // adds 212 °/s, capped at 90: the limit is 180 °/s and 4° passes; without covariances it trips.
+    let jitter = cov(rotated(2, dt, 4.0, on_back));
+    let m = motion(&a, &jitter, &on_back);
+    assert!((m.turned_sigma_deg - 2f64.sqrt()).abs() < 1e-9, "{m:?}");
+    assert!(checks::pose_jump(&m, 0.5, 90.0, 5.0).is_none());
+    assert!(checks::pose_jump(&m, 0.5, 90.0, 0.0).is_some());
+    let bare = motion(&TrackSample::identity(1, 0), &rotated(2, dt, 4.0, on_back), &on_back);
+    assert!(checks::pose_jump(&bare, 0.5, 90.0, 5.0).is_some());
+    // 7° (210 °/s) is beyond the doubled limit, whatever the noise.
+    let f = checks::pose_jump(&motion(&a, &cov(rotated(2, dt, 7.0, on_back)), &on_back), 0.5, 90.0, 5.0);
+    assert_eq!(f.map(|f| f.limit), Some(180.0));
+    // The same turn about a well-pinned axis (x: σ 1e-5 rad) is allowed 0.12 °/s of noise.
+    let about_x = TrackSample {
+        transform: Isometry3::rotation(Vector::x() * 4f64.to_radians()),
+        ..cov(TrackSample::identity(2, dt))
+    };
+    let m = motion(&a, &about_x, &Point::origin());
+    let f = checks::pose_jump(&m, 0.5, 90.0, 5.0).unwrap();
+    assert!(f.limit < 90.2, "{f:?}");
+    // A 2 cm jump in a frame (0.6 m/s) trips at the physical limit whatever the noise: the
+    // translation is allowed none.
+    let moved = TrackSample {
+        transform: Isometry3::translation(0.02, 0.0, 0.0),
+        ..cov(TrackSample::identity(2, dt))
+    };
+    let m = motion(&a, &moved, &on_back);
+    assert!((m.moved_sigma_m - 2f64.sqrt() * 1e-4).abs() < 1e-9, "{m:?}");
+    assert_eq!(checks::pose_jump(&m, 0.5, 90.0, 5.0).map(|f| f.limit), Some(0.5));
 }
 
 #[test]
