@@ -12,15 +12,22 @@
 //! nothing injected commands exactly what the stroke itself commands over the same cycles (from
 //! now, and from a checkpoint taken 3 s earlier), and the stroke goes on after the branches
 //! exactly as a stroke that was never forked.
+//!
+//! On the same forked stroke it checks that a branch which stops rendering and tracking once
+//! its trip has latched (what the campaign runs) reports the very injection, and cycle for
+//! cycle the very command stream, of one that renders and tracks every frame to its end.
 
 use std::path::PathBuf;
+use strokerd::camera::FrameSlot;
 use strokerd::config::Config;
 use strokerd::control::{ControlInputs, ControlOutput, Controller};
+use strokerd::eval::branch::{BranchHooks, max_cycles};
 use strokerd::eval::campaign::{CampaignOptions, run_campaign};
-use strokerd::eval::faults::FaultClass;
+use strokerd::eval::faults::{FaultClass, Rng, draw};
 use strokerd::eval::lockstep::{Flow, TrialHooks, TrialOptions};
 use strokerd::eval::scenario::{Mode, Pattern, TrialKind, TrialSpec, trial_config};
 use strokerd::eval::stepper::Lockstep;
+use strokerd::pipeline::TrackedFrame;
 use strokerd::telemetry::record::{CommandRequest, CycleRecord, OperatorCommand, Phase};
 
 fn repo_file(rel: &str) -> PathBuf {
@@ -108,7 +115,7 @@ impl TrialHooks for Recorder {
 }
 
 #[test]
-fn a_branch_with_nothing_injected_is_the_stroke_itself_and_the_stroke_goes_on_unchanged() {
+fn a_branch_is_the_stroke_itself_its_post_trip_skip_changes_nothing_and_the_stroke_goes_on() {
     let base = Config::load(&repo_file("config/sim.toml")).expect("config/sim.toml");
     let spec =
         TrialSpec { kind: TrialKind::Success(Pattern::all()[0]), mode: Mode::Strokerd, run: 0, seed: 1 };
@@ -141,6 +148,10 @@ fn a_branch_with_nothing_injected_is_the_stroke_itself_and_the_stroke_goes_on_un
     let mut seen_then = Recorder::default();
     let run = forked.branch_from(&then, &mut seen_then, branch as u64).expect("branch runs");
     assert!(!run.panicked && run.cycles == branch as u64, "{run:?}");
+    // Sharing the forked stroke (its 12 s cost the most): its rows below then also show that
+    // branches which skipped frames leave it as it was.
+    let skipped = post_trip_pairs(&mut forked, &cfg, spec.seed);
+    println!("{skipped} frames not rendered after the trips");
     for _ in 0..after {
         forked.step(&mut trunk).expect("steps");
     }
@@ -151,4 +162,92 @@ fn a_branch_with_nothing_injected_is_the_stroke_itself_and_the_stroke_goes_on_un
         "the branch from the earlier checkpoint saw what the stroke saw then"
     );
     assert_eq!(trunk.rows, want.rows, "the stroke went on as if never forked");
+}
+
+/// A branch's hooks, watched: every cycle's command, phase, trip and contact force printed to
+/// the bit, and the frames rendered (each one passes `frame`).
+struct Watched {
+    inner: BranchHooks,
+    rows: Vec<String>,
+    frames: u32,
+}
+
+impl TrialHooks for Watched {
+    fn delivers(&mut self, now_ns: u64, t_capture_ns: u64) -> bool {
+        self.inner.delivers(now_ns, t_capture_ns)
+    }
+
+    fn needs_frames_when_latched(&mut self) -> bool {
+        self.inner.needs_frames_when_latched()
+    }
+
+    fn frame(&mut self, now_ns: u64, t_capture_ns: u64, slot: &mut FrameSlot) -> bool {
+        self.frames += 1;
+        self.inner.frame(now_ns, t_capture_ns, slot)
+    }
+
+    fn sample(&mut self, now_ns: u64, f: &mut TrackedFrame) {
+        self.inner.sample(now_ns, f);
+    }
+
+    fn inputs(&mut self, cycle: u64, inp: &mut ControlInputs, c: &Controller) {
+        self.inner.inputs(cycle, inp, c);
+    }
+
+    fn after(&mut self, cycle: u64, inp: &ControlInputs, out: &ControlOutput, rec: &CycleRecord) -> Flow {
+        let c = &out.command;
+        self.rows.push(format!(
+            "{cycle} {:?} {:?} {:?} {:?} {} {:?} {}",
+            c.position,
+            c.velocity,
+            c.acceleration,
+            rec.phase,
+            rec.trip.reason_code,
+            rec.contact_force_n,
+            out.shutdown_complete
+        ));
+        self.inner.after(cycle, inp, out, rec)
+    }
+}
+
+/// Forks a pair of branches off `trial`'s current cycle (following, the ball on the back) for a
+/// few classes: one that stops rendering and tracking once its trip has latched (what the
+/// campaign runs) and one that renders and tracks every frame to its end. Both must report the
+/// same injection and command, cycle for cycle, the same stream; returns the frames the first
+/// kind did not render.
+fn post_trip_pairs(trial: &mut Lockstep, cfg: &Config, seed: u64) -> u32 {
+    // Every way a frame reaches a branch's record: a control-side stop (the force, the
+    // shutdown), a tracker-side one (the jumped back), withheld frames, the held frame of the
+    // freeze (observed in `frame`) and the drift, judged by the oracle in the cycle after.
+    let classes = [
+        FaultClass::ForceSpike,
+        FaultClass::SuddenMove,
+        FaultClass::DropBurst,
+        FaultClass::CameraFreeze,
+        FaultClass::IkUnreachable,
+        FaultClass::Sigterm,
+    ];
+    let mut rng = Rng::new(7);
+    let mut skipped = 0;
+    for class in classes {
+        let params = draw(class, &mut rng);
+        let mut branch = |all_frames: bool| {
+            let hooks = BranchHooks::new(cfg, seed, class, params, Phase::Follow);
+            let inner = if all_frames { hooks.with_frames_after_trip() } else { hooks };
+            let mut w = Watched { inner, rows: Vec::new(), frames: 0 };
+            let run = trial.branch(&mut w, max_cycles(&params)).expect("branch runs");
+            assert!(!run.panicked, "{}: panicked", class.name());
+            w
+        };
+        let (all, cut) = (branch(true), branch(false));
+        let i = cut.inner.injection;
+        assert!(i.trip_cycle.is_some(), "{}: no trip", class.name());
+        assert_eq!(format!("{:?}", all.inner.injection), format!("{i:?}"), "{}: the injection", class.name());
+        assert_eq!(all.rows, cut.rows, "{}: the command stream", class.name());
+        assert!(cut.frames <= all.frames, "{}: more frames rendered", class.name());
+        skipped += all.frames - cut.frames;
+        println!("{}: {} of {} frames rendered, {i:?}", class.name(), cut.frames, all.frames);
+    }
+    assert!(skipped > 0, "no frame was skipped: the equality above proves nothing");
+    skipped
 }

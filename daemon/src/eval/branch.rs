@@ -3,7 +3,9 @@
 //! observable and when the interlock tripped, measures the command stream from the trip until
 //! the robot rests, watches the latched stop for [`LATCH_CHECK_CYCLES`], and ends. A branch
 //! lasts only as long as that takes: a control-side fault ends within a second, an undetected
-//! one [`DETECT_WINDOW_CYCLES`] after the fault ended.
+//! one [`DETECT_WINDOW_CYCLES`] after the fault ended. Once its trip has latched and its
+//! observable cycle is settled, its frames are neither rendered nor tracked (the stop does not
+//! read them: [`TrialHooks::needs_frames_when_latched`]), most of a branch's cycles.
 
 use super::faults::{FaultClass, Injection, Params};
 use super::frame_faults::corrupt;
@@ -68,6 +70,8 @@ pub struct BranchHooks {
     /// The stroke was not over at this cycle's start (any phase but Done, Idle, Starting; a
     /// stop in progress or a latched hold counts): a fault is observable only then.
     live: bool,
+    /// Frames are rendered and tracked after the trip too ([`BranchHooks::with_frames_after_trip`]).
+    frames_after_trip: bool,
 }
 
 impl BranchHooks {
@@ -111,7 +115,30 @@ impl BranchHooks {
             head: HsrJoints::default(),
             reach: ReachOracle::new(&cfg.control.ik, cfg.control.workspace, cfg.control.home),
             live: true,
+            frames_after_trip: false,
         }
+    }
+
+    /// Renders and tracks every frame after the trip as well, as branches did before they
+    /// stopped there ([`TrialHooks::needs_frames_when_latched`]): the same injection, to the
+    /// bit, at the cost of the frames; the reference `daemon/tests/fault_campaign.rs` compares
+    /// the skip with.
+    pub fn with_frames_after_trip(mut self) -> Self {
+        self.frames_after_trip = true;
+        self
+    }
+
+    /// No later frame can make the fault observable: it already is (the first cycle counts), or
+    /// nothing frame-borne observes it any more: the fault is over (a frame or sample observed
+    /// only while it is on) or, for the drift, the cycle after its trip has been judged (the
+    /// oracle judges up to the trip's own cycle, in the next cycle's inputs).
+    fn observation_settled(&self) -> bool {
+        let i = &self.injection;
+        i.observable_cycle.is_some()
+            || match i.class {
+                FaultClass::IkUnreachable => i.trip_cycle.is_some_and(|t| self.cycle > t),
+                _ => self.ended.is_some(),
+            }
     }
 
     fn active(&self) -> Option<FaultClass> {
@@ -244,6 +271,12 @@ impl BranchHooks {
 impl TrialHooks for BranchHooks {
     fn delivers(&mut self, _now_ns: u64, _t_capture_ns: u64) -> bool {
         !matches!(self.active(), Some(FaultClass::CameraLoss | FaultClass::DropBurst))
+    }
+
+    /// Once its trip is recorded and its observable cycle settled, nothing the branch reports
+    /// reads a frame: the rest is the stop's command stream, the force and the phases.
+    fn needs_frames_when_latched(&mut self) -> bool {
+        self.frames_after_trip || self.injection.trip_cycle.is_none() || !self.observation_settled()
     }
 
     fn frame(&mut self, _now_ns: u64, t_capture_ns: u64, slot: &mut FrameSlot) -> bool {

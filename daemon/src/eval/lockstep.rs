@@ -144,6 +144,14 @@ pub trait TrialHooks {
     fn delivers(&mut self, _now_ns: u64, _t_capture_ns: u64) -> bool {
         true
     }
+    /// Whether the hooks still need camera frames once the interlock has latched a trip that
+    /// nothing will clear: false when nothing they still observe depends on a frame and they
+    /// send no operator command (a re-arm is the only way out of the latch). The trial then
+    /// neither renders nor tracks the frames due, which changes no command
+    /// ([`super::stepper::Lockstep::step`] says why); asked before each cycle's frames.
+    fn needs_frames_when_latched(&mut self) -> bool {
+        true
+    }
     /// A frame just captured at `t_capture_ns` (before the self-filter and the tracker): may
     /// change it; false drops it (the camera never delivered it).
     fn frame(&mut self, _now_ns: u64, _t_capture_ns: u64, _slot: &mut FrameSlot) -> bool {

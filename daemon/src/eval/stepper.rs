@@ -36,6 +36,7 @@ use nalgebra::Isometry3;
 use rt_core::camera::Intrinsics;
 use rt_core::extract::DepthFrame;
 use rt_core::hsr_kinematics::HsrJoints;
+use rt_core::interlock::InterlockState;
 use rt_core::progress::sample_at;
 use rt_core::tracker::Tracker;
 use rt_core::{Point, Real};
@@ -69,6 +70,23 @@ fn operator(
     let armed = controller.interlock().state() == rt_core::interlock::InterlockState::Armed;
     let command = if armed { OperatorCommand::Start } else { OperatorCommand::Arm };
     Some(CommandRequest { id: cycle, command })
+}
+
+/// Whether the frames due this cycle can change anything the trial reports. Not once the
+/// interlock holds a latched trip that nothing will clear (no simulated operator re-arms it)
+/// and `hooks` need no frames then ([`TrialHooks::needs_frames_when_latched`]): under a latched
+/// trip the controller never moves a stroke again, and its command is the jerk-limited stop,
+/// the hold or the compliant release, functions of the commanded state, the measured joints
+/// and the measured force alone (`control/controller.rs`: a Cartesian target only in the
+/// moving phases, which need an armed interlock, and the release's, `control/release.rs`).
+/// A sample it is given then moves only the tracked path (read by the moving phases and a
+/// Start) and the interlock's failing mask (telemetry, and a re-arm), never the latched trip.
+/// Skipped, the camera goes stale for the interlock (frame_stale and camera_lost failing, in
+/// that mask only) and the command stream is the same to the bit
+/// (`daemon/tests/fault_campaign.rs` checks it).
+fn frames_matter(opts: &TrialOptions, controller: &Controller, hooks: &mut dyn TrialHooks) -> bool {
+    let latched = matches!(controller.interlock().state(), InterlockState::Tripped(_));
+    opts.operator_rearm || !latched || hooks.needs_frames_when_latched()
 }
 
 /// Least and greatest wall time of `reps` steps of `tracker` on `frame`, each from the state it
@@ -297,10 +315,12 @@ impl<'a> Lockstep<'a> {
         st.cycle += 1;
         let cycle = st.cycle;
         let mut frozen = false;
+        let wanted = frames_matter(opts, controller, hooks);
         // Frames captured by now: rendered with the arm where the robot is, tracked at once.
         while camera.capture_ns(camera.scene().next_seq()) <= now {
-            if !hooks.delivers(now, camera.capture_ns(camera.scene().next_seq())) {
-                // Not delivered: what it would show is never looked at, so it is not drawn.
+            if !wanted || !hooks.delivers(now, camera.capture_ns(camera.scene().next_seq())) {
+                // Not delivered, or nothing depends on it any more: what it would show is
+                // never looked at, so it is not drawn.
                 camera.skip_frame();
                 continue;
             }
