@@ -1,6 +1,6 @@
 //! Exact ray casts of the round primitives (balls and capsules) for a whole image: what depends
-//! only on the primitive is computed once, and a hit's normal only where the hit wins the depth
-//! test. The arithmetic, and its order, is that of casting every ray from scratch, so the
+//! only on the primitive is computed once, and the hits' normals four lanes at a time where some
+//! lane hit. The arithmetic, and its order, is that of casting every ray from scratch, so the
 //! results are the same to the last bit.
 
 use rt_core::{Real, Vector};
@@ -197,6 +197,10 @@ impl Caster {
             & t.simd_gt(f64x4::ZERO)
             & y.simd_gt(f64x4::ZERO)
             & y.simd_lt(v(c.baba));
+        if side.all() {
+            // Every lane hit the side, which the scalar cast returns before the end balls.
+            return Hits { t: t.to_array(), y: y.to_array(), kind: [2; LANES] };
+        }
         let (t0, ok0) = c.ends[0].hit_lanes(d);
         let (t1, ok1) = c.ends[1].hit_lanes(d);
         // Not the side: the nearer end ball, the first on a tie (the scalar order).
@@ -211,6 +215,43 @@ impl Caster {
             _ => 3,
         });
         Hits { t: t.to_array(), y: y.to_array(), kind }
+    }
+}
+
+impl Hits {
+    /// Some lane hit.
+    #[inline]
+    pub fn any(&self) -> bool {
+        self.kind.iter().any(|&k| k != 3)
+    }
+}
+
+impl Caster {
+    /// [`Caster::normal`] of each lane's hit in `hits` (the rays `d`), in lanes: the same
+    /// operations in the same order, the surface a lane hit chosen before the division by the
+    /// radius, which every surface of a primitive shares. A lane that hit nothing gets a
+    /// meaningless value.
+    #[inline]
+    pub fn normal_lanes(&self, d: &Rays, hits: &Hits) -> Rays {
+        let [dx, dy, dz] = d.map(f64x4::new);
+        let t = f64x4::new(hits.t);
+        let v = f64x4::splat;
+        let p = [dx * t, dy * t, dz * t];
+        let (n, r) = match self {
+            Self::Ball(b) => ([p[0] - v(b.c.x), p[1] - v(b.c.y), p[2] - v(b.c.z)], b.r),
+            Self::Capsule(c) => {
+                let kind = f64x4::new(hits.kind.map(Real::from));
+                let (end1, side) = (kind.simd_eq(v(1.0)), kind.simd_eq(v(2.0)));
+                let (e0, e1) = (c.ends[0].c, c.ends[1].c);
+                let q = f64x4::new(hits.y) / v(c.baba);
+                let at = |k: usize| {
+                    let end = p[k] - end1.bitselect(v(e1[k]), v(e0[k]));
+                    side.bitselect(p[k] - v(c.a[k]) - v(c.ba[k]) * q, end)
+                };
+                ([at(0), at(1), at(2)], c.r)
+            }
+        };
+        n.map(|x| (x / v(r)).to_array())
     }
 }
 

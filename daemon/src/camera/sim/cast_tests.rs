@@ -56,7 +56,18 @@ fn prepared_casts_in_lanes_match_from_scratch() {
             let y: [Real; LANES] = std::array::from_fn(|_| g.range(-1.0, 1.0));
             let units = unit_rays_lanes(x, y);
             let (cap_lanes, ball_lanes) = (cap.hit_lanes(&units), ball.hit_lanes(&units));
+            let normals = [cap.normal_lanes(&units, &cap_lanes), ball.normal_lanes(&units, &ball_lanes)];
             for k in 0..LANES {
+                // The normals in lanes against the scalar one, for every lane that hit.
+                for ((c, h), n) in [(&cap, &cap_lanes), (&ball, &ball_lanes)].into_iter().zip(&normals) {
+                    if let Some((t, part)) = h.get(k) {
+                        let want = c.normal(&Vector::new(units[0][k], units[1][k], units[2][k]), t, part);
+                        assert_eq!(
+                            [n[0][k], n[1][k], n[2][k]].map(Real::to_bits),
+                            [want.x, want.y, want.z].map(Real::to_bits)
+                        );
+                    }
+                }
                 let d = Vector::new(x[k], y[k], 1.0).normalize();
                 let unit = Vector::new(units[0][k], units[1][k], units[2][k]);
                 assert_eq!(unit.map(Real::to_bits), d.map(Real::to_bits));

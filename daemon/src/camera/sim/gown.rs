@@ -29,6 +29,20 @@ const MEAN: f32 = 0.5;
 /// Peak deviation of the print from the mean albedo.
 const CONTRAST: f32 = 0.3;
 
+/// One coordinate's share of a [`GownPrint::albedo`] lookup: the table cell and the fraction
+/// into it along that coordinate, and whether it lies inside the table.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PrintCoord {
+    /// The coordinate (m).
+    at: Real,
+    /// The table column (or row) it falls in.
+    c: usize,
+    /// How far into it.
+    fx: f32,
+    /// Inside the table's range (else the exact print is evaluated).
+    inside: bool,
+}
+
 /// One gown's print, tabulated (shared by the clones of a body).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GownPrint {
@@ -57,13 +71,46 @@ impl GownPrint {
     /// Albedo at (u, v) (metres on the surface), in [MEAN − CONTRAST, MEAN + CONTRAST]: the
     /// table's bilinear interpolation, the exact print outside its range.
     pub fn albedo(&self, u: Real, v: Real) -> f32 {
-        let (x, y) = ((u - U_RANGE[0]) / TABLE_M, (v - V_RANGE[0]) / TABLE_M);
+        self.albedo_at(&self.column(u), &self.row(v), v)
+    }
+
+    /// What [`GownPrint::albedo`] takes from u alone: a tessellation's cells share it down a
+    /// column, so it is worked out once per column ([`GownPrint::albedo_row`]).
+    pub fn column(&self, u: Real) -> PrintCoord {
+        let x = (u - U_RANGE[0]) / TABLE_M;
+        let c = x as usize;
+        PrintCoord { at: u, c, fx: (x - c as Real) as f32, inside: x >= 0.0 && x < (self.cols - 1) as Real }
+    }
+
+    /// What [`GownPrint::albedo`] takes from v alone.
+    fn row(&self, v: Real) -> PrintCoord {
+        let y = (v - V_RANGE[0]) / TABLE_M;
         let rows = self.table.len() / self.cols.max(1);
-        if !(x >= 0.0 && y >= 0.0 && x < (self.cols - 1) as Real && y < rows.saturating_sub(1) as Real) {
-            return self.exact(u, v);
+        let r = y as usize;
+        PrintCoord {
+            at: v,
+            c: r,
+            fx: (y - r as Real) as f32,
+            inside: y >= 0.0 && y < rows.saturating_sub(1) as Real,
         }
-        let (c, r) = (x as usize, y as usize);
-        let (fx, fy) = ((x - c as Real) as f32, (y - r as Real) as f32);
+    }
+
+    /// `out[i]` = [`GownPrint::albedo`] at (the u of `cols[i]`, v), to the bit: the per-row terms
+    /// once, the per-column ones from [`GownPrint::column`].
+    pub fn albedo_row(&self, cols: &[PrintCoord], v: Real, out: &mut [f32]) {
+        let row = self.row(v);
+        for (o, col) in out.iter_mut().zip(cols) {
+            *o = self.albedo_at(col, &row, v);
+        }
+    }
+
+    /// The table's bilinear interpolation at a column and a row, the exact print outside it.
+    #[inline]
+    fn albedo_at(&self, col: &PrintCoord, row: &PrintCoord, v: Real) -> f32 {
+        if !(col.inside && row.inside) {
+            return self.exact(col.at, v);
+        }
+        let (c, r, fx, fy) = (col.c, row.c, col.fx, row.fx);
         let i = r * self.cols + c;
         let t = &self.table;
         let top = t[i] + fx * (t[i + 1] - t[i]);

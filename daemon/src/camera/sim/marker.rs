@@ -7,6 +7,7 @@ use rt_core::icp::umeyama::{PairSums, rigid_from_sums};
 use rt_core::{Point, Real};
 
 use super::body::ColumnTerms;
+use super::gown::PrintCoord;
 use super::pose::{Body, BodyPose};
 use super::render::Patch;
 
@@ -66,6 +67,15 @@ impl Patch for BodyPose<'_> {
     }
     fn point_row(&self, us: &[Real], v: Real, first: bool, cols: &mut [ColumnTerms], out: &mut [Point]) {
         BodyPose::point_row(self, us, v, first, cols, out)
+    }
+    fn albedo_row(&self, us: &[Real], v: Real, first: bool, cols: &mut [PrintCoord], out: &mut [f32]) {
+        let print = &self.shape.print;
+        if first {
+            for (c, &u) in cols.iter_mut().zip(us) {
+                *c = print.column(u);
+            }
+        }
+        print.albedo_row(cols, v, out);
     }
 }
 

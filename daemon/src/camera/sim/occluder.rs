@@ -151,17 +151,21 @@ impl Primitive {
                 let r = lanes.map(ray);
                 let d = unit_rays_lanes(r.map(|r| r.0), r.map(|r| r.1));
                 let hits = caster.hit_lanes(&d);
+                if !hits.any() {
+                    continue;
+                }
+                // The normals in lanes too (their divisions were a scalar chain per pixel).
+                let normals = caster.normal_lanes(&d, &hits);
                 for (k, &x) in lanes.iter().enumerate().take((xe - x).min(LANES)) {
                     if per_pixel && culled(x) {
                         continue;
                     }
                     let i = row + x;
                     let d = Vector::new(d[0][k], d[1][k], d[2][k]);
-                    // The normal (three divisions) only for a hit nearer than what the pixel holds.
-                    if let Some((t, part)) = hits.get(k)
+                    if let Some((t, _)) = hits.get(k)
                         && ((t * d.z) as f32) < frame.z[i]
                     {
-                        let n = caster.normal(&d, t, part);
+                        let n = Vector::new(normals[0][k], normals[1][k], normals[2][k]);
                         let grey = if frame.lit {
                             let facing = if n.dot(&d) > 0.0 { -n } else { n };
                             super::shading::primitive_albedo(label) * super::shading::shade(facing.into())

@@ -39,7 +39,10 @@ pub fn plane(frame: &mut Frame, rays: &RayTable, point: &Point, normal: &Vector,
 /// Clears `frame` and casts the plane into it in the same pass, as [`Frame::clear`] followed by
 /// [`plane`] would leave it: every pixel is written once and nothing is read back (the clear and
 /// the wall were the renderer's two widest memory passes). `label` must be −1, the cleared
-/// label, so the label plane is a fill.
+/// label, so the label plane is a fill. Never inlined: inlined into the renderer's draw, its
+/// row loop once came out scalar (a change elsewhere in the crate moved the inlining; the
+/// clear then took a fifth of a frame's render, measured).
+#[inline(never)]
 pub fn clear_with_plane(frame: &mut Frame, rays: &RayTable, point: &Point, normal: &Vector) {
     let (w, h) = (rays.width.min(frame.width), rays.height().min(frame.height));
     if w != frame.width || h != frame.height {

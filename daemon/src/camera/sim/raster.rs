@@ -5,6 +5,7 @@
 //! deprojected with `rt_core::camera::deproject_pixel_to_point` lands on the surface.
 
 use super::body::ColumnTerms;
+use super::gown::PrintCoord;
 use super::render::Patch;
 use rt_core::camera::Intrinsics;
 use rt_core::{Point, Real};
@@ -85,6 +86,10 @@ pub struct Tessellator {
     us: Vec<Real>,
     pts: Vec<Point>,
     cols: Vec<ColumnTerms>,
+    /// The cells' centres along u, their print terms and one row's albedo.
+    centres: Vec<Real>,
+    print: Vec<PrintCoord>,
+    albedo: Vec<f32>,
 }
 
 impl Tessellator {
@@ -97,6 +102,9 @@ impl Tessellator {
             us: vec![0.0; max_cols],
             pts: vec![Point::origin(); max_cols],
             cols: vec![ColumnTerms::default(); max_cols],
+            centres: vec![0.0; max_cols],
+            print: vec![PrintCoord::default(); max_cols],
+            albedo: vec![0.0; max_cols],
         }
     }
 
@@ -115,6 +123,9 @@ impl Tessellator {
         for (i, u) in self.us[..=nu].iter_mut().enumerate() {
             *u = u0 + du * i as Real;
         }
+        for (i, u) in self.centres[..nu].iter_mut().enumerate() {
+            *u = u0 + du * (i as Real + 0.5);
+        }
         for j in 0..=nv {
             let v = v0 + dv * j as Real;
             patch.point_row(&self.us[..=nu], v, j == 0, &mut self.cols[..=nu], &mut self.pts[..=nu]);
@@ -122,6 +133,12 @@ impl Tessellator {
                 *c = vertex(intr, *p, max);
             }
             if j > 0 {
+                let vc = v - 0.5 * dv;
+                // The row's albedo at once (a print's per-column terms are the same every row).
+                if frame.lit {
+                    let (us, print) = (&self.centres[..nu], &mut self.print[..nu]);
+                    patch.albedo_row(us, vc, j == 1, print, &mut self.albedo[..nu]);
+                }
                 for i in 0..nu {
                     let (a, b, c, d) = (&self.prev[i], &self.prev[i + 1], &self.cur[i], &self.cur[i + 1]);
                     // Most cells are smaller than a pixel: reject the ones whose bounding box holds
@@ -129,9 +146,8 @@ impl Tessellator {
                     if !cell_may_cover(a, b, c, d, max) {
                         continue;
                     }
-                    let (uc, vc) = (u0 + du * (i as Real + 0.5), v - 0.5 * dv);
-                    let albedo = if frame.lit { patch.albedo(uc, vc) } else { 0.0 };
-                    let label = patch.label(uc, vc);
+                    let albedo = if frame.lit { self.albedo[i] } else { 0.0 };
+                    let label = patch.label(self.centres[i], vc);
                     tris += triangle(frame, [a, b, d], label, albedo, max)
                         + triangle(frame, [a, d, c], label, albedo, max);
                 }

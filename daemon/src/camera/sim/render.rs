@@ -7,6 +7,7 @@
 //! [`DepthRenderer::render`] allocates nothing.
 
 use super::body::ColumnTerms;
+use super::gown::PrintCoord;
 use super::labels::{self, LABEL_SLOTS, LabelNoiseConfig};
 use super::noise::{self, NoiseConfig, NoiseRows};
 use super::occluder::Primitive;
@@ -28,6 +29,15 @@ pub trait Patch {
     fn albedo(&self, u: Real, v: Real) -> f32 {
         let _ = (u, v);
         0.5
+    }
+    /// A row of cells' albedo, `out[i] = albedo(us[i], v)`, to the bit. `cols` persists across
+    /// the rows of one tessellation (`first` on its first call) so a tabulated print can work
+    /// out its per-column terms once; the default ignores it.
+    fn albedo_row(&self, us: &[Real], v: Real, first: bool, cols: &mut [PrintCoord], out: &mut [f32]) {
+        let _ = (first, cols);
+        for (o, &u) in out.iter_mut().zip(us) {
+            *o = self.albedo(u, v);
+        }
     }
     /// One grid row, `out[i] = point(us[i], v)`. `cols` persists across the rows of one
     /// tessellation (`first` on its first row) so a separable surface can cache per-column

@@ -41,12 +41,26 @@ pub fn expose(grey: &[f32], width: usize, seed: u64, out: &mut [u8]) {
         for (x, (g, px)) in row.iter().zip(px_row.chunks_exact_mut(3)).enumerate() {
             let h = hash32((x as u32).wrapping_add(offset));
             let n = ((h >> 16) as f32 + (h & 0xFFFF) as f32 - 65_536.0) * scale;
-            let v = ((g + n).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+            let v = trunc_u8((g + n).clamp(0.0, 1.0) * 255.0 + 0.5);
             px[0] = v;
             px[1] = v;
             px[2] = v;
         }
     }
+}
+
+/// `y as u8` for y in [0, 2^23) or NaN (0), as float arithmetic the loop vectorises (the
+/// saturating float-to-u8 cast is one scalar conversion per pixel): RNE rounding by adding
+/// 2^23 and subtracting it again (exact there), one down when that went up (the floor, which
+/// the cast's truncation is for y ≥ 0), the integer read from the low mantissa bits of
+/// k + 2^23. Only y below 256 gives what the cast gives; the exposure's y is in [0.5, 255.5].
+#[inline(always)]
+fn trunc_u8(y: f32) -> u8 {
+    const TWO23: f32 = 8_388_608.0;
+    let r = (y + TWO23) - TWO23;
+    let k = r - (r > y) as u8 as f32;
+    let b = ((k + TWO23).to_bits() & 0xFF) as u8;
+    if y >= 0.0 { b } else { 0 }
 }
 
 /// A 32-bit integer hash (the finaliser of MurmurHash3).
@@ -75,6 +89,28 @@ pub fn mix(mut z: u64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_vectorisable_truncation_is_the_cast_over_the_exposure_range() {
+        // Every integer and half-integer, their neighbours a few ulp either side, NaN.
+        let mut ys = vec![f32::NAN, 0.0, -0.0];
+        for k in 0..=511 {
+            let y = 0.5 * k as f32;
+            let mut lo = y;
+            let mut hi = y;
+            for _ in 0..3 {
+                lo = lo.next_down();
+                hi = hi.next_up();
+                ys.extend([lo, hi]);
+            }
+            ys.push(y);
+        }
+        // And a sweep of the range in steps that are not multiples of its spacing.
+        ys.extend((0..1_000_000).map(|i| i as f32 * 0.000_255_5 + 0.5));
+        for y in ys.into_iter().filter(|y| y.is_nan() || (0.0..=255.5).contains(y)) {
+            assert_eq!(trunc_u8(y), y as u8, "{y}");
+        }
+    }
 
     #[test]
     fn the_ceiling_light_brightens_surfaces_facing_up_and_noise_is_small_and_centred() {
