@@ -26,6 +26,7 @@ use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
 use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
+use std::sync::Arc;
 
 /// Index parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,14 +82,16 @@ struct Candidate {
     index: u32,
 }
 
-/// The grid. Built once; queries never allocate.
+/// The grid. Built once; queries never allocate. A clone shares the cells and candidates
+/// (they never change after the build): the bands' refinement queries the ICP's own index
+/// right after ICP's last pass, and one copy in the cache serves both.
 #[derive(Debug, Clone)]
 pub struct ModelIndex {
     origin: Point,
     inv_cell: Real,
     dims: [usize; 3],
-    offsets: Vec<u32>,
-    cands: Vec<Candidate>,
+    offsets: Arc<[u32]>,
+    cands: Arc<[Candidate]>,
     max_d2: Real,
     report: IndexReport,
 }
@@ -245,8 +248,15 @@ impl ModelIndex {
         }
         offsets.push(cands.len() as u32);
         rep.candidates = cands.len();
-        cands.shrink_to_fit();
-        Ok(Self { origin, inv_cell: 1.0 / h, dims, offsets, cands, max_d2: tau * tau, report: rep })
+        Ok(Self {
+            origin,
+            inv_cell: 1.0 / h,
+            dims,
+            offsets: offsets.into(),
+            cands: cands.into(),
+            max_d2: tau * tau,
+            report: rep,
+        })
     }
 
     /// The correspondence threshold τ it was built with (m).
