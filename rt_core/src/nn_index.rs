@@ -72,16 +72,6 @@ pub struct IndexReport {
     pub truncated_cells: usize,
 }
 
-/// A stored candidate: its position (copied, in single precision, so a cell's candidates share
-/// one or two cache lines — the query is bound by memory latency, not arithmetic) and its index.
-/// Single precision decides only which candidate is nearest (6e-8 m resolution at 1 m); the
-/// distance returned is recomputed from P in double precision by the caller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Candidate {
-    p: [f32; 3],
-    index: u32,
-}
-
 /// The grid. Built once; queries never allocate. A clone shares the cells and candidates
 /// (they never change after the build): the bands' refinement queries the ICP's own index
 /// right after ICP's last pass, and one copy in the cache serves both.
@@ -91,7 +81,16 @@ pub struct ModelIndex {
     inv_cell: Real,
     dims: [usize; 3],
     offsets: Arc<[u32]>,
-    cands: Arc<[Candidate]>,
+    /// Each cell's candidates, as indices into P (4 bytes an entry: a cell's list is usually
+    /// within one cache line, and the cells of a tile share lines).
+    cands: Arc<[u32]>,
+    /// P in single precision, indexed like P: what the candidates' distances are computed
+    /// from. A point is a candidate of ~35 cells; stored once (12 bytes a point, a back's P
+    /// fits in the L2 cache) instead of with each entry, the index's memory is a quarter and
+    /// the query is bound by memory latency. Single precision decides only which candidate is
+    /// nearest (6e-8 m resolution at 1 m); the distance returned is recomputed in double
+    /// precision by the caller.
+    pts: Arc<[[f32; 3]]>,
     max_d2: Real,
     report: IndexReport,
 }
@@ -178,7 +177,7 @@ impl ModelIndex {
         let mut cands = Vec::new();
         let mut rep = IndexReport { cells, ..Default::default() };
         let half_diag = 0.5 * h * (3.0 as Real).sqrt();
-        let mut kept: Vec<(Real, Candidate)> = Vec::with_capacity(1024);
+        let mut kept: Vec<(Real, u32)> = Vec::with_capacity(1024);
         // A point within τ + half the cell's diagonal of a cell's centre lies within that
         // distance per axis, so its own cell is within `reach` cells of this one: the cells
         // beyond reach of every point are skipped without a query (the query would find none).
@@ -224,10 +223,7 @@ impl ModelIndex {
                         if dmin2 <= limit2
                             && refs.iter().all(|r| closer_somewhere(&p, &points[r.index as usize], &cl, h))
                         {
-                            kept.push((
-                                dmin2,
-                                Candidate { p: [p.x as f32, p.y as f32, p.z as f32], index: n.index },
-                            ));
+                            kept.push((dmin2, n.index));
                         }
                     }
                     if overflowed && kept.len() <= cfg.max_candidates {
@@ -235,7 +231,7 @@ impl ModelIndex {
                     }
                     if kept.len() > cfg.max_candidates {
                         rep.truncated_cells += 1;
-                        kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.index.cmp(&b.1.index)));
+                        kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         kept.truncate(cfg.max_candidates);
                     }
                     if !kept.is_empty() {
@@ -254,6 +250,7 @@ impl ModelIndex {
             dims,
             offsets: offsets.into(),
             cands: cands.into(),
+            pts: points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
             max_d2: tau * tau,
             report: rep,
         })
@@ -283,17 +280,22 @@ impl ModelIndex {
         let c = self.cell_of(x)?;
         let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
         let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
-        let mut best: Option<&Candidate> = None;
+        let mut best = u32::MAX;
         let mut best_d2 = self.max_d2 as f32;
-        for cand in &self.cands[a..b] {
-            let (dx, dy, dz) = (cand.p[0] - qx, cand.p[1] - qy, cand.p[2] - qz);
+        for &i in &self.cands[a..b] {
+            let p = &self.pts[i as usize];
+            let (dx, dy, dz) = (p[0] - qx, p[1] - qy, p[2] - qz);
             let d2 = dx * dx + dy * dy + dz * dz;
-            if d2 < best_d2 || (d2 == best_d2 && best.is_some_and(|b| cand.index < b.index)) {
-                best = Some(cand);
+            // u32::MAX: none yet (P has fewer points).
+            if d2 < best_d2 || (d2 == best_d2 && best != u32::MAX && i < best) {
+                best = i;
                 best_d2 = d2;
             }
         }
-        best.map(|c| (c.index, Point::new(c.p[0] as Real, c.p[1] as Real, c.p[2] as Real)))
+        (best != u32::MAX).then(|| {
+            let p = &self.pts[best as usize];
+            (best, Point::new(p[0] as Real, p[1] as Real, p[2] as Real))
+        })
     }
 
     /// The storage slot of the cell holding `x`, or None outside the grid (or NaN).
