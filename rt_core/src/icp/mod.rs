@@ -33,7 +33,7 @@ pub use health::IcpReport;
 use health::{min_eigenvalue, orthonormality_error};
 pub use kernel::Kernel;
 use kernel::weight;
-use nalgebra::{Isometry3, Matrix6};
+use nalgebra::{Isometry3, Matrix3, Matrix6};
 use plane::{PlaneSums, jacobian};
 use umeyama::{PairSums, rigid_from_sums};
 
@@ -139,6 +139,8 @@ pub struct Icp {
     rms_radius: Real,
     /// Model point matched by each q in the last pass (u32::MAX = none).
     corr: Vec<u32>,
+    /// Its position as the index stores it (single precision), per q.
+    matched: Vec<Point>,
     /// Time since the frame before (s): scales the motion prior ([`Icp::set_frame_interval`]).
     frame_interval_s: Real,
 }
@@ -174,6 +176,7 @@ impl Icp {
             centroid,
             rms_radius,
             corr: Vec::with_capacity(cfg.max_points),
+            matched: Vec::with_capacity(cfg.max_points),
             frame_interval_s: DEFAULT_FRAME_INTERVAL_S,
         })
     }
@@ -307,32 +310,27 @@ impl Icp {
         // Rotation matrices once per pass: a quaternion rotation per point costs twice as much.
         let (ri, ti) = (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector);
         let tau2 = self.cfg.index.max_distance_m * self.cfg.index.max_distance_m;
-        self.corr.clear();
-        for qi in q {
+        self.nearest_pass(q, &ri, &ti);
+        for ((qi, j), p) in q.iter().zip(self.corr.iter_mut()).zip(&self.matched) {
             if !crate::cloud::is_finite(qi) {
-                self.corr.push(u32::MAX);
                 continue;
             }
             pass.finite += 1;
-            let x = Point::from(ri * qi.coords + ti);
-            // The index hands back the model point's stored position (single precision, 6e-8 m
-            // at 1 m): no second access into P on the hot loop.
-            let Some((j, p)) = self.index.nearest_with_point(&x) else {
-                self.corr.push(u32::MAX);
-                continue;
-            };
-            let p = &p;
-            let d2 = (p - x).norm_squared();
-            if d2 > tau2 {
-                self.corr.push(u32::MAX);
+            if *j == u32::MAX {
                 continue;
             }
-            self.corr.push(j);
+            // The same x as the search's (the same expression: the same bits).
+            let x = Point::from(ri * qi.coords + ti);
+            let d2 = (p - x).norm_squared();
+            if d2 > tau2 {
+                *j = u32::MAX;
+                continue;
+            }
             pass.inliers += 1;
             pass.sse += d2;
             if plane {
                 let y = t * p;
-                let n = t.rotation * self.normals[j as usize];
+                let n = t.rotation * self.normals[*j as usize];
                 let w = weight(&self.cfg.kernel, (y - qi).dot(&n));
                 pass.plane.add(&y, &n, qi, &oq, w);
             } else {
@@ -341,6 +339,25 @@ impl Icp {
             }
         }
         pass
+    }
+
+    /// The nearest model point of every q at x = R q + t (R, t: T⁻¹) into `corr` and `matched`
+    /// (u32::MAX: non-finite q, or none within τ). A loop of its own, ahead of the sums: each
+    /// query waits on memory (the index's cells), and with the sums' arithmetic out of the loop
+    /// several queries are in flight at once.
+    fn nearest_pass(&mut self, q: &[Point], ri: &Matrix3<Real>, ti: &Vector) {
+        self.corr.clear();
+        self.matched.clear();
+        for qi in q {
+            // The index hands back the model point's stored position (single precision, 6e-8 m
+            // at 1 m): no second access into P.
+            let found = crate::cloud::is_finite(qi)
+                .then(|| self.index.nearest_with_point(&Point::from(ri * qi.coords + ti)))
+                .flatten();
+            let (j, p) = found.unwrap_or((u32::MAX, Point::origin()));
+            self.corr.push(j);
+            self.matched.push(p);
+        }
     }
 
     /// Smallest eigenvalue of Σ J̃ J̃ᵀ / N_K over the last pass's pairs, J̃ = [(y − c) × n / L; n].
