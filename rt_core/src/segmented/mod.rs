@@ -44,7 +44,7 @@ pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
 use photometric::{ColourInput, PhotoReport, Photometric};
-use refine::{OutlinePairs, Pass, associate, solve};
+use refine::{Found, OutlinePairs, Pass, associate, solve};
 use spatial::smooth_bends;
 use spine::{SpinePoint, spine_points};
 
@@ -78,6 +78,8 @@ pub struct SegmentedTracker {
     spine: [Option<SpinePoint>; MAX_SEGMENTS],
     /// The photometric term (None until [`SegmentedTracker::set_appearance`]).
     photo: Option<Photometric>,
+    /// The association's search results, one per point of Q or of the outline.
+    found: Vec<Found>,
 }
 
 /// P must be non-empty and finite.
@@ -157,6 +159,7 @@ impl SegmentedTracker {
             deform: [Isometry3::identity(); MAX_SEGMENTS],
             outline: None,
             photo: None,
+            found: Vec::with_capacity(cfg.max_points.max(cfg.outline_max_points)),
         })
     }
 
@@ -325,8 +328,17 @@ impl SegmentedTracker {
         };
         let mut photo = PhotoReport::default();
         while self.cfg.enabled && iterations < self.cfg.iterations {
-            let mut ps =
-                associate(&self.index, &self.layout, global, &cur, q, tau2, normals, outline.as_ref());
+            let mut ps = associate(
+                &self.index,
+                &self.layout,
+                global,
+                &cur,
+                q,
+                tau2,
+                normals,
+                outline.as_ref(),
+                &mut self.found,
+            );
             if let (Some(ph), Some(img), true) = (self.photo.as_mut(), colour, plane) {
                 let centres: [Point; MAX_SEGMENTS] =
                     std::array::from_fn(|k| cur[k] * self.layout.centroids[k]);

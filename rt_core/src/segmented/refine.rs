@@ -40,6 +40,7 @@ pub struct Pass {
 /// sums with p's own hat weight w_j(p). One index query per q. With `normals` (P's, with the
 /// kernel on the residual), the pair enters band j's point-to-plane sums instead:
 /// residual (T_j p − q)·R_j n(p), weight w_j(p)·w(r) (Chen & Medioni, as [`crate::icp::plane`]).
+/// `found` is the search's buffer (capacity for Q and for the outline's points).
 #[allow(clippy::too_many_arguments)]
 pub fn associate(
     index: &ModelIndex,
@@ -50,6 +51,7 @@ pub fn associate(
     tau2: Real,
     normals: Option<(&[Vector], &Kernel)>,
     outline: Option<&OutlinePairs>,
+    found: &mut Vec<Found>,
 ) -> Pass {
     let (axis, bands) = (&layout.axis, &layout.bands);
     let mut pass = Pass {
@@ -67,14 +69,13 @@ pub fn associate(
     let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
     // q in P's frame under the blended band transforms.
     let map = BandMap::new(layout, global, t);
-    for qi in q {
+    nearest_all(index, &map, q, found);
+    for (qi, f) in q.iter().zip(found.iter()) {
         if !crate::cloud::is_finite(qi) {
             continue;
         }
         pass.finite += 1;
-        let x = map.to_model(qi);
-        let Some((i, p)) = index.nearest_with_point(&x) else { continue };
-        let d2 = (p - x).norm_squared();
+        let Some((i, p, d2)) = f.get() else { continue };
         if d2 > tau2 {
             continue;
         }
@@ -102,10 +103,10 @@ pub fn associate(
     // (its along-edge part is near zero for a nearest pair; across the edge it pins the band's
     // slide and turn), kernel-weighted like the surface pairs; not counted in the fitness.
     if let Some(o) = outline {
-        for e in o.points.iter().filter(|e| crate::cloud::is_finite(e)) {
-            let x = map.to_model(e);
-            let Some((_, p)) = o.index.nearest_with_point(&x) else { continue };
-            if (p - x).norm_squared() > o.tau2 {
+        nearest_all(o.index, &map, o.points, found);
+        for (e, f) in o.points.iter().zip(found.iter()) {
+            let Some((_, p, d2)) = f.get() else { continue };
+            if d2 > o.tau2 {
                 continue;
             }
             let (j, g) = bands.hat(axis.coordinate(&p));
@@ -125,6 +126,47 @@ pub fn associate(
         }
     }
     pass
+}
+
+/// One point's nearest model point as [`nearest_all`] found it: its index, its stored
+/// position and the squared distance to the mapped point (index u32::MAX: none).
+#[derive(Debug, Clone, Copy)]
+pub struct Found {
+    index: u32,
+    p: Point,
+    d2: Real,
+}
+
+impl Found {
+    const NONE: Found = Found { index: u32::MAX, p: Point::new(0.0, 0.0, 0.0), d2: 0.0 };
+
+    /// (index, position, squared distance), None when nothing was within the index's τ.
+    #[inline]
+    fn get(&self) -> Option<(u32, Point, Real)> {
+        (self.index != u32::MAX).then_some((self.index, self.p, self.d2))
+    }
+}
+
+/// The nearest model point of every finite point of `pts` mapped into P's frame by `map`, into
+/// `found` (one entry per point, [`Found::NONE`] for a non-finite one). A loop of its own ahead
+/// of the sums: each query waits on memory (the index's cells), and without the sums'
+/// arithmetic in the loop several queries are in flight at once. Allocates nothing while `pts`
+/// fits `found`'s capacity.
+fn nearest_all(index: &ModelIndex, map: &BandMap, pts: &[Point], found: &mut Vec<Found>) {
+    found.clear();
+    for e in pts {
+        let f = if crate::cloud::is_finite(e) {
+            let x = map.to_model(e);
+            index.nearest_with_point(&x).map_or(Found::NONE, |(index, p)| Found {
+                index,
+                p,
+                d2: (p - x).norm_squared(),
+            })
+        } else {
+            Found::NONE
+        };
+        found.push(f);
+    }
 }
 
 /// The outline term's inputs for one frame: P's edge index, Q's edge points, the weight of a
