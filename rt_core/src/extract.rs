@@ -242,17 +242,29 @@ impl Extractor {
         let w = self.intr.width as usize;
         let n = w.min(out.len());
         let out = &mut out[..n];
-        out.fill(0.0);
         let start = v as usize * w;
-        let Some(depth) = frame.depth.get(start..start + w) else { return };
+        let Some(depth) = frame.depth.get(start..start + w) else { return out.fill(0.0) };
         let labels = frame.labels.and_then(|l| l.get(start..start + w));
         if frame.labels.is_some() && labels.is_none() {
-            return;
+            return out.fill(0.0);
         }
         let roi = self.roi();
-        for (u, (o, &raw)) in out.iter_mut().zip(depth).enumerate() {
-            if let Pixel::Kept(z) = self.classify(&roi, labels.map(|l| l[u]), raw, u as u32, v) {
-                *o = z;
+        let kept = |label: Option<i8>, raw: u16, u: usize| match self.classify(&roi, label, raw, u as u32, v)
+        {
+            Pixel::Kept(z) => z,
+            _ => 0.0,
+        };
+        // Every pixel written once (no clearing pass first).
+        match labels {
+            Some(labels) => {
+                for (u, ((o, &raw), &l)) in out.iter_mut().zip(depth).zip(labels).enumerate() {
+                    *o = kept(Some(l), raw, u);
+                }
+            }
+            None => {
+                for (u, (o, &raw)) in out.iter_mut().zip(depth).enumerate() {
+                    *o = kept(None, raw, u);
+                }
             }
         }
     }
