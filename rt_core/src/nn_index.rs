@@ -22,10 +22,13 @@
 //! wherever that count is zero (it is on voxel-downsampled backs at the default cell size).
 //! Building is a one-time model cost: one nearest and one radius query on a kd-tree per cell.
 
+mod cells;
+
 use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
 use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
+use cells::{CellTable, TILE, cell_slot, slot_cell};
 use std::sync::Arc;
 
 /// Index parameters.
@@ -37,7 +40,8 @@ pub struct IndexConfig {
     pub max_distance_m: Real,
     /// Per-cell candidate cap: the per-query cost bound.
     pub max_candidates: usize,
-    /// Cap on the grid's cell count (memory bound: 4 bytes per cell + candidates).
+    /// Cap on the grid's cell count (memory bound: 4 bytes per 64 cells, 136 per 64 cells
+    /// near P, 4 per candidate).
     pub max_cells: usize,
 }
 
@@ -80,7 +84,8 @@ pub struct ModelIndex {
     origin: Point,
     inv_cell: Real,
     dims: [usize; 3],
-    offsets: Arc<[u32]>,
+    /// Each cell's candidate range ([`cells`]).
+    cells: CellTable,
     /// Each cell's candidates, as indices into P (4 bytes an entry: a cell's list is usually
     /// within one cache line, and the cells of a tile share lines).
     cands: Arc<[u32]>,
@@ -99,29 +104,6 @@ pub struct ModelIndex {
 #[inline]
 pub fn box_dist2_min(p: &Point, lo: &Point, h: Real) -> Real {
     (0..3).map(|k| (lo[k] - p[k]).max(p[k] - (lo[k] + h)).max(0.0).powi(2)).sum()
-}
-
-/// Edge of the cubic tiles (in cells) the grid is stored in.
-const TILE: usize = 4;
-
-/// Storage slot of cell (ix, iy, iz): cells are stored in 4×4×4 tiles, so the cells a sweep of
-/// nearby queries touches share cache lines and pages (a row-major grid puts y-neighbours a
-/// whole z-row apart, and ICP's pass becomes bound by cache misses).
-#[inline]
-fn cell_slot(ix: usize, iy: usize, iz: usize, dims: &[usize; 3]) -> usize {
-    let (ty, tz) = (dims[1] / TILE, dims[2] / TILE);
-    let tile = ((ix / TILE) * ty + iy / TILE) * tz + iz / TILE;
-    tile * TILE * TILE * TILE + ((ix % TILE) * TILE + iy % TILE) * TILE + iz % TILE
-}
-
-/// Inverse of [`cell_slot`].
-fn slot_cell(slot: usize, dims: &[usize; 3]) -> [usize; 3] {
-    let (ty, tz) = (dims[1] / TILE, dims[2] / TILE);
-    let (tile, within) = (slot / (TILE * TILE * TILE), slot % (TILE * TILE * TILE));
-    let (tx_, rest) = (tile / (ty * tz), tile % (ty * tz));
-    let (ty_, tz_) = (rest / tz, rest % tz);
-    let (lx, ly, lz) = (within / (TILE * TILE), (within / TILE) % TILE, within % TILE);
-    [tx_ * TILE + lx, ty_ * TILE + ly, tz_ * TILE + lz]
 }
 
 /// How many of the points nearest a cell's centre serve as references in the bisector test.
@@ -248,7 +230,7 @@ impl ModelIndex {
             origin,
             inv_cell: 1.0 / h,
             dims,
-            offsets: offsets.into(),
+            cells: CellTable::from_offsets(&offsets)?,
             cands: cands.into(),
             pts: points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
             max_d2: tau * tau,
@@ -278,7 +260,7 @@ impl ModelIndex {
     #[inline]
     pub fn nearest_with_point(&self, x: &Point) -> Option<(u32, Point)> {
         let c = self.cell_of(x)?;
-        let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+        let (a, b) = self.cells.range(c);
         let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
         let mut best = u32::MAX;
         let mut best_d2 = self.max_d2 as f32;
@@ -357,22 +339,6 @@ mod tests {
             assert_eq!(with_point.map(|g| g.0), want.map(|w| w.0));
             if let Some((i, q)) = with_point {
                 assert!((q - p[i as usize]).norm() < 1e-6, "stored position of {i}");
-            }
-        }
-    }
-
-    #[test]
-    fn tiled_slots_are_a_bijection() {
-        let dims = [8, 12, 4];
-        let mut seen = vec![false; 8 * 12 * 4];
-        for ix in 0..8 {
-            for iy in 0..12 {
-                for iz in 0..4 {
-                    let s = cell_slot(ix, iy, iz, &dims);
-                    assert!(!seen[s]);
-                    seen[s] = true;
-                    assert_eq!(slot_cell(s, &dims), [ix, iy, iz]);
-                }
             }
         }
     }
