@@ -22,10 +22,14 @@
 //! wherever that count is zero (it is on voxel-downsampled backs at the default cell size).
 //! Building is a one-time model cost: one nearest and one radius query on a kd-tree per cell.
 
+mod cells;
+
 use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
 use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
+use cells::{CellTable, TILE, cell_slot, slot_cell};
+use std::sync::Arc;
 
 /// Index parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,7 +40,8 @@ pub struct IndexConfig {
     pub max_distance_m: Real,
     /// Per-cell candidate cap: the per-query cost bound.
     pub max_candidates: usize,
-    /// Cap on the grid's cell count (memory bound: 4 bytes per cell + candidates).
+    /// Cap on the grid's cell count (memory bound: 4 bytes per 64 cells, 136 per 64 cells
+    /// near P, 4 per candidate).
     pub max_cells: usize,
 }
 
@@ -71,24 +76,26 @@ pub struct IndexReport {
     pub truncated_cells: usize,
 }
 
-/// A stored candidate: its position (copied, in single precision, so a cell's candidates share
-/// one or two cache lines — the query is bound by memory latency, not arithmetic) and its index.
-/// Single precision decides only which candidate is nearest (6e-8 m resolution at 1 m); the
-/// distance returned is recomputed from P in double precision by the caller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Candidate {
-    p: [f32; 3],
-    index: u32,
-}
-
-/// The grid. Built once; queries never allocate.
+/// The grid. Built once; queries never allocate. A clone shares the cells and candidates
+/// (they never change after the build): the bands' refinement queries the ICP's own index
+/// right after ICP's last pass, and one copy in the cache serves both.
 #[derive(Debug, Clone)]
 pub struct ModelIndex {
     origin: Point,
     inv_cell: Real,
     dims: [usize; 3],
-    offsets: Vec<u32>,
-    cands: Vec<Candidate>,
+    /// Each cell's candidate range ([`cells`]).
+    cells: CellTable,
+    /// Each cell's candidates, as indices into P (4 bytes an entry: a cell's list is usually
+    /// within one cache line, and the cells of a tile share lines).
+    cands: Arc<[u32]>,
+    /// P in single precision, indexed like P: what the candidates' distances are computed
+    /// from. A point is a candidate of ~35 cells; stored once (12 bytes a point, a back's P
+    /// fits in the L2 cache) instead of with each entry, the index's memory is a quarter and
+    /// the query is bound by memory latency. Single precision decides only which candidate is
+    /// nearest (6e-8 m resolution at 1 m); the distance returned is recomputed in double
+    /// precision by the caller.
+    pts: Arc<[[f32; 3]]>,
     max_d2: Real,
     report: IndexReport,
 }
@@ -97,29 +104,6 @@ pub struct ModelIndex {
 #[inline]
 pub fn box_dist2_min(p: &Point, lo: &Point, h: Real) -> Real {
     (0..3).map(|k| (lo[k] - p[k]).max(p[k] - (lo[k] + h)).max(0.0).powi(2)).sum()
-}
-
-/// Edge of the cubic tiles (in cells) the grid is stored in.
-const TILE: usize = 4;
-
-/// Storage slot of cell (ix, iy, iz): cells are stored in 4×4×4 tiles, so the cells a sweep of
-/// nearby queries touches share cache lines and pages (a row-major grid puts y-neighbours a
-/// whole z-row apart, and ICP's pass becomes bound by cache misses).
-#[inline]
-fn cell_slot(ix: usize, iy: usize, iz: usize, dims: &[usize; 3]) -> usize {
-    let (ty, tz) = (dims[1] / TILE, dims[2] / TILE);
-    let tile = ((ix / TILE) * ty + iy / TILE) * tz + iz / TILE;
-    tile * TILE * TILE * TILE + ((ix % TILE) * TILE + iy % TILE) * TILE + iz % TILE
-}
-
-/// Inverse of [`cell_slot`].
-fn slot_cell(slot: usize, dims: &[usize; 3]) -> [usize; 3] {
-    let (ty, tz) = (dims[1] / TILE, dims[2] / TILE);
-    let (tile, within) = (slot / (TILE * TILE * TILE), slot % (TILE * TILE * TILE));
-    let (tx_, rest) = (tile / (ty * tz), tile % (ty * tz));
-    let (ty_, tz_) = (rest / tz, rest % tz);
-    let (lx, ly, lz) = (within / (TILE * TILE), (within / TILE) % TILE, within % TILE);
-    [tx_ * TILE + lx, ty_ * TILE + ly, tz_ * TILE + lz]
 }
 
 /// How many of the points nearest a cell's centre serve as references in the bisector test.
@@ -175,7 +159,7 @@ impl ModelIndex {
         let mut cands = Vec::new();
         let mut rep = IndexReport { cells, ..Default::default() };
         let half_diag = 0.5 * h * (3.0 as Real).sqrt();
-        let mut kept: Vec<(Real, Candidate)> = Vec::with_capacity(1024);
+        let mut kept: Vec<(Real, u32)> = Vec::with_capacity(1024);
         // A point within τ + half the cell's diagonal of a cell's centre lies within that
         // distance per axis, so its own cell is within `reach` cells of this one: the cells
         // beyond reach of every point are skipped without a query (the query would find none).
@@ -221,10 +205,7 @@ impl ModelIndex {
                         if dmin2 <= limit2
                             && refs.iter().all(|r| closer_somewhere(&p, &points[r.index as usize], &cl, h))
                         {
-                            kept.push((
-                                dmin2,
-                                Candidate { p: [p.x as f32, p.y as f32, p.z as f32], index: n.index },
-                            ));
+                            kept.push((dmin2, n.index));
                         }
                     }
                     if overflowed && kept.len() <= cfg.max_candidates {
@@ -232,7 +213,7 @@ impl ModelIndex {
                     }
                     if kept.len() > cfg.max_candidates {
                         rep.truncated_cells += 1;
-                        kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.index.cmp(&b.1.index)));
+                        kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         kept.truncate(cfg.max_candidates);
                     }
                     if !kept.is_empty() {
@@ -245,8 +226,16 @@ impl ModelIndex {
         }
         offsets.push(cands.len() as u32);
         rep.candidates = cands.len();
-        cands.shrink_to_fit();
-        Ok(Self { origin, inv_cell: 1.0 / h, dims, offsets, cands, max_d2: tau * tau, report: rep })
+        Ok(Self {
+            origin,
+            inv_cell: 1.0 / h,
+            dims,
+            cells: CellTable::from_offsets(&offsets)?,
+            cands: cands.into(),
+            pts: points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            max_d2: tau * tau,
+            report: rep,
+        })
     }
 
     /// The correspondence threshold τ it was built with (m).
@@ -271,19 +260,24 @@ impl ModelIndex {
     #[inline]
     pub fn nearest_with_point(&self, x: &Point) -> Option<(u32, Point)> {
         let c = self.cell_of(x)?;
-        let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+        let (a, b) = self.cells.range(c);
         let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
-        let mut best: Option<&Candidate> = None;
+        let mut best = u32::MAX;
         let mut best_d2 = self.max_d2 as f32;
-        for cand in &self.cands[a..b] {
-            let (dx, dy, dz) = (cand.p[0] - qx, cand.p[1] - qy, cand.p[2] - qz);
+        for &i in &self.cands[a..b] {
+            let p = &self.pts[i as usize];
+            let (dx, dy, dz) = (p[0] - qx, p[1] - qy, p[2] - qz);
             let d2 = dx * dx + dy * dy + dz * dz;
-            if d2 < best_d2 || (d2 == best_d2 && best.is_some_and(|b| cand.index < b.index)) {
-                best = Some(cand);
+            // u32::MAX: none yet (P has fewer points).
+            if d2 < best_d2 || (d2 == best_d2 && best != u32::MAX && i < best) {
+                best = i;
                 best_d2 = d2;
             }
         }
-        best.map(|c| (c.index, Point::new(c.p[0] as Real, c.p[1] as Real, c.p[2] as Real)))
+        (best != u32::MAX).then(|| {
+            let p = &self.pts[best as usize];
+            (best, Point::new(p[0] as Real, p[1] as Real, p[2] as Real))
+        })
     }
 
     /// The storage slot of the cell holding `x`, or None outside the grid (or NaN).
@@ -345,22 +339,6 @@ mod tests {
             assert_eq!(with_point.map(|g| g.0), want.map(|w| w.0));
             if let Some((i, q)) = with_point {
                 assert!((q - p[i as usize]).norm() < 1e-6, "stored position of {i}");
-            }
-        }
-    }
-
-    #[test]
-    fn tiled_slots_are_a_bijection() {
-        let dims = [8, 12, 4];
-        let mut seen = vec![false; 8 * 12 * 4];
-        for ix in 0..8 {
-            for iy in 0..12 {
-                for iz in 0..4 {
-                    let s = cell_slot(ix, iy, iz, &dims);
-                    assert!(!seen[s]);
-                    seen[s] = true;
-                    assert_eq!(slot_cell(s, &dims), [ix, iy, iz]);
-                }
             }
         }
     }
