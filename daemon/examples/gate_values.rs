@@ -2,9 +2,10 @@
 //! the simulator (lockstep, deterministic) and prints, per trial and over all of them, the
 //! distribution of every tracker-side gated value (fitness, RMSE, the back's speed and angular
 //! speed between consecutive samples, the front and no-depth shares), and for the angular
-//! speed the axis it turns about (in the model frame: x right, y down along the spine, z away
-//! from the camera). This is the measurement a gate is designed from: what the value does
-//! when nothing is wrong.
+//! speed the axis it turns about (in `odom`: x forward, y left, z up). The values are the
+//! interlock's own: its newest sample, in the world frame (the head's motion is not the
+//! back's). This is the measurement a gate is designed from: what the value does when nothing
+//! is wrong.
 //!
 //!     cargo run --release -p strokerd --example gate_values -- config/sim.toml \
 //!         noise_factor=2.5 seeds=3,4 patterns=0,4,8
@@ -69,12 +70,17 @@ impl TrialHooks for Probe {
             self.trip = Some(t);
             self.trip_t_s = self.prev.map_or(0.0, |p| p.t_capture_ns as f64 * 1e-9);
         }
-        let Some(s) = inp.sample else { return };
+        // The sample as the interlock judged it (in the world frame: the head's own motion is
+        // not the back's), one cycle after it arrived.
+        let Some(s) = c.interlock().newest_sample().copied() else { return };
+        if self.prev.is_some_and(|p| p.seq == s.seq) {
+            return;
+        }
         let reference = self.reference.unwrap_or_default();
         if let Some(p) = self.prev {
             let m = rt_core::interlock::motion(&p, &s, &reference);
             let d = s.transform.rotation * p.transform.rotation.inverse();
-            // The turn's axis in the model frame: R_a⁻¹ of the camera-frame axis.
+            // The turn's axis in the frame of the model time's world pose: R_a⁻¹ of the axis.
             let axis = d.axis().map_or([0.0; 3], |a| {
                 let v = p.transform.rotation.inverse() * a.into_inner();
                 [v.x, v.y, v.z]
@@ -142,7 +148,7 @@ fn summary(label: &str, rows: &[Row]) {
         }
     }
     let n = w.iter().sum::<f64>().max(1e-12);
-    println!("  turn axis share (model x, y, z): {:.2} {:.2} {:.2}", w[0] / n, w[1] / n, w[2] / n);
+    println!("  turn axis share (odom x, y, z): {:.2} {:.2} {:.2}", w[0] / n, w[1] / n, w[2] / n);
     if std::env::var_os("GATE_VALUES_ALL").is_some() {
         for r in rows {
             println!(
