@@ -24,7 +24,9 @@ fn control_and_tracker_threads_allocate_nothing_after_warm_up() {
     let a = &s.json["allocations_after_warm_up"];
     let cycles = s.json["cycles"].as_u64().unwrap();
     let frames = s.json["frames"]["tracked"].as_u64().unwrap();
-    assert!(cycles > 500 && frames > 150, "ran long enough: {cycles} cycles, {frames} frames");
+    // Enough past the warm-up (100 cycles, 30 frames) to mean something, with room for a loaded
+    // machine (a debug build tracked 137 frames in the 10 s with two campaigns running beside it).
+    assert!(cycles > 500 && frames > 100, "ran long enough: {cycles} cycles, {frames} frames");
     assert_eq!(a["control"].as_u64(), Some(0), "control thread, after 100 cycles, over {cycles}");
     assert_eq!(a["tracker"].as_u64(), Some(0), "tracker thread, after 30 frames, over {frames}");
 }
