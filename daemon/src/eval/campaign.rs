@@ -20,8 +20,8 @@ use std::time::Instant;
 
 /// Injections of every class forked off one clean stroke by default: one, so 100 per class run
 /// 100 clean strokes, as many fault-free strokes as injections of a class (the false-trip
-/// check). That costs ~22 minutes on two cores, over the 15 the issue allows; `--per-stroke 5`
-/// fits them with 20 clean strokes (docs/fault_campaign.md, "Budget").
+/// check). That costs ~1 900 CPU-s, about the 15 minutes on two cores the issue allows;
+/// `--per-stroke 5` fits well inside with 20 clean strokes (docs/fault_campaign.md, "Budget").
 pub const DEFAULT_PER_STROKE: u32 = 1;
 
 /// What the campaign runs.
