@@ -22,12 +22,14 @@
 //! wherever that count is zero (it is on voxel-downsampled backs at the default cell size).
 //! Building is a one-time model cost: one nearest and one radius query on a kd-tree per cell.
 
+mod batch;
 mod cells;
 
 use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
 use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
+pub use batch::Nearest;
 use cells::{CellTable, TILE, cell_slot, slot_cell};
 use std::sync::Arc;
 
@@ -98,6 +100,27 @@ pub struct ModelIndex {
     pts: Arc<[[f32; 3]]>,
     max_d2: Real,
     report: IndexReport,
+}
+
+/// The nearest candidate so far (index u32::MAX: none yet; P has fewer points).
+#[derive(Debug, Clone, Copy)]
+struct Best {
+    index: u32,
+    d2: f32,
+}
+
+impl Best {
+    /// Takes candidate `i` at `p` if it is nearer to `q`, or as near with a smaller index: the
+    /// least (distance, index) of the candidates below τ, whatever order they are offered in.
+    #[inline]
+    fn offer(&mut self, i: u32, p: &[f32; 3], q: &[f32; 3]) {
+        let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        if d2 < self.d2 || (d2 == self.d2 && self.index != u32::MAX && i < self.index) {
+            self.index = i;
+            self.d2 = d2;
+        }
+    }
 }
 
 /// Squared distance from `p` to the box [lo, lo + h]³ (0 inside).
@@ -259,24 +282,33 @@ impl ModelIndex {
     /// the model point, so a caller needs no second memory access into P.
     #[inline]
     pub fn nearest_with_point(&self, x: &Point) -> Option<(u32, Point)> {
-        let c = self.cell_of(x)?;
-        let (a, b) = self.cells.range(c);
-        let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
-        let mut best = u32::MAX;
-        let mut best_d2 = self.max_d2 as f32;
+        let (a, b) = self.range_of(x);
+        let q = [x.x as f32, x.y as f32, x.z as f32];
+        let mut best = self.no_best();
         for &i in &self.cands[a..b] {
-            let p = &self.pts[i as usize];
-            let (dx, dy, dz) = (p[0] - qx, p[1] - qy, p[2] - qz);
-            let d2 = dx * dx + dy * dy + dz * dz;
-            // u32::MAX: none yet (P has fewer points).
-            if d2 < best_d2 || (d2 == best_d2 && best != u32::MAX && i < best) {
-                best = i;
-                best_d2 = d2;
-            }
+            best.offer(i, &self.pts[i as usize], &q);
         }
-        (best != u32::MAX).then(|| {
-            let p = &self.pts[best as usize];
-            (best, Point::new(p[0] as Real, p[1] as Real, p[2] as Real))
+        self.found(&best)
+    }
+
+    /// The candidate range [a, b) of the cell holding `x` (empty outside the grid).
+    #[inline]
+    fn range_of(&self, x: &Point) -> (usize, usize) {
+        self.cell_of(x).map_or((0, 0), |c| self.cells.range(c))
+    }
+
+    /// The search's start: nothing found, nothing at or beyond τ accepted.
+    #[inline]
+    fn no_best(&self) -> Best {
+        Best { index: u32::MAX, d2: self.max_d2 as f32 }
+    }
+
+    /// The model point `best` names, at its stored position.
+    #[inline]
+    fn found(&self, best: &Best) -> Option<(u32, Point)> {
+        (best.index != u32::MAX).then(|| {
+            let p = &self.pts[best.index as usize];
+            (best.index, Point::new(p[0] as Real, p[1] as Real, p[2] as Real))
         })
     }
 

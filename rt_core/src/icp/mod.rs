@@ -27,13 +27,13 @@ pub mod umeyama;
 
 use crate::clock::Clock;
 use crate::error::{Error, check_range};
-use crate::nn_index::{IndexConfig, ModelIndex};
+use crate::nn_index::{IndexConfig, ModelIndex, Nearest};
 use crate::{Point, Real, Vector};
 pub use health::IcpReport;
 use health::{min_eigenvalue, orthonormality_error};
 pub use kernel::Kernel;
 use kernel::weight;
-use nalgebra::{Isometry3, Matrix3, Matrix6};
+use nalgebra::{Isometry3, Matrix6};
 use plane::{PlaneSums, jacobian};
 use umeyama::{PairSums, rigid_from_sums};
 
@@ -139,8 +139,8 @@ pub struct Icp {
     rms_radius: Real,
     /// Model point matched by each q in the last pass (u32::MAX = none).
     corr: Vec<u32>,
-    /// Its position as the index stores it (single precision), per q.
-    matched: Vec<Point>,
+    /// The last pass's search results, per q.
+    found: Vec<Nearest>,
     /// Time since the frame before (s): scales the motion prior ([`Icp::set_frame_interval`]).
     frame_interval_s: Real,
 }
@@ -176,7 +176,7 @@ impl Icp {
             centroid,
             rms_radius,
             corr: Vec::with_capacity(cfg.max_points),
-            matched: Vec::with_capacity(cfg.max_points),
+            found: Vec::with_capacity(cfg.max_points),
             frame_interval_s: DEFAULT_FRAME_INTERVAL_S,
         })
     }
@@ -310,54 +310,39 @@ impl Icp {
         // Rotation matrices once per pass: a quaternion rotation per point costs twice as much.
         let (ri, ti) = (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector);
         let tau2 = self.cfg.index.max_distance_m * self.cfg.index.max_distance_m;
-        self.nearest_pass(q, &ri, &ti);
-        for ((qi, j), p) in q.iter().zip(self.corr.iter_mut()).zip(&self.matched) {
+        let x_of = |qi: &Point| crate::cloud::is_finite(qi).then(|| Point::from(ri * qi.coords + ti));
+        // The index hands back the model point's stored position (single precision, 6e-8 m at
+        // 1 m): no second access into P. All of Q's queries first (they overlap in memory).
+        self.index.nearest_batch(q.iter().map(x_of), &mut self.found);
+        self.corr.clear();
+        for (qi, f) in q.iter().zip(&self.found) {
             if !crate::cloud::is_finite(qi) {
+                self.corr.push(u32::MAX);
                 continue;
             }
             pass.finite += 1;
-            if *j == u32::MAX {
+            let Some((j, p, d2)) = f.get() else {
+                self.corr.push(u32::MAX);
                 continue;
-            }
-            // The same x as the search's (the same expression: the same bits).
-            let x = Point::from(ri * qi.coords + ti);
-            let d2 = (p - x).norm_squared();
+            };
             if d2 > tau2 {
-                *j = u32::MAX;
+                self.corr.push(u32::MAX);
                 continue;
             }
+            self.corr.push(j);
             pass.inliers += 1;
             pass.sse += d2;
             if plane {
                 let y = t * p;
-                let n = t.rotation * self.normals[*j as usize];
+                let n = t.rotation * self.normals[j as usize];
                 let w = weight(&self.cfg.kernel, (y - qi).dot(&n));
                 pass.plane.add(&y, &n, qi, &oq, w);
             } else {
                 let w = weight(&self.cfg.kernel, d2.sqrt());
-                pass.pairs.add(p, qi, w);
+                pass.pairs.add(&p, qi, w);
             }
         }
         pass
-    }
-
-    /// The nearest model point of every q at x = R q + t (R, t: T⁻¹) into `corr` and `matched`
-    /// (u32::MAX: non-finite q, or none within τ). A loop of its own, ahead of the sums: each
-    /// query waits on memory (the index's cells), and with the sums' arithmetic out of the loop
-    /// several queries are in flight at once.
-    fn nearest_pass(&mut self, q: &[Point], ri: &Matrix3<Real>, ti: &Vector) {
-        self.corr.clear();
-        self.matched.clear();
-        for qi in q {
-            // The index hands back the model point's stored position (single precision, 6e-8 m
-            // at 1 m): no second access into P.
-            let found = crate::cloud::is_finite(qi)
-                .then(|| self.index.nearest_with_point(&Point::from(ri * qi.coords + ti)))
-                .flatten();
-            let (j, p) = found.unwrap_or((u32::MAX, Point::origin()));
-            self.corr.push(j);
-            self.matched.push(p);
-        }
     }
 
     /// Smallest eigenvalue of Σ J̃ J̃ᵀ / N_K over the last pass's pairs, J̃ = [(y − c) × n / L; n].

@@ -35,7 +35,7 @@ mod tests;
 use crate::error::Error;
 use crate::icp::Objective;
 use crate::interlock::rotation_angle;
-use crate::nn_index::{IndexConfig, ModelIndex};
+use crate::nn_index::{IndexConfig, ModelIndex, Nearest};
 use crate::{Point, Real, Vector};
 pub use bands::{Axis, MAX_SEGMENTS};
 pub use blend::SegmentedPose;
@@ -44,7 +44,7 @@ pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
 use photometric::{ColourInput, PhotoReport, Photometric};
-use refine::{Found, OutlinePairs, Pass, associate, solve};
+use refine::{OutlinePairs, Pass, associate, solve};
 use spatial::smooth_bends;
 use spine::{SpinePoint, spine_points};
 
@@ -79,7 +79,7 @@ pub struct SegmentedTracker {
     /// The photometric term (None until [`SegmentedTracker::set_appearance`]).
     photo: Option<Photometric>,
     /// The association's search results, one per point of Q or of the outline.
-    found: Vec<Found>,
+    found: Vec<Nearest>,
 }
 
 /// P must be non-empty and finite.

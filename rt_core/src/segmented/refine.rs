@@ -13,7 +13,7 @@ use crate::icp::Objective;
 use crate::icp::kernel::{Kernel, weight};
 use crate::icp::plane::PlaneSums;
 use crate::icp::umeyama::{PairSums, rigid_from_sums};
-use crate::nn_index::ModelIndex;
+use crate::nn_index::{ModelIndex, Nearest};
 use crate::{Point, Real, Vector};
 use nalgebra::{Isometry3, Matrix3};
 
@@ -51,7 +51,7 @@ pub fn associate(
     tau2: Real,
     normals: Option<(&[Vector], &Kernel)>,
     outline: Option<&OutlinePairs>,
-    found: &mut Vec<Found>,
+    found: &mut Vec<Nearest>,
 ) -> Pass {
     let (axis, bands) = (&layout.axis, &layout.bands);
     let mut pass = Pass {
@@ -128,45 +128,11 @@ pub fn associate(
     pass
 }
 
-/// One point's nearest model point as [`nearest_all`] found it: its index, its stored
-/// position and the squared distance to the mapped point (index u32::MAX: none).
-#[derive(Debug, Clone, Copy)]
-pub struct Found {
-    index: u32,
-    p: Point,
-    d2: Real,
-}
-
-impl Found {
-    const NONE: Found = Found { index: u32::MAX, p: Point::new(0.0, 0.0, 0.0), d2: 0.0 };
-
-    /// (index, position, squared distance), None when nothing was within the index's τ.
-    #[inline]
-    fn get(&self) -> Option<(u32, Point, Real)> {
-        (self.index != u32::MAX).then_some((self.index, self.p, self.d2))
-    }
-}
-
 /// The nearest model point of every finite point of `pts` mapped into P's frame by `map`, into
-/// `found` (one entry per point, [`Found::NONE`] for a non-finite one). A loop of its own ahead
-/// of the sums: each query waits on memory (the index's cells), and without the sums'
-/// arithmetic in the loop several queries are in flight at once. Allocates nothing while `pts`
-/// fits `found`'s capacity.
-fn nearest_all(index: &ModelIndex, map: &BandMap, pts: &[Point], found: &mut Vec<Found>) {
-    found.clear();
-    for e in pts {
-        let f = if crate::cloud::is_finite(e) {
-            let x = map.to_model(e);
-            index.nearest_with_point(&x).map_or(Found::NONE, |(index, p)| Found {
-                index,
-                p,
-                d2: (p - x).norm_squared(),
-            })
-        } else {
-            Found::NONE
-        };
-        found.push(f);
-    }
+/// `found` (one entry per point, none for a non-finite one), all queries ahead of the sums:
+/// they overlap in memory ([`ModelIndex::nearest_batch`]).
+fn nearest_all(index: &ModelIndex, map: &BandMap, pts: &[Point], found: &mut Vec<Nearest>) {
+    index.nearest_batch(pts.iter().map(|e| crate::cloud::is_finite(e).then(|| map.to_model(e))), found);
 }
 
 /// The outline term's inputs for one frame: P's edge index, Q's edge points, the weight of a
