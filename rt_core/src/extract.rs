@@ -45,7 +45,9 @@ impl LabelSet {
     /// True when `label` (−1 = background) is in the set.
     #[inline]
     pub fn contains(&self, label: i8) -> bool {
-        (0..=23).contains(&label) && self.0 & (1 << label) != 0
+        // Branch-free (per-pixel loops vectorise): a negative label is ≥ 128 as u8.
+        let i = label as u8 as u32;
+        (i <= 23) & ((self.0 >> (i & 31)) & 1 != 0)
     }
 
     /// True when no id is in the set.
@@ -249,24 +251,38 @@ impl Extractor {
             return out.fill(0.0);
         }
         let roi = self.roi();
-        let kept = |label: Option<i8>, raw: u16, u: usize| match self.classify(&roi, label, raw, u as u32, v)
-        {
-            Pixel::Kept(z) => z,
-            _ => 0.0,
-        };
-        // Every pixel written once (no clearing pass first).
+        if v < roi.y0 || v >= roi.y1 {
+            return out.fill(0.0);
+        }
+        // The ROI's columns of the row; every pixel written once, no clearing pass first.
+        let (x0, x1) = ((roi.x0 as usize).min(n), (roi.x1 as usize).min(n));
+        let (head, rest) = out.split_at_mut(x0);
+        let (span, tail) = rest.split_at_mut(x1 - x0);
+        head.fill(0.0);
+        tail.fill(0.0);
+        let depth = &depth[x0..x1];
         match labels {
             Some(labels) => {
-                for (u, ((o, &raw), &l)) in out.iter_mut().zip(depth).zip(labels).enumerate() {
-                    *o = kept(Some(l), raw, u);
+                for ((o, &raw), &l) in span.iter_mut().zip(depth).zip(&labels[x0..x1]) {
+                    *o = self.kept_depth(raw, self.cfg.labels.contains(l));
                 }
             }
             None => {
-                for (u, (o, &raw)) in out.iter_mut().zip(depth).enumerate() {
-                    *o = kept(None, raw, u);
+                for (o, &raw) in span.iter_mut().zip(depth) {
+                    *o = self.kept_depth(raw, true);
                 }
             }
         }
+    }
+
+    /// [`Extractor::depth_test`] of a pixel inside the ROI whose label test gave `label_ok`,
+    /// without branches: its depth when kept, else 0 (a kept depth is never 0: at least one
+    /// raw unit times a positive scale).
+    #[inline(always)]
+    fn kept_depth(&self, raw: u16, label_ok: bool) -> f32 {
+        let z = raw as f32 * self.cfg.depth_scale;
+        let kept = label_ok & (raw != 0) & !(z < self.cfg.min_depth_m) & !(z > self.cfg.max_depth_m);
+        if kept { z } else { 0.0 }
     }
 
     /// The undistorted ray (x/z, y/z) of pixel (`u`, `v`) from the table (None outside the
