@@ -116,17 +116,28 @@ impl Outliner {
         for v in 0..h as usize {
             let row = v * self.width..(v + 1) * self.width;
             let (above, here) = self.holes[v * s..(v + 2) * s].split_at_mut(s);
-            let mut run = 0;
-            for ((hole, &up), &l) in here[1..].iter_mut().zip(&above[1..]).zip(&labels[row.clone()]) {
-                run += u32::from(l == SELF_FILTERED);
-                *hole = up + run;
+            let row_labels = &labels[row.clone()];
+            if row_labels.contains(&SELF_FILTERED) {
+                let mut run = 0;
+                for ((hole, &up), &l) in here[1..].iter_mut().zip(&above[1..]).zip(row_labels) {
+                    run += u32::from(l == SELF_FILTERED);
+                    *hole = up + run;
+                }
+            } else {
+                // No cleared pixel in the row: the running count stays 0.
+                here[1..].copy_from_slice(&above[1..]);
             }
             let masked = &mut self.masked[row];
             ex.masked_row(frame, v as u32, masked);
-            for (u, _) in masked.iter().enumerate().filter(|(_, z)| **z > 0.0) {
-                let (r, c) = (&mut self.rows[v], &mut self.cols[u]);
-                *r = [r[0].min(u as u32), r[1].max(u as u32)];
-                *c = [c[0].min(v as u32), c[1].max(v as u32)];
+            // The row's extent is its first and last masked pixel; each column's, the first and
+            // last row that masks it (rows come in order).
+            let Some(first) = masked.iter().position(|&z| z > 0.0) else { continue };
+            let last = masked.iter().rposition(|&z| z > 0.0).unwrap_or(first);
+            self.rows[v] = [first as u32, last as u32];
+            let v = v as u32;
+            for (c, &z) in self.cols[first..=last].iter_mut().zip(&masked[first..=last]) {
+                let m = z > 0.0;
+                *c = [if m { c[0].min(v) } else { c[0] }, if m { c[1].max(v) } else { c[1] }];
             }
         }
         let (set, scale, near) = (ex.config().labels, ex.config().depth_scale, self.cfg.occluder_m);
