@@ -65,6 +65,28 @@ pub struct Outliner {
 /// Pixels from the mask's outer extent of a row or column that still count as its outline.
 const EXTENT_SLACK_PX: u32 = 2;
 
+/// Pixels a chunk of [`first_masked`] and [`last_masked`] tests at once.
+const CHUNK: usize = 16;
+
+/// Whether any depth of `chunk` is positive (masked), without an early exit (it vectorises).
+#[inline]
+fn any_masked(chunk: &[f32]) -> bool {
+    chunk.iter().fold(false, |a, &z| a | (z > 0.0))
+}
+
+/// The first masked pixel (depth > 0) of a row: chunk by chunk, then within the chunk.
+fn first_masked(row: &[f32]) -> Option<usize> {
+    let c = row.chunks(CHUNK).position(any_masked)?;
+    row[c * CHUNK..].iter().position(|&z| z > 0.0).map(|u| c * CHUNK + u)
+}
+
+/// The last masked pixel (depth > 0) of a row: chunk by chunk from the end, then within it.
+fn last_masked(row: &[f32]) -> Option<usize> {
+    let c = row.chunks(CHUNK).rposition(any_masked)?;
+    let chunk = &row[c * CHUNK..((c + 1) * CHUNK).min(row.len())];
+    chunk.iter().rposition(|&z| z > 0.0).map(|u| c * CHUNK + u)
+}
+
 impl Outliner {
     /// Sizes the buffers for `width` × `height` frames.
     pub fn new(cfg: &BoundaryConfig, width: u32, height: u32) -> Result<Self, Error> {
@@ -131,8 +153,8 @@ impl Outliner {
             ex.masked_row(frame, v as u32, masked);
             // The row's extent is its first and last masked pixel; each column's, the first and
             // last row that masks it (rows come in order).
-            let Some(first) = masked.iter().position(|&z| z > 0.0) else { continue };
-            let last = masked.iter().rposition(|&z| z > 0.0).unwrap_or(first);
+            let Some(first) = first_masked(masked) else { continue };
+            let last = last_masked(masked).unwrap_or(first);
             self.rows[v] = [first as u32, last as u32];
             let v = v as u32;
             for (c, &z) in self.cols[first..=last].iter_mut().zip(&masked[first..=last]) {
@@ -306,6 +328,17 @@ mod tests {
         // The back's own edge near the arm goes too: what is left is most of the ring.
         assert!(pts.len() > 70, "{}", pts.len());
         assert!(pts.iter().all(|p| (p.z - 1.0).abs() < 1e-3), "no point of the arm's fringe");
+    }
+
+    #[test]
+    fn first_and_last_masked_are_the_scans_results() {
+        for n in [0usize, 1, 15, 16, 17, 40, 848] {
+            for &(a, b) in &[(0usize, 0usize), (3, 3), (0, 39), (15, 16), (17, 31), (5, 847)] {
+                let row: Vec<f32> = (0..n).map(|u| if u == a || u == b { 1.0 } else { 0.0 }).collect();
+                assert_eq!(first_masked(&row), row.iter().position(|&z| z > 0.0), "{n} {a} {b}");
+                assert_eq!(last_masked(&row), row.iter().rposition(|&z| z > 0.0), "{n} {a} {b}");
+            }
+        }
     }
 
     #[test]
