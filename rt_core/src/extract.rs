@@ -168,6 +168,10 @@ pub struct ExtractReport {
     pub label_mask_applied: bool,
 }
 
+/// Pixels [`Extractor::step`] tests for a label in the set at once before it looks at them
+/// one by one.
+const LABEL_CHUNK: usize = 32;
+
 /// Deprojects masked depth pixels into a cloud; the ray table is built once in [`Extractor::new`].
 #[derive(Debug, Clone)]
 pub struct Extractor {
@@ -355,12 +359,22 @@ impl Extractor {
             let (depth, rays) = (&frame.depth[span.clone()], &self.rays[span.clone()]);
             match frame.labels {
                 Some(labels) => {
-                    for ((&raw, ray), &label) in depth.iter().zip(rays).zip(&labels[span]) {
-                        if !self.cfg.labels.contains(label) {
-                            rep.label_rejected += 1;
+                    let set = self.cfg.labels;
+                    let chunks = depth.chunks(LABEL_CHUNK).zip(rays.chunks(LABEL_CHUNK));
+                    for ((depth, rays), labels) in chunks.zip(labels[span].chunks(LABEL_CHUNK)) {
+                        // Most of a frame is not the back: a chunk without a pixel in the set
+                        // is only counted (the count vectorises).
+                        if labels.iter().fold(0, |n, &l| n + usize::from(set.contains(l))) == 0 {
+                            rep.label_rejected += labels.len();
                             continue;
                         }
-                        self.deproject(raw, ray, &mut rep, out);
+                        for ((&raw, ray), &label) in depth.iter().zip(rays).zip(labels) {
+                            if !set.contains(label) {
+                                rep.label_rejected += 1;
+                                continue;
+                            }
+                            self.deproject(raw, ray, &mut rep, out);
+                        }
                     }
                 }
                 None => {
