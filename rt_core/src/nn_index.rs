@@ -24,6 +24,7 @@
 
 mod batch;
 mod cells;
+mod hint;
 
 use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
@@ -96,8 +97,10 @@ pub struct ModelIndex {
     /// fits in the L2 cache) instead of with each entry, the index's memory is a quarter and
     /// the query is bound by memory latency. Single precision decides only which candidate is
     /// nearest (6e-8 m resolution at 1 m); the distance returned is recomputed in double
-    /// precision by the caller.
-    pts: Arc<[[f32; 3]]>,
+    /// precision by the caller. The fourth value is the point's safe radius ([`hint`]).
+    pts: Arc<[[f32; 4]]>,
+    /// Storage slots of the cells whose candidate sets were truncated, in order ([`hint`]).
+    truncated: Arc<[u32]>,
     max_d2: Real,
     report: IndexReport,
 }
@@ -113,7 +116,7 @@ impl Best {
     /// Takes candidate `i` at `p` if it is nearer to `q`, or as near with a smaller index: the
     /// least (distance, index) of the candidates below τ, whatever order they are offered in.
     #[inline]
-    fn offer(&mut self, i: u32, p: &[f32; 3], q: &[f32; 3]) {
+    fn offer(&mut self, i: u32, p: &[f32; 4], q: &[f32; 3]) {
         let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
         let d2 = dx * dx + dy * dy + dz * dz;
         if d2 < self.d2 || (d2 == self.d2 && self.index != u32::MAX && i < self.index) {
@@ -180,6 +183,7 @@ impl ModelIndex {
         let mut nb = Neighbours::with_capacity(1024);
         let mut offsets = Vec::with_capacity(cells + 1);
         let mut cands = Vec::new();
+        let mut truncated = Vec::new();
         let mut rep = IndexReport { cells, ..Default::default() };
         let half_diag = 0.5 * h * (3.0 as Real).sqrt();
         let mut kept: Vec<(Real, u32)> = Vec::with_capacity(1024);
@@ -233,9 +237,11 @@ impl ModelIndex {
                     }
                     if overflowed && kept.len() <= cfg.max_candidates {
                         rep.truncated_cells += 1; // the radius query itself was cut short
+                        truncated.push(slot as u32);
                     }
                     if kept.len() > cfg.max_candidates {
                         rep.truncated_cells += 1;
+                        truncated.push(slot as u32);
                         kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         kept.truncate(cfg.max_candidates);
                     }
@@ -255,7 +261,12 @@ impl ModelIndex {
             dims,
             cells: CellTable::from_offsets(&offsets)?,
             cands: cands.into(),
-            pts: points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            pts: points
+                .iter()
+                .zip(hint::safe_radii(points, &tree, tau))
+                .map(|(p, r)| [p.x as f32, p.y as f32, p.z as f32, r])
+                .collect(),
+            truncated: truncated.into(),
             max_d2: tau * tau,
             report: rep,
         })
@@ -333,6 +344,7 @@ impl ModelIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Vector;
 
     fn lcg(s: &mut u64) -> Real {
         *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -371,6 +383,72 @@ mod tests {
             assert_eq!(with_point.map(|g| g.0), want.map(|w| w.0));
             if let Some((i, q)) = with_point {
                 assert!((q - p[i as usize]).norm() < 1e-6, "stored position of {i}");
+            }
+        }
+    }
+
+    /// The batch with any hints (the true answer, a neighbour's, a random point, none) gives
+    /// the single query's answer bit for bit, on an exact index and on a truncated one.
+    #[test]
+    fn hinted_batches_answer_as_single_queries() {
+        let mut s = 21;
+        let mut p: Vec<Point> = (0..3000)
+            .map(|_| {
+                let (x, y) = (lcg(&mut s) * 0.2, lcg(&mut s) * 0.2);
+                Point::new(x, y, 1.0 + 0.02 * (20.0 * x).sin() * (15.0 * y).cos())
+            })
+            .collect();
+        // Exact ties: a duplicate and a pair symmetric about a query point.
+        p.push(p[0]);
+        p.push(Point::new(0.1, 0.1, 1.0));
+        p.push(Point::new(0.104, 0.1, 1.0));
+        for cap in [256, 4] {
+            let idx =
+                ModelIndex::build(&IndexConfig { max_candidates: cap, ..Default::default() }, &p).unwrap();
+            assert_eq!(idx.report().truncated_cells > 0, cap == 4);
+            let mut xs: Vec<Point> = (0..4000)
+                .map(|_| {
+                    Point::new(
+                        lcg(&mut s) * 0.24 - 0.02,
+                        lcg(&mut s) * 0.24 - 0.02,
+                        0.97 + lcg(&mut s) * 0.06,
+                    )
+                })
+                .collect();
+            for q in p.iter().take(2000) {
+                let d = Vector::new(lcg(&mut s) - 0.5, lcg(&mut s) - 0.5, lcg(&mut s) - 0.5);
+                xs.push(q + 1e-3 * d);
+            }
+            xs.push(Point::new(0.102, 0.1, 1.0));
+            xs.push(p[0]);
+            let want: Vec<_> = xs.iter().map(|x| idx.nearest_with_point(x)).collect();
+            // The true answers as hints are mostly taken without a search (else the test
+            // would not exercise the shortcut).
+            let sure = xs
+                .iter()
+                .zip(&want)
+                .filter(|(x, w)| w.is_some_and(|w| idx.is_surely_nearest(x, w.0)))
+                .count();
+            assert!(cap == 4 || sure * 10 > xs.len(), "{sure} of {}", xs.len());
+            let hints: [Box<dyn Fn(usize) -> u32>; 4] = [
+                Box::new(|k| want[k].map_or(u32::MAX, |w| w.0)),
+                Box::new(|k| want[k.saturating_sub(1)].map_or(u32::MAX, |w| w.0)),
+                Box::new(|k| (k * 7919 % p.len()) as u32),
+                Box::new(|_| u32::MAX),
+            ];
+            for hint in &hints {
+                let mut out = Vec::with_capacity(xs.len());
+                idx.nearest_batch(xs.iter().enumerate().map(|(k, x)| (Some(*x), hint(k))), &mut out);
+                assert_eq!(out.len(), xs.len());
+                for ((x, w), o) in xs.iter().zip(&want).zip(&out) {
+                    let w = w.map(|(i, q)| (i, q, (q - x).norm_squared()));
+                    let got = o.get();
+                    assert_eq!(
+                        got.map(|g| (g.0, g.1, g.2.to_bits())),
+                        w.map(|w| (w.0, w.1, w.2.to_bits())),
+                        "at {x:?}"
+                    );
+                }
             }
         }
     }

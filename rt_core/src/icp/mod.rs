@@ -227,7 +227,7 @@ impl Icp {
         let (mut t_assoc, mut t_solve) = (0u64, 0u64);
         let mut t = *init;
         let c0 = clock.now_ns();
-        let mut pass = self.associate(q, &t);
+        let mut pass = self.associate(q, &t, false);
         t_assoc += clock.now_ns().saturating_sub(c0);
         let (mut iterations, mut converged) = (0, false);
         let (mut last_step_m, mut last_step_rad) = (0.0, 0.0);
@@ -256,7 +256,7 @@ impl Icp {
             last_step_m = (delta * c - c).norm() + last_step_rad * self.rms_radius;
             t = next;
             let c2 = clock.now_ns();
-            pass = self.associate(q, &t);
+            pass = self.associate(q, &t, true);
             t_assoc += clock.now_ns().saturating_sub(c2);
             let small_change = (fitness(&pass) - prev_fit).abs() < self.cfg.relative_fitness
                 && (rmse(&pass) - prev_rmse).abs() < self.cfg.relative_rmse;
@@ -295,8 +295,9 @@ impl Icp {
         })
     }
 
-    /// One correspondence pass at T: sums for the next solve, inlier count and error.
-    fn associate(&mut self, q: &[Point], t: &Isometry3<Real>) -> Pass {
+    /// One correspondence pass at T: sums for the next solve, inlier count and error. `hinted`:
+    /// the last pass was over the same `q`, its pairs are the search's hints.
+    fn associate(&mut self, q: &[Point], t: &Isometry3<Real>, hinted: bool) -> Pass {
         let inv = t.inverse();
         let oq = t * self.centroid;
         let mut pass = Pass {
@@ -313,7 +314,8 @@ impl Icp {
         let x_of = |qi: &Point| crate::cloud::is_finite(qi).then(|| Point::from(ri * qi.coords + ti));
         // The index hands back the model point's stored position (single precision, 6e-8 m at
         // 1 m): no second access into P. All of Q's queries first (they overlap in memory).
-        self.index.nearest_batch(q.iter().map(x_of), &mut self.found);
+        let hint = |k: usize| if hinted { self.corr.get(k).copied().unwrap_or(u32::MAX) } else { u32::MAX };
+        self.index.nearest_batch(q.iter().enumerate().map(|(k, qi)| (x_of(qi), hint(k))), &mut self.found);
         self.corr.clear();
         for (qi, f) in q.iter().zip(&self.found) {
             if !crate::cloud::is_finite(qi) {

@@ -7,7 +7,7 @@
 //! [`AHEAD`] queries early, ahead of any compare in program order, the loads of several queries
 //! are in flight at once. Each query's result is exactly [`ModelIndex::nearest_with_point`]'s.
 
-use super::ModelIndex;
+use super::{Best, ModelIndex};
 use crate::{Point, Real};
 
 /// How many queries ahead the cells are looked up.
@@ -26,6 +26,12 @@ impl Nearest {
     /// No neighbour.
     pub const NONE: Nearest = Nearest { index: u32::MAX, p: Point::new(0.0, 0.0, 0.0), d2: 0.0 };
 
+    /// The model point's index into P (u32::MAX: none): the next pass's hint.
+    #[inline]
+    pub fn index(&self) -> u32 {
+        self.index
+    }
+
     /// (index into P, stored position, squared distance ‖p − x‖² in double precision), None
     /// when there is none.
     #[inline]
@@ -35,32 +41,36 @@ impl Nearest {
 }
 
 /// A query whose cell has been looked up: the point, its candidate range and the first
-/// candidate (read early: it brings the list's line in).
+/// candidate (read early: it brings the list's line in), or the hint taken.
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     x: Option<Point>,
     a: usize,
     b: usize,
     first: u32,
+    /// `first` is the hint, certainly the answer.
+    sure: bool,
 }
 
 impl Pending {
-    const NONE: Pending = Pending { x: None, a: 0, b: 0, first: u32::MAX };
+    const NONE: Pending = Pending { x: None, a: 0, b: 0, first: u32::MAX, sure: false };
 }
 
 impl ModelIndex {
     /// The nearest model point within τ of every point `xs` yields (None: no query, e.g. a
     /// non-finite point) into `out` (cleared first), in order: entry k is
-    /// [`ModelIndex::nearest_with_point`] of the k-th point, with ‖p − x‖². Allocates nothing
+    /// [`ModelIndex::nearest_with_point`] of the k-th point, with ‖p − x‖². Each point comes
+    /// with a hint, a model point it is likely nearest to (u32::MAX: none): one that is
+    /// certainly the answer ([`super::hint`]) is taken without the search. Allocates nothing
     /// while `xs` fits `out`'s capacity.
-    pub fn nearest_batch(&self, xs: impl Iterator<Item = Option<Point>>, out: &mut Vec<Nearest>) {
+    pub fn nearest_batch(&self, xs: impl Iterator<Item = (Option<Point>, u32)>, out: &mut Vec<Nearest>) {
         out.clear();
         let mut ring = [Pending::NONE; AHEAD];
         let mut n = 0;
-        for x in xs {
+        for (x, hint) in xs {
             let slot = n % AHEAD;
             let due = ring[slot];
-            ring[slot] = self.look_up(x);
+            ring[slot] = self.look_up(x, hint);
             if n >= AHEAD {
                 out.push(self.compare(&due));
             }
@@ -71,28 +81,38 @@ impl ModelIndex {
         }
     }
 
-    /// The first stage of a query: its cell's range and first candidate.
+    /// The first stage of a query: the hint if it is certainly the answer, else the cell's
+    /// range and first candidate.
     #[inline]
-    fn look_up(&self, x: Option<Point>) -> Pending {
+    fn look_up(&self, x: Option<Point>, hint: u32) -> Pending {
         let Some(x) = x else { return Pending::NONE };
+        if hint != u32::MAX && self.is_surely_nearest(&x, hint) {
+            return Pending { x: Some(x), a: 0, b: 0, first: hint, sure: true };
+        }
         let (a, b) = self.range_of(&x);
         let first = if a < b { self.cands[a] } else { u32::MAX };
-        Pending { x: Some(x), a, b, first }
+        Pending { x: Some(x), a, b, first, sure: false }
     }
 
-    /// The second stage: the candidates compared (the first one as read by [`Self::look_up`]).
+    /// The second stage: the candidates compared (the first one as read by [`Self::look_up`]),
+    /// or the hint taken.
     #[inline]
     fn compare(&self, q: &Pending) -> Nearest {
         let Some(x) = q.x else { return Nearest::NONE };
-        if q.a >= q.b {
-            return Nearest::NONE;
-        }
-        let q32 = [x.x as f32, x.y as f32, x.z as f32];
-        let mut best = self.no_best();
-        best.offer(q.first, &self.pts[q.first as usize], &q32);
-        for &i in &self.cands[q.a + 1..q.b] {
-            best.offer(i, &self.pts[i as usize], &q32);
-        }
+        let best = if q.sure {
+            Best { index: q.first, d2: 0.0 }
+        } else {
+            if q.a >= q.b {
+                return Nearest::NONE;
+            }
+            let q32 = [x.x as f32, x.y as f32, x.z as f32];
+            let mut best = self.no_best();
+            best.offer(q.first, &self.pts[q.first as usize], &q32);
+            for &i in &self.cands[q.a + 1..q.b] {
+                best.offer(i, &self.pts[i as usize], &q32);
+            }
+            best
+        };
         self.found(&best).map_or(Nearest::NONE, |(index, p)| Nearest { index, p, d2: (p - x).norm_squared() })
     }
 }

@@ -35,7 +35,7 @@ mod tests;
 use crate::error::Error;
 use crate::icp::Objective;
 use crate::interlock::rotation_angle;
-use crate::nn_index::{IndexConfig, ModelIndex, Nearest};
+use crate::nn_index::{IndexConfig, ModelIndex};
 use crate::{Point, Real, Vector};
 pub use bands::{Axis, MAX_SEGMENTS};
 pub use blend::SegmentedPose;
@@ -44,7 +44,7 @@ pub use config::{SegmentedConfig, SegmentedReport};
 use layout::Layout;
 use nalgebra::Isometry3;
 use photometric::{ColourInput, PhotoReport, Photometric};
-use refine::{OutlinePairs, Pass, associate, solve};
+use refine::{OutlinePairs, Pass, Search, associate, solve};
 use spatial::smooth_bends;
 use spine::{SpinePoint, spine_points};
 
@@ -78,8 +78,8 @@ pub struct SegmentedTracker {
     spine: [Option<SpinePoint>; MAX_SEGMENTS],
     /// The photometric term (None until [`SegmentedTracker::set_appearance`]).
     photo: Option<Photometric>,
-    /// The association's search results, one per point of Q or of the outline.
-    found: Vec<Nearest>,
+    /// The association's search buffers.
+    search: Search,
 }
 
 /// P must be non-empty and finite.
@@ -159,7 +159,7 @@ impl SegmentedTracker {
             deform: [Isometry3::identity(); MAX_SEGMENTS],
             outline: None,
             photo: None,
-            found: Vec::with_capacity(cfg.max_points.max(cfg.outline_max_points)),
+            search: Search::new(cfg.max_points, cfg.outline_max_points),
         })
     }
 
@@ -337,7 +337,8 @@ impl SegmentedTracker {
                 tau2,
                 normals,
                 outline.as_ref(),
-                &mut self.found,
+                &mut self.search,
+                iterations > 0,
             );
             if let (Some(ph), Some(img), true) = (self.photo.as_mut(), colour, plane) {
                 let centres: [Point; MAX_SEGMENTS] =

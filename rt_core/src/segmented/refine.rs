@@ -40,7 +40,8 @@ pub struct Pass {
 /// sums with p's own hat weight w_j(p). One index query per q. With `normals` (P's, with the
 /// kernel on the residual), the pair enters band j's point-to-plane sums instead:
 /// residual (T_j p − q)·R_j n(p), weight w_j(p)·w(r) (Chen & Medioni, as [`crate::icp::plane`]).
-/// `found` is the search's buffer (capacity for Q and for the outline's points).
+/// `search` holds the search's buffers; with `hinted`, the last pass was over the same `q` and
+/// `edges`, and its pairs are the search's hints ([`ModelIndex::nearest_batch`]).
 #[allow(clippy::too_many_arguments)]
 pub fn associate(
     index: &ModelIndex,
@@ -51,7 +52,8 @@ pub fn associate(
     tau2: Real,
     normals: Option<(&[Vector], &Kernel)>,
     outline: Option<&OutlinePairs>,
-    found: &mut Vec<Nearest>,
+    search: &mut Search,
+    hinted: bool,
 ) -> Pass {
     let (axis, bands) = (&layout.axis, &layout.bands);
     let mut pass = Pass {
@@ -69,7 +71,10 @@ pub fn associate(
     let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
     // q in P's frame under the blended band transforms.
     let map = BandMap::new(layout, global, t);
-    nearest_all(index, &map, q, found);
+    let Search { found, hints, edge_hints } = search;
+    nearest_all(index, &map, q, hinted.then_some(&hints[..]), found);
+    hints.clear();
+    hints.extend(found.iter().map(Nearest::index));
     for (qi, f) in q.iter().zip(found.iter()) {
         if !crate::cloud::is_finite(qi) {
             continue;
@@ -103,7 +108,9 @@ pub fn associate(
     // (its along-edge part is near zero for a nearest pair; across the edge it pins the band's
     // slide and turn), kernel-weighted like the surface pairs; not counted in the fitness.
     if let Some(o) = outline {
-        nearest_all(o.index, &map, o.points, found);
+        nearest_all(o.index, &map, o.points, hinted.then_some(&edge_hints[..]), found);
+        edge_hints.clear();
+        edge_hints.extend(found.iter().map(Nearest::index));
         for (e, f) in o.points.iter().zip(found.iter()) {
             let Some((_, p, d2)) = f.get() else { continue };
             if d2 > o.tau2 {
@@ -130,9 +137,38 @@ pub fn associate(
 
 /// The nearest model point of every finite point of `pts` mapped into P's frame by `map`, into
 /// `found` (one entry per point, none for a non-finite one), all queries ahead of the sums:
-/// they overlap in memory ([`ModelIndex::nearest_batch`]).
-fn nearest_all(index: &ModelIndex, map: &BandMap, pts: &[Point], found: &mut Vec<Nearest>) {
-    index.nearest_batch(pts.iter().map(|e| crate::cloud::is_finite(e).then(|| map.to_model(e))), found);
+/// they overlap in memory ([`ModelIndex::nearest_batch`]). `hints`: the last pass's pairs.
+fn nearest_all(
+    index: &ModelIndex,
+    map: &BandMap,
+    pts: &[Point],
+    hints: Option<&[u32]>,
+    found: &mut Vec<Nearest>,
+) {
+    let hint = |k: usize| hints.and_then(|h| h.get(k).copied()).unwrap_or(u32::MAX);
+    let xs =
+        pts.iter().enumerate().map(|(k, e)| (crate::cloud::is_finite(e).then(|| map.to_model(e)), hint(k)));
+    index.nearest_batch(xs, found);
+}
+
+/// The association's search buffers, sized once: the results of a pass and the model points it
+/// paired Q's and the outline's points with (the next pass's hints).
+#[derive(Debug, Clone)]
+pub struct Search {
+    found: Vec<Nearest>,
+    hints: Vec<u32>,
+    edge_hints: Vec<u32>,
+}
+
+impl Search {
+    /// For at most `points` points of Q and `edges` outline points.
+    pub fn new(points: usize, edges: usize) -> Self {
+        Self {
+            found: Vec::with_capacity(points.max(edges)),
+            hints: Vec::with_capacity(points),
+            edge_hints: Vec::with_capacity(edges),
+        }
+    }
 }
 
 /// The outline term's inputs for one frame: P's edge index, Q's edge points, the weight of a
