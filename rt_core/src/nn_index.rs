@@ -32,6 +32,7 @@ use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
 pub use batch::Nearest;
 use cells::{CellTable, TILE, cell_slot, slot_cell};
+pub use hint::Memo;
 use std::sync::Arc;
 
 /// Index parameters.
@@ -102,14 +103,18 @@ pub struct ModelIndex {
     /// Storage slots of the cells whose candidate sets were truncated, in order ([`hint`]).
     truncated: Arc<[u32]>,
     max_d2: Real,
+    /// √`max_d2`.
+    tau: Real,
     report: IndexReport,
 }
 
-/// The nearest candidate so far (index u32::MAX: none yet; P has fewer points).
+/// The nearest candidate so far (index u32::MAX: none yet; P has fewer points) and the least
+/// distance of the others offered ([`hint`]'s margin).
 #[derive(Debug, Clone, Copy)]
 struct Best {
     index: u32,
     d2: f32,
+    second: f32,
 }
 
 impl Best {
@@ -120,8 +125,13 @@ impl Best {
         let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
         let d2 = dx * dx + dy * dy + dz * dz;
         if d2 < self.d2 || (d2 == self.d2 && self.index != u32::MAX && i < self.index) {
+            if self.index != u32::MAX {
+                self.second = self.second.min(self.d2);
+            }
             self.index = i;
             self.d2 = d2;
+        } else {
+            self.second = self.second.min(d2);
         }
     }
 }
@@ -268,13 +278,14 @@ impl ModelIndex {
                 .collect(),
             truncated: truncated.into(),
             max_d2: tau * tau,
+            tau: (tau * tau).sqrt(),
             report: rep,
         })
     }
 
     /// The correspondence threshold τ it was built with (m).
     pub fn max_distance_m(&self) -> Real {
-        self.max_d2.sqrt()
+        self.tau
     }
 
     /// What the build found.
@@ -311,16 +322,20 @@ impl ModelIndex {
     /// The search's start: nothing found, nothing at or beyond τ accepted.
     #[inline]
     fn no_best(&self) -> Best {
-        Best { index: u32::MAX, d2: self.max_d2 as f32 }
+        Best { index: u32::MAX, d2: self.max_d2 as f32, second: f32::INFINITY }
     }
 
     /// The model point `best` names, at its stored position.
     #[inline]
     fn found(&self, best: &Best) -> Option<(u32, Point)> {
-        (best.index != u32::MAX).then(|| {
-            let p = &self.pts[best.index as usize];
-            (best.index, Point::new(p[0] as Real, p[1] as Real, p[2] as Real))
-        })
+        (best.index != u32::MAX).then(|| (best.index, self.stored(best.index)))
+    }
+
+    /// Model point `i` as stored (single precision).
+    #[inline]
+    fn stored(&self, i: u32) -> Point {
+        let p = &self.pts[i as usize];
+        Point::new(p[0] as Real, p[1] as Real, p[2] as Real)
     }
 
     /// The storage slot of the cell holding `x`, or None outside the grid (or NaN).
@@ -387,8 +402,9 @@ mod tests {
         }
     }
 
-    /// The batch with any hints (the true answer, a neighbour's, a random point, none) gives
-    /// the single query's answer bit for bit, on an exact index and on a truncated one.
+    /// The batch with memos of earlier passes (the points not moved, moved a little, moved a
+    /// lot) gives the single query's answer bit for bit, on an exact index and on a truncated
+    /// one; and mostly takes the answers known.
     #[test]
     fn hinted_batches_answer_as_single_queries() {
         let mut s = 21;
@@ -430,25 +446,31 @@ mod tests {
                 .filter(|(x, w)| w.is_some_and(|w| idx.is_surely_nearest(x, w.0)))
                 .count();
             assert!(cap == 4 || sure * 10 > xs.len(), "{sure} of {}", xs.len());
-            let hints: [Box<dyn Fn(usize) -> u32>; 4] = [
-                Box::new(|k| want[k].map_or(u32::MAX, |w| w.0)),
-                Box::new(|k| want[k.saturating_sub(1)].map_or(u32::MAX, |w| w.0)),
-                Box::new(|k| (k * 7919 % p.len()) as u32),
-                Box::new(|_| u32::MAX),
-            ];
-            for hint in &hints {
-                let mut out = Vec::with_capacity(xs.len());
-                idx.nearest_batch(xs.iter().enumerate().map(|(k, x)| (Some(*x), hint(k))), &mut out);
-                assert_eq!(out.len(), xs.len());
-                for ((x, w), o) in xs.iter().zip(&want).zip(&out) {
-                    let w = w.map(|(i, q)| (i, q, (q - x).norm_squared()));
-                    let got = o.get();
-                    assert_eq!(
-                        got.map(|g| (g.0, g.1, g.2.to_bits())),
-                        w.map(|w| (w.0, w.1, w.2.to_bits())),
-                        "at {x:?}"
-                    );
+            // A pass without memos, then passes over the same points moved a little, by more
+            // and not at all, reusing them: every pass answers as the single queries.
+            let mut memo = Vec::with_capacity(xs.len());
+            let mut out = Vec::with_capacity(xs.len());
+            for (pass, step) in [0.0, 2e-4, 0.0, 1e-3, 3e-5, 4e-3].into_iter().enumerate() {
+                let moved: Vec<Point> = xs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| x + step * Vector::new((k % 7) as Real - 3.0, 1.0, -0.5) / 3.0)
+                    .collect();
+                let known =
+                    moved.iter().zip(&memo).filter(|(x, m)| idx.memo_holds(m, x, idx.cell_of(x))).count();
+                idx.nearest_batch(moved.iter().map(|x| Some(*x)), &mut memo, pass > 0, &mut out);
+                assert_eq!((out.len(), memo.len()), (xs.len(), xs.len()));
+                for (x, o) in moved.iter().zip(&out) {
+                    let want =
+                        idx.nearest_with_point(x).map(|(i, q)| (i, q, (q - x).norm_squared().to_bits()));
+                    assert_eq!(o.get().map(|g| (g.0, g.1, g.2.to_bits())), want, "pass {pass} at {x:?}");
                 }
+                // Small moves from the first pass (and none) mostly keep the answer known.
+                assert!(
+                    !(1..=2).contains(&pass) || known * 3 > xs.len(),
+                    "pass {pass}: {known} of {}",
+                    xs.len()
+                );
             }
         }
     }

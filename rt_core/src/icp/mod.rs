@@ -27,7 +27,7 @@ pub mod umeyama;
 
 use crate::clock::Clock;
 use crate::error::{Error, check_range};
-use crate::nn_index::{IndexConfig, ModelIndex, Nearest};
+use crate::nn_index::{IndexConfig, Memo, ModelIndex, Nearest};
 use crate::{Point, Real, Vector};
 pub use health::IcpReport;
 use health::{min_eigenvalue, orthonormality_error};
@@ -141,6 +141,8 @@ pub struct Icp {
     corr: Vec<u32>,
     /// The last pass's search results, per q.
     found: Vec<Nearest>,
+    /// What the searches of the passes over this frame's q left ([`Memo`]), per q.
+    memo: Vec<Memo>,
     /// Time since the frame before (s): scales the motion prior ([`Icp::set_frame_interval`]).
     frame_interval_s: Real,
 }
@@ -177,6 +179,7 @@ impl Icp {
             rms_radius,
             corr: Vec::with_capacity(cfg.max_points),
             found: Vec::with_capacity(cfg.max_points),
+            memo: Vec::with_capacity(cfg.max_points),
             frame_interval_s: DEFAULT_FRAME_INTERVAL_S,
         })
     }
@@ -296,7 +299,7 @@ impl Icp {
     }
 
     /// One correspondence pass at T: sums for the next solve, inlier count and error. `hinted`:
-    /// the last pass was over the same `q`, its pairs are the search's hints.
+    /// the last pass was over the same `q`, its searches' memos apply.
     fn associate(&mut self, q: &[Point], t: &Isometry3<Real>, hinted: bool) -> Pass {
         let inv = t.inverse();
         let oq = t * self.centroid;
@@ -314,8 +317,7 @@ impl Icp {
         let x_of = |qi: &Point| crate::cloud::is_finite(qi).then(|| Point::from(ri * qi.coords + ti));
         // The index hands back the model point's stored position (single precision, 6e-8 m at
         // 1 m): no second access into P. All of Q's queries first (they overlap in memory).
-        let hint = |k: usize| if hinted { self.corr.get(k).copied().unwrap_or(u32::MAX) } else { u32::MAX };
-        self.index.nearest_batch(q.iter().enumerate().map(|(k, qi)| (x_of(qi), hint(k))), &mut self.found);
+        self.index.nearest_batch(q.iter().map(x_of), &mut self.memo, hinted, &mut self.found);
         self.corr.clear();
         for (qi, f) in q.iter().zip(&self.found) {
             if !crate::cloud::is_finite(qi) {

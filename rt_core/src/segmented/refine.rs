@@ -13,7 +13,7 @@ use crate::icp::Objective;
 use crate::icp::kernel::{Kernel, weight};
 use crate::icp::plane::PlaneSums;
 use crate::icp::umeyama::{PairSums, rigid_from_sums};
-use crate::nn_index::{ModelIndex, Nearest};
+use crate::nn_index::{Memo, ModelIndex, Nearest};
 use crate::{Point, Real, Vector};
 use nalgebra::{Isometry3, Matrix3};
 
@@ -41,7 +41,7 @@ pub struct Pass {
 /// kernel on the residual), the pair enters band j's point-to-plane sums instead:
 /// residual (T_j p − q)·R_j n(p), weight w_j(p)·w(r) (Chen & Medioni, as [`crate::icp::plane`]).
 /// `search` holds the search's buffers; with `hinted`, the last pass was over the same `q` and
-/// `edges`, and its pairs are the search's hints ([`ModelIndex::nearest_batch`]).
+/// `edges`, and its searches' memos apply ([`ModelIndex::nearest_batch`]).
 #[allow(clippy::too_many_arguments)]
 pub fn associate(
     index: &ModelIndex,
@@ -71,10 +71,8 @@ pub fn associate(
     let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
     // q in P's frame under the blended band transforms.
     let map = BandMap::new(layout, global, t);
-    let Search { found, hints, edge_hints } = search;
-    nearest_all(index, &map, q, hinted.then_some(&hints[..]), found);
-    hints.clear();
-    hints.extend(found.iter().map(Nearest::index));
+    let Search { found, memo, edge_memo } = search;
+    nearest_all(index, &map, q, memo, hinted, found);
     for (qi, f) in q.iter().zip(found.iter()) {
         if !crate::cloud::is_finite(qi) {
             continue;
@@ -108,9 +106,7 @@ pub fn associate(
     // (its along-edge part is near zero for a nearest pair; across the edge it pins the band's
     // slide and turn), kernel-weighted like the surface pairs; not counted in the fitness.
     if let Some(o) = outline {
-        nearest_all(o.index, &map, o.points, hinted.then_some(&edge_hints[..]), found);
-        edge_hints.clear();
-        edge_hints.extend(found.iter().map(Nearest::index));
+        nearest_all(o.index, &map, o.points, edge_memo, hinted, found);
         for (e, f) in o.points.iter().zip(found.iter()) {
             let Some((_, p, d2)) = f.get() else { continue };
             if d2 > o.tau2 {
@@ -137,27 +133,26 @@ pub fn associate(
 
 /// The nearest model point of every finite point of `pts` mapped into P's frame by `map`, into
 /// `found` (one entry per point, none for a non-finite one), all queries ahead of the sums:
-/// they overlap in memory ([`ModelIndex::nearest_batch`]). `hints`: the last pass's pairs.
+/// they overlap in memory ([`ModelIndex::nearest_batch`]; `memo` and `reuse` as there).
 fn nearest_all(
     index: &ModelIndex,
     map: &BandMap,
     pts: &[Point],
-    hints: Option<&[u32]>,
+    memo: &mut Vec<Memo>,
+    reuse: bool,
     found: &mut Vec<Nearest>,
 ) {
-    let hint = |k: usize| hints.and_then(|h| h.get(k).copied()).unwrap_or(u32::MAX);
-    let xs =
-        pts.iter().enumerate().map(|(k, e)| (crate::cloud::is_finite(e).then(|| map.to_model(e)), hint(k)));
-    index.nearest_batch(xs, found);
+    let xs = pts.iter().map(|e| crate::cloud::is_finite(e).then(|| map.to_model(e)));
+    index.nearest_batch(xs, memo, reuse, found);
 }
 
-/// The association's search buffers, sized once: the results of a pass and the model points it
-/// paired Q's and the outline's points with (the next pass's hints).
+/// The association's search buffers, sized once: the results of a pass and what its searches
+/// left for the next pass over the same points of Q and of the outline ([`Memo`]).
 #[derive(Debug, Clone)]
 pub struct Search {
     found: Vec<Nearest>,
-    hints: Vec<u32>,
-    edge_hints: Vec<u32>,
+    memo: Vec<Memo>,
+    edge_memo: Vec<Memo>,
 }
 
 impl Search {
@@ -165,8 +160,8 @@ impl Search {
     pub fn new(points: usize, edges: usize) -> Self {
         Self {
             found: Vec::with_capacity(points.max(edges)),
-            hints: Vec::with_capacity(points),
-            edge_hints: Vec::with_capacity(edges),
+            memo: Vec::with_capacity(points),
+            edge_memo: Vec::with_capacity(edges),
         }
     }
 }
