@@ -366,8 +366,12 @@ impl Icp {
             for k in 0..3 {
                 jr[k] /= self.rms_radius;
             }
-            h += jr * jr.transpose();
+            // J̃ J̃ᵀ is symmetric to the bit (each product is commutative): its lower triangle
+            // accumulated (each entry (1·j_c)·j_r, the multiplication by one exact), the upper
+            // copied from it.
+            h.syger(1.0, &jr, &jr, 1.0);
         }
+        h.fill_upper_triangle_with_lower_triangle();
         min_eigenvalue(&(h / inliers as Real))
     }
 }
