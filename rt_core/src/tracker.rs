@@ -27,7 +27,7 @@ use crate::segmented::photometric::ColourInput;
 use crate::segmented::{MAX_SEGMENTS, SegmentedConfig, SegmentedPose, SegmentedReport, SegmentedTracker};
 use crate::support::{ModelSupport, SupportConfig, SupportCounts, count_landings, keep_supported_mapped};
 use crate::thinning::thin_to_cap;
-use crate::visibility::{VisibilityConfig, VisibilityReport, visibility_fitness};
+use crate::visibility::{VisibilityConfig, VisibilityReport, in_pixel_order, visibility_fitness};
 use crate::voxel::{VoxelConfig, VoxelGrid, VoxelReport};
 use crate::{Point, Real, Vector};
 use nalgebra::Isometry3;
@@ -160,6 +160,9 @@ pub struct Tracker {
     outliner: Option<Outliner>,
     /// The optional terms switched off for want of data (at start-up).
     disabled: DegradedTerms,
+    /// P in the model frame's pixel order, for the visibility-aware fitness
+    /// ([`crate::visibility::in_pixel_order`]; empty without intrinsics).
+    vis_model: Vec<Point>,
 }
 
 impl Tracker {
@@ -196,6 +199,7 @@ impl Tracker {
             outline: PointCloud::with_capacity(cfg.segmented.outline_max_points),
             outliner: intrinsics.map(|i| Outliner::new(&cfg.outline, i.width, i.height)).transpose()?,
             disabled,
+            vis_model: intrinsics.map_or_else(Vec::new, |i| in_pixel_order(i, points)),
         })
     }
 
@@ -291,13 +295,7 @@ impl Tracker {
             && let Some(ex) = self.extractor.as_ref()
         {
             let c4 = clock.now_ns();
-            let v = visibility_fitness(
-                &self.cfg.visibility,
-                ex,
-                frame,
-                self.icp.model_points(),
-                &rep.icp.transform,
-            )?;
+            let v = visibility_fitness(&self.cfg.visibility, ex, frame, &self.vis_model, &rep.icp.transform)?;
             rep.visibility = Some(v);
             rep.time_visibility_ns = clock.now_ns().saturating_sub(c4);
         }

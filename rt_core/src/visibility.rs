@@ -26,7 +26,7 @@
 //! Worst case per frame: |P| projections plus |P|·(2w+1)² pixel tests (mask test, one ray-table
 //! read, one distance), with w = `window_px` (default 1: 9 per point). No allocation.
 
-use crate::camera::ray_to_pixel;
+use crate::camera::{Intrinsics, ray_to_pixel};
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, Extractor};
 use crate::{Point, Real};
@@ -145,9 +145,31 @@ pub fn visibility_fitness(
     Ok(VisibilityReport { fitness, visible, matched, model_points: model.len() })
 }
 
+/// P in the order of the pixels its points project to in the model frame (row by row, then
+/// column; points behind the camera last), for [`visibility_fitness`].
+///
+/// Why: the fitness only counts points, so their order does not change it, and P as built
+/// (voxel order, x-major) projects column-wise: each point reads the ray table, the depth and
+/// the labels a whole image row from the last one, a cache miss each. The current frame's T is
+/// close to the model frame's, so in this order consecutive points read neighbouring pixels.
+pub fn in_pixel_order(intr: &Intrinsics, model: &[Point]) -> Vec<Point> {
+    let pixel = |p: &Point| -> (u32, u32) {
+        if !(p.z > 0.0 && crate::cloud::is_finite(p)) {
+            return (u32::MAX, u32::MAX);
+        }
+        let [u, v] = ray_to_pixel(intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);
+        // Saturating casts: off-image points sort to the edges, NaN to 0.
+        (v.round().max(0.0) as u32, u.round().max(0.0) as u32)
+    };
+    let mut keyed: Vec<((u32, u32), Point)> = model.iter().map(|p| (pixel(p), *p)).collect();
+    keyed.sort_by_key(|k| k.0);
+    keyed.into_iter().map(|k| k.1).collect()
+}
+
 /// Projective association of one model point: true when some masked pixel of the (2w+1)²
 /// window around `centre` deprojects (as the extractor does, single precision) to within
-/// √`tau2` of `x`. Stops at the first such pixel; at most (2w+1)² pixel tests.
+/// √`tau2` of `x`. Stops at the first such pixel, the centre tested first (the likeliest, and
+/// the answer does not depend on the order); at most (2w+1)² pixel tests.
 #[inline]
 fn window_matches(
     extractor: &Extractor,
@@ -158,23 +180,21 @@ fn window_matches(
     x: &nalgebra::Vector3<Real>,
     tau2: Real,
 ) -> bool {
+    let near = |u: i64, v: i64| {
+        let (u, v) = (u as u32, v as u32);
+        let (Some(z), Some(r)) = (extractor.masked_depth(frame, u, v), extractor.ray(u, v)) else {
+            return false;
+        };
+        let q = [z * r[0], z * r[1], z];
+        let d2 = (q[0] as Real - x.x).powi(2) + (q[1] as Real - x.y).powi(2) + (q[2] as Real - x.z).powi(2);
+        d2 <= tau2
+    };
+    if near(centre.0, centre.1) {
+        return true;
+    }
     let (v0, v1) = ((centre.1 - w).max(0), (centre.1 + w).min(size.1 - 1));
     let (u0, u1) = ((centre.0 - w).max(0), (centre.0 + w).min(size.0 - 1));
-    for v in v0..=v1 {
-        for u in u0..=u1 {
-            let (u, v) = (u as u32, v as u32);
-            let (Some(z), Some(r)) = (extractor.masked_depth(frame, u, v), extractor.ray(u, v)) else {
-                continue;
-            };
-            let q = [z * r[0], z * r[1], z];
-            let d2 =
-                (q[0] as Real - x.x).powi(2) + (q[1] as Real - x.y).powi(2) + (q[2] as Real - x.z).powi(2);
-            if d2 <= tau2 {
-                return true;
-            }
-        }
-    }
-    false
+    (v0..=v1).any(|v| (u0..=u1).any(|u| (u, v) != centre && near(u, v)))
 }
 
 #[cfg(test)]
