@@ -72,20 +72,6 @@ impl ColourInput<'_> {
         (px[0] as f32 + 2.0 * px[1] as f32 + px[2] as f32) * (1.0 / 1020.0)
     }
 
-    /// Bilinear grey value at (u, v) (pixel centres at integers); the caller keeps (u, v) at
-    /// least [`WINDOW_PX`] inside the image.
-    #[inline]
-    fn bilinear(&self, u: f32, v: f32) -> f32 {
-        let (x, y) = (u.floor(), v.floor());
-        let (fx, fy) = (u - x, v - y);
-        let (x, y) = (x as usize, y as usize);
-        let (g00, g10) = (self.grey(x, y), self.grey(x + 1, y));
-        let (g01, g11) = (self.grey(x, y + 1), self.grey(x + 1, y + 1));
-        let top = g00 + fx * (g10 - g00);
-        let bottom = g01 + fx * (g11 - g01);
-        top + fy * (bottom - top)
-    }
-
     /// Grey value and its gradient (per pixel, central differences over ±1 px) at (u, v), or
     /// None when the window leaves the image or any of its five pixels is not the back at `z`.
     fn sample(&self, u: f32, v: f32, z: f32) -> Option<(f32, [f32; 2])> {
@@ -103,9 +89,10 @@ impl ColourInput<'_> {
         if !(near(u, v) && near(u - d, v) && near(u + d, v) && near(u, v - d) && near(u, v + d)) {
             return None;
         }
-        let c = self.bilinear(u, v);
-        let gx = 0.5 * (self.bilinear(u + 1.0, v) - self.bilinear(u - 1.0, v));
-        let gy = 0.5 * (self.bilinear(u, v + 1.0) - self.bilinear(u, v - 1.0));
+        let patch = Patch::around(self, u, v);
+        let c = patch.bilinear(u, v);
+        let gx = 0.5 * (patch.bilinear(u + 1.0, v) - patch.bilinear(u - 1.0, v));
+        let gy = 0.5 * (patch.bilinear(u, v + 1.0) - patch.bilinear(u, v - 1.0));
         Some((c, [gx, gy]))
     }
 
@@ -123,6 +110,61 @@ impl ColourInput<'_> {
         let (gx, gy) = (g[0] as Real * i.fx as Real, g[1] as Real * i.fy as Real);
         let iz = 1.0 / y.z;
         Vector::new(gx * iz, gy * iz, -(gx * y.x + gy * y.y) * iz * iz)
+    }
+}
+
+/// Bilinear interpolation at (u, v) (pixel centres at integers; the caller keeps (u, v) at
+/// least [`WINDOW_PX`] inside the image) of the grey values `grey` gives for pixel (x, y).
+#[inline(always)]
+fn bilinear_of(u: f32, v: f32, grey: impl Fn(usize, usize) -> f32) -> f32 {
+    let (x, y) = (u.floor(), v.floor());
+    let (fx, fy) = (u - x, v - y);
+    let (x, y) = (x as usize, y as usize);
+    let (g00, g10) = (grey(x, y), grey(x + 1, y));
+    let (g01, g11) = (grey(x, y + 1), grey(x + 1, y + 1));
+    let top = g00 + fx * (g10 - g00);
+    let bottom = g01 + fx * (g11 - g01);
+    top + fy * (bottom - top)
+}
+
+/// The grey values a sample's five bilinear reads share: the 4×4 pixels around
+/// (⌊u⌋, ⌊v⌋) but the corners, each computed once (the five reads need 20). A read whose pixel
+/// is outside (u ± 1 rounded across a pixel) computes its own: the same value either way.
+struct Patch<'a, 'b> {
+    img: &'a ColourInput<'b>,
+    x0: usize,
+    y0: usize,
+    /// Row-major from (x0, y0); the corners NaN (not computed).
+    grey: [f32; 16],
+}
+
+impl<'a, 'b> Patch<'a, 'b> {
+    /// The patch of (u, v), at least [`WINDOW_PX`] inside the image (its pixels are).
+    #[inline]
+    fn around(img: &'a ColourInput<'b>, u: f32, v: f32) -> Self {
+        let (x0, y0) = (u.floor() as usize - 1, v.floor() as usize - 1);
+        let mut grey = [f32::NAN; 16];
+        for (dy, row) in grey.chunks_exact_mut(4).enumerate() {
+            let corner_row = dy == 0 || dy == 3;
+            for (dx, g) in row.iter_mut().enumerate() {
+                if !(corner_row && (dx == 0 || dx == 3)) {
+                    *g = img.grey(x0 + dx, y0 + dy);
+                }
+            }
+        }
+        Self { img, x0, y0, grey }
+    }
+
+    /// The bilinear grey value at (u, v) ([`bilinear_of`]) from the patch.
+    #[inline]
+    fn bilinear(&self, u: f32, v: f32) -> f32 {
+        bilinear_of(u, v, |x, y| {
+            let (dx, dy) = (x.wrapping_sub(self.x0), y.wrapping_sub(self.y0));
+            match self.grey.get(dy.wrapping_mul(4).wrapping_add(dx)) {
+                Some(&g) if dx < 4 && dy < 4 && !g.is_nan() => g,
+                _ => self.img.grey(x, y),
+            }
+        })
     }
 }
 
