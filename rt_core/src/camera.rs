@@ -177,7 +177,7 @@ pub fn pixel_to_ray(intr: &Intrinsics, pixel: [f32; 2]) -> [f32; 2] {
 /// F-theta projection is not quite the inverse of its deprojection; this one is). Far outside the
 /// field of view a distortion polynomial can fold back into the image: callers that care check
 /// the pixel's own ray (see `visibility`).
-#[inline]
+#[inline(always)]
 pub fn ray_to_pixel(intr: &Intrinsics, ray: [f32; 2]) -> [f32; 2] {
     let c = &intr.coeffs;
     let [mut x, mut y] = ray;
