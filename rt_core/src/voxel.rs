@@ -145,34 +145,55 @@ impl VoxelGrid {
         Ok(rep)
     }
 
-    /// Stable LSD radix sort of (keys, idx) by key; returns the number of passes.
+    /// Stable LSD radix sort of (keys, idx) by key; returns the number of passes. The passes
+    /// alternate between the buffers and the temporaries (no copy back after each; one at the
+    /// end when the count is odd).
     fn radix_sort(&mut self, total_bits: u32) -> u32 {
         let n = self.keys.len();
         let passes = total_bits.div_ceil(DIGIT_BITS).max(1);
         for pass in 0..passes {
             let shift = pass * DIGIT_BITS;
-            self.hist.fill(0);
-            for &k in &self.keys {
-                self.hist[((k >> shift) as usize) & (BUCKETS - 1)] += 1;
-            }
-            let mut acc = 0;
-            for h in self.hist.iter_mut() {
-                let c = *h;
-                *h = acc;
-                acc += c;
-            }
-            for j in 0..n {
-                let k = self.keys[j];
-                let b = ((k >> shift) as usize) & (BUCKETS - 1);
-                let dst = self.hist[b];
-                self.hist[b] += 1;
-                self.keys_tmp[dst] = k;
-                self.idx_tmp[dst] = self.idx[j];
-            }
+            let (src_k, src_i, dst_k, dst_i) = if pass % 2 == 0 {
+                (&self.keys[..], &self.idx[..], &mut self.keys_tmp[..n], &mut self.idx_tmp[..n])
+            } else {
+                (&self.keys_tmp[..n], &self.idx_tmp[..n], &mut self.keys[..], &mut self.idx[..])
+            };
+            radix_pass(src_k, src_i, dst_k, dst_i, shift, &mut self.hist);
+        }
+        if passes % 2 == 1 {
             self.keys.copy_from_slice(&self.keys_tmp[..n]);
             self.idx.copy_from_slice(&self.idx_tmp[..n]);
         }
         passes
+    }
+}
+
+/// One stable counting-sort pass of (`keys`, `idx`) by the digit at `shift` into (`out_k`,
+/// `out_i`), `hist` the buckets' counts.
+fn radix_pass(
+    keys: &[u64],
+    idx: &[u32],
+    out_k: &mut [u64],
+    out_i: &mut [u32],
+    shift: u32,
+    hist: &mut [usize],
+) {
+    hist.fill(0);
+    for &k in keys {
+        hist[((k >> shift) as usize) & (BUCKETS - 1)] += 1;
+    }
+    let mut acc = 0;
+    for h in hist.iter_mut() {
+        let c = *h;
+        *h = acc;
+        acc += c;
+    }
+    for (&k, &i) in keys.iter().zip(idx) {
+        let b = ((k >> shift) as usize) & (BUCKETS - 1);
+        let dst = hist[b];
+        hist[b] += 1;
+        out_k[dst] = k;
+        out_i[dst] = i;
     }
 }
 
