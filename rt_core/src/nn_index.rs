@@ -22,13 +22,17 @@
 //! wherever that count is zero (it is on voxel-downsampled backs at the default cell size).
 //! Building is a one-time model cost: one nearest and one radius query on a kd-tree per cell.
 
+mod batch;
 mod cells;
+mod hint;
 
 use crate::cell_reach::cells_within_reach;
 use crate::error::{Error, check_range};
 use crate::kdtree::{KdTree, KnnQuery, Neighbours};
 use crate::{Point, Real};
+pub use batch::Nearest;
 use cells::{CellTable, TILE, cell_slot, slot_cell};
+pub use hint::Memo;
 use std::sync::Arc;
 
 /// Index parameters.
@@ -94,10 +98,42 @@ pub struct ModelIndex {
     /// fits in the L2 cache) instead of with each entry, the index's memory is a quarter and
     /// the query is bound by memory latency. Single precision decides only which candidate is
     /// nearest (6e-8 m resolution at 1 m); the distance returned is recomputed in double
-    /// precision by the caller.
-    pts: Arc<[[f32; 3]]>,
+    /// precision by the caller. The fourth value is the point's safe radius ([`hint`]).
+    pts: Arc<[[f32; 4]]>,
+    /// Storage slots of the cells whose candidate sets were truncated, in order ([`hint`]).
+    truncated: Arc<[u32]>,
     max_d2: Real,
+    /// √`max_d2`.
+    tau: Real,
     report: IndexReport,
+}
+
+/// The nearest candidate so far (index u32::MAX: none yet; P has fewer points) and the least
+/// distance of the others offered ([`hint`]'s margin).
+#[derive(Debug, Clone, Copy)]
+struct Best {
+    index: u32,
+    d2: f32,
+    second: f32,
+}
+
+impl Best {
+    /// Takes candidate `i` at `p` if it is nearer to `q`, or as near with a smaller index: the
+    /// least (distance, index) of the candidates below τ, whatever order they are offered in.
+    #[inline]
+    fn offer(&mut self, i: u32, p: &[f32; 4], q: &[f32; 3]) {
+        let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        if d2 < self.d2 || (d2 == self.d2 && self.index != u32::MAX && i < self.index) {
+            if self.index != u32::MAX {
+                self.second = self.second.min(self.d2);
+            }
+            self.index = i;
+            self.d2 = d2;
+        } else {
+            self.second = self.second.min(d2);
+        }
+    }
 }
 
 /// Squared distance from `p` to the box [lo, lo + h]³ (0 inside).
@@ -157,6 +193,7 @@ impl ModelIndex {
         let mut nb = Neighbours::with_capacity(1024);
         let mut offsets = Vec::with_capacity(cells + 1);
         let mut cands = Vec::new();
+        let mut truncated = Vec::new();
         let mut rep = IndexReport { cells, ..Default::default() };
         let half_diag = 0.5 * h * (3.0 as Real).sqrt();
         let mut kept: Vec<(Real, u32)> = Vec::with_capacity(1024);
@@ -210,9 +247,11 @@ impl ModelIndex {
                     }
                     if overflowed && kept.len() <= cfg.max_candidates {
                         rep.truncated_cells += 1; // the radius query itself was cut short
+                        truncated.push(slot as u32);
                     }
                     if kept.len() > cfg.max_candidates {
                         rep.truncated_cells += 1;
+                        truncated.push(slot as u32);
                         kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         kept.truncate(cfg.max_candidates);
                     }
@@ -232,15 +271,21 @@ impl ModelIndex {
             dims,
             cells: CellTable::from_offsets(&offsets)?,
             cands: cands.into(),
-            pts: points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
+            pts: points
+                .iter()
+                .zip(hint::safe_radii(points, &tree, tau))
+                .map(|(p, r)| [p.x as f32, p.y as f32, p.z as f32, r])
+                .collect(),
+            truncated: truncated.into(),
             max_d2: tau * tau,
+            tau: (tau * tau).sqrt(),
             report: rep,
         })
     }
 
     /// The correspondence threshold τ it was built with (m).
     pub fn max_distance_m(&self) -> Real {
-        self.max_d2.sqrt()
+        self.tau
     }
 
     /// What the build found.
@@ -259,25 +304,38 @@ impl ModelIndex {
     /// the model point, so a caller needs no second memory access into P.
     #[inline]
     pub fn nearest_with_point(&self, x: &Point) -> Option<(u32, Point)> {
-        let c = self.cell_of(x)?;
-        let (a, b) = self.cells.range(c);
-        let (qx, qy, qz) = (x.x as f32, x.y as f32, x.z as f32);
-        let mut best = u32::MAX;
-        let mut best_d2 = self.max_d2 as f32;
+        let (a, b) = self.range_of(x);
+        let q = [x.x as f32, x.y as f32, x.z as f32];
+        let mut best = self.no_best();
         for &i in &self.cands[a..b] {
-            let p = &self.pts[i as usize];
-            let (dx, dy, dz) = (p[0] - qx, p[1] - qy, p[2] - qz);
-            let d2 = dx * dx + dy * dy + dz * dz;
-            // u32::MAX: none yet (P has fewer points).
-            if d2 < best_d2 || (d2 == best_d2 && best != u32::MAX && i < best) {
-                best = i;
-                best_d2 = d2;
-            }
+            best.offer(i, &self.pts[i as usize], &q);
         }
-        (best != u32::MAX).then(|| {
-            let p = &self.pts[best as usize];
-            (best, Point::new(p[0] as Real, p[1] as Real, p[2] as Real))
-        })
+        self.found(&best)
+    }
+
+    /// The candidate range [a, b) of the cell holding `x` (empty outside the grid).
+    #[inline]
+    fn range_of(&self, x: &Point) -> (usize, usize) {
+        self.cell_of(x).map_or((0, 0), |c| self.cells.range(c))
+    }
+
+    /// The search's start: nothing found, nothing at or beyond τ accepted.
+    #[inline]
+    fn no_best(&self) -> Best {
+        Best { index: u32::MAX, d2: self.max_d2 as f32, second: f32::INFINITY }
+    }
+
+    /// The model point `best` names, at its stored position.
+    #[inline]
+    fn found(&self, best: &Best) -> Option<(u32, Point)> {
+        (best.index != u32::MAX).then(|| (best.index, self.stored(best.index)))
+    }
+
+    /// Model point `i` as stored (single precision).
+    #[inline]
+    fn stored(&self, i: u32) -> Point {
+        let p = &self.pts[i as usize];
+        Point::new(p[0] as Real, p[1] as Real, p[2] as Real)
     }
 
     /// The storage slot of the cell holding `x`, or None outside the grid (or NaN).
@@ -301,6 +359,7 @@ impl ModelIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Vector;
 
     fn lcg(s: &mut u64) -> Real {
         *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -339,6 +398,79 @@ mod tests {
             assert_eq!(with_point.map(|g| g.0), want.map(|w| w.0));
             if let Some((i, q)) = with_point {
                 assert!((q - p[i as usize]).norm() < 1e-6, "stored position of {i}");
+            }
+        }
+    }
+
+    /// The batch with memos of earlier passes (the points not moved, moved a little, moved a
+    /// lot) gives the single query's answer bit for bit, on an exact index and on a truncated
+    /// one; and mostly takes the answers known.
+    #[test]
+    fn hinted_batches_answer_as_single_queries() {
+        let mut s = 21;
+        let mut p: Vec<Point> = (0..3000)
+            .map(|_| {
+                let (x, y) = (lcg(&mut s) * 0.2, lcg(&mut s) * 0.2);
+                Point::new(x, y, 1.0 + 0.02 * (20.0 * x).sin() * (15.0 * y).cos())
+            })
+            .collect();
+        // Exact ties: a duplicate and a pair symmetric about a query point.
+        p.push(p[0]);
+        p.push(Point::new(0.1, 0.1, 1.0));
+        p.push(Point::new(0.104, 0.1, 1.0));
+        for cap in [256, 4] {
+            let idx =
+                ModelIndex::build(&IndexConfig { max_candidates: cap, ..Default::default() }, &p).unwrap();
+            assert_eq!(idx.report().truncated_cells > 0, cap == 4);
+            let mut xs: Vec<Point> = (0..4000)
+                .map(|_| {
+                    Point::new(
+                        lcg(&mut s) * 0.24 - 0.02,
+                        lcg(&mut s) * 0.24 - 0.02,
+                        0.97 + lcg(&mut s) * 0.06,
+                    )
+                })
+                .collect();
+            for q in p.iter().take(2000) {
+                let d = Vector::new(lcg(&mut s) - 0.5, lcg(&mut s) - 0.5, lcg(&mut s) - 0.5);
+                xs.push(q + 1e-3 * d);
+            }
+            xs.push(Point::new(0.102, 0.1, 1.0));
+            xs.push(p[0]);
+            let want: Vec<_> = xs.iter().map(|x| idx.nearest_with_point(x)).collect();
+            // The true answers as hints are mostly taken without a search (else the test
+            // would not exercise the shortcut).
+            let sure = xs
+                .iter()
+                .zip(&want)
+                .filter(|(x, w)| w.is_some_and(|w| idx.is_surely_nearest(x, w.0)))
+                .count();
+            assert!(cap == 4 || sure * 10 > xs.len(), "{sure} of {}", xs.len());
+            // A pass without memos, then passes over the same points moved a little, by more
+            // and not at all, reusing them: every pass answers as the single queries.
+            let mut memo = Vec::with_capacity(xs.len());
+            let mut out = Vec::with_capacity(xs.len());
+            for (pass, step) in [0.0, 2e-4, 0.0, 1e-3, 3e-5, 4e-3].into_iter().enumerate() {
+                let moved: Vec<Point> = xs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| x + step * Vector::new((k % 7) as Real - 3.0, 1.0, -0.5) / 3.0)
+                    .collect();
+                let known =
+                    moved.iter().zip(&memo).filter(|(x, m)| idx.memo_holds(m, x, idx.cell_of(x))).count();
+                idx.nearest_batch(moved.iter().map(|x| Some(*x)), &mut memo, pass > 0, &mut out);
+                assert_eq!((out.len(), memo.len()), (xs.len(), xs.len()));
+                for (x, o) in moved.iter().zip(&out) {
+                    let want =
+                        idx.nearest_with_point(x).map(|(i, q)| (i, q, (q - x).norm_squared().to_bits()));
+                    assert_eq!(o.get().map(|g| (g.0, g.1, g.2.to_bits())), want, "pass {pass} at {x:?}");
+                }
+                // Small moves from the first pass (and none) mostly keep the answer known.
+                assert!(
+                    !(1..=2).contains(&pass) || known * 3 > xs.len(),
+                    "pass {pass}: {known} of {}",
+                    xs.len()
+                );
             }
         }
     }

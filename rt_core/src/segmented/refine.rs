@@ -13,7 +13,7 @@ use crate::icp::Objective;
 use crate::icp::kernel::{Kernel, weight};
 use crate::icp::plane::PlaneSums;
 use crate::icp::umeyama::{PairSums, rigid_from_sums};
-use crate::nn_index::ModelIndex;
+use crate::nn_index::{Memo, ModelIndex, Nearest};
 use crate::{Point, Real, Vector};
 use nalgebra::{Isometry3, Matrix3};
 
@@ -40,7 +40,8 @@ pub struct Pass {
 /// sums with p's own hat weight w_j(p). One index query per q. With `normals` (P's, with the
 /// kernel on the residual), the pair enters band j's point-to-plane sums instead:
 /// residual (T_j p − q)·R_j n(p), weight w_j(p)·w(r) (Chen & Medioni, as [`crate::icp::plane`]).
-/// `found` is the search's buffer (capacity for Q and for the outline's points).
+/// `search` holds the search's buffers; with `hinted`, the last pass was over the same `q` and
+/// `edges`, and its searches' memos apply ([`ModelIndex::nearest_batch`]).
 #[allow(clippy::too_many_arguments)]
 pub fn associate(
     index: &ModelIndex,
@@ -51,7 +52,8 @@ pub fn associate(
     tau2: Real,
     normals: Option<(&[Vector], &Kernel)>,
     outline: Option<&OutlinePairs>,
-    found: &mut Vec<Found>,
+    search: &mut Search,
+    hinted: bool,
 ) -> Pass {
     let (axis, bands) = (&layout.axis, &layout.bands);
     let mut pass = Pass {
@@ -69,7 +71,8 @@ pub fn associate(
     let centres: [Point; MAX_SEGMENTS] = std::array::from_fn(|k| t[k] * layout.centroids[k]);
     // q in P's frame under the blended band transforms.
     let map = BandMap::new(layout, global, t);
-    nearest_all(index, &map, q, found);
+    let Search { found, memo, edge_memo } = search;
+    nearest_all(index, &map, q, memo, hinted, found);
     for (qi, f) in q.iter().zip(found.iter()) {
         if !crate::cloud::is_finite(qi) {
             continue;
@@ -103,7 +106,7 @@ pub fn associate(
     // (its along-edge part is near zero for a nearest pair; across the edge it pins the band's
     // slide and turn), kernel-weighted like the surface pairs; not counted in the fitness.
     if let Some(o) = outline {
-        nearest_all(o.index, &map, o.points, found);
+        nearest_all(o.index, &map, o.points, edge_memo, hinted, found);
         for (e, f) in o.points.iter().zip(found.iter()) {
             let Some((_, p, d2)) = f.get() else { continue };
             if d2 > o.tau2 {
@@ -128,44 +131,38 @@ pub fn associate(
     pass
 }
 
-/// One point's nearest model point as [`nearest_all`] found it: its index, its stored
-/// position and the squared distance to the mapped point (index u32::MAX: none).
-#[derive(Debug, Clone, Copy)]
-pub struct Found {
-    index: u32,
-    p: Point,
-    d2: Real,
-}
-
-impl Found {
-    const NONE: Found = Found { index: u32::MAX, p: Point::new(0.0, 0.0, 0.0), d2: 0.0 };
-
-    /// (index, position, squared distance), None when nothing was within the index's τ.
-    #[inline]
-    fn get(&self) -> Option<(u32, Point, Real)> {
-        (self.index != u32::MAX).then_some((self.index, self.p, self.d2))
-    }
-}
-
 /// The nearest model point of every finite point of `pts` mapped into P's frame by `map`, into
-/// `found` (one entry per point, [`Found::NONE`] for a non-finite one). A loop of its own ahead
-/// of the sums: each query waits on memory (the index's cells), and without the sums'
-/// arithmetic in the loop several queries are in flight at once. Allocates nothing while `pts`
-/// fits `found`'s capacity.
-fn nearest_all(index: &ModelIndex, map: &BandMap, pts: &[Point], found: &mut Vec<Found>) {
-    found.clear();
-    for e in pts {
-        let f = if crate::cloud::is_finite(e) {
-            let x = map.to_model(e);
-            index.nearest_with_point(&x).map_or(Found::NONE, |(index, p)| Found {
-                index,
-                p,
-                d2: (p - x).norm_squared(),
-            })
-        } else {
-            Found::NONE
-        };
-        found.push(f);
+/// `found` (one entry per point, none for a non-finite one), all queries ahead of the sums:
+/// they overlap in memory ([`ModelIndex::nearest_batch`]; `memo` and `reuse` as there).
+fn nearest_all(
+    index: &ModelIndex,
+    map: &BandMap,
+    pts: &[Point],
+    memo: &mut Vec<Memo>,
+    reuse: bool,
+    found: &mut Vec<Nearest>,
+) {
+    let xs = pts.iter().map(|e| crate::cloud::is_finite(e).then(|| map.to_model(e)));
+    index.nearest_batch(xs, memo, reuse, found);
+}
+
+/// The association's search buffers, sized once: the results of a pass and what its searches
+/// left for the next pass over the same points of Q and of the outline ([`Memo`]).
+#[derive(Debug, Clone)]
+pub struct Search {
+    found: Vec<Nearest>,
+    memo: Vec<Memo>,
+    edge_memo: Vec<Memo>,
+}
+
+impl Search {
+    /// For at most `points` points of Q and `edges` outline points.
+    pub fn new(points: usize, edges: usize) -> Self {
+        Self {
+            found: Vec::with_capacity(points.max(edges)),
+            memo: Vec::with_capacity(points),
+            edge_memo: Vec::with_capacity(edges),
+        }
     }
 }
 
