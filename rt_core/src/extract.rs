@@ -285,7 +285,8 @@ impl Extractor {
     #[inline(always)]
     fn kept_depth(&self, raw: u16, label_ok: bool) -> f32 {
         let z = raw as f32 * self.cfg.depth_scale;
-        let kept = label_ok & (raw != 0) & !(z < self.cfg.min_depth_m) & !(z > self.cfg.max_depth_m);
+        // z is finite (a u16 times the validated scale), so >= and <= are the negated < and >.
+        let kept = label_ok & (raw != 0) & (z >= self.cfg.min_depth_m) & (z <= self.cfg.max_depth_m);
         if kept { z } else { 0.0 }
     }
 
