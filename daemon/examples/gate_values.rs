@@ -152,7 +152,7 @@ fn summary(label: &str, rows: &[Row]) {
     if std::env::var_os("GATE_VALUES_ALL").is_some() {
         for r in rows {
             println!(
-                "  t {:6.2} {:9} {:6.1} deg/s ({:5.2},{:5.2},{:5.2}) {:.3} m/s fit {:.3} raw {:.3} rmse {:.2} q {}",
+                "  t {:6.2} {:9} {:6.1} deg/s ({:5.2},{:5.2},{:5.2}) {:.3} m/s fit {:.3} raw {:.3} rmse {:.2} q {} front {:.4}",
                 r.t_s,
                 r.phase,
                 r.ang_deg_s,
@@ -163,7 +163,8 @@ fn summary(label: &str, rows: &[Row]) {
                 r.fitness_visible,
                 r.fitness_raw,
                 r.rmse_mm,
-                r.q_points
+                r.q_points,
+                r.front
             );
         }
     }
@@ -186,6 +187,7 @@ fn main() {
             "label_grow_px" => cfg.sim.label_grow_px = f() as i32,
             "label_blobs" => cfg.sim.label_blobs = f() as u32,
             "fps" => cfg.sim.fps = f(),
+            "front_m" => cfg.tracker.support.front_margin_m = f(),
             "pose_noise_sigmas" => cfg.interlock.pose_noise_sigmas = f(),
             "seeds" => seeds = v.split(',').map(|s| s.parse().expect("seed")).collect(),
             "patterns" => patterns = v.split(',').map(|s| s.parse().expect("pattern")).collect(),

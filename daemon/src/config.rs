@@ -177,6 +177,11 @@ pub struct TrackerSection {
     pub model_support_margin_px: u32,
     /// Largest depth difference from the model frame at that pixel (m, 0.005..=0.5).
     pub model_support_depth_m: Real,
+    /// Least margin in front of the model frame's depth beyond which a point counts toward
+    /// `object_in_front` (m, 0.005..=model_support_depth_m).
+    pub model_support_front_m: Real,
+    /// That margin in σ of the depth noise measured on the first frames (2..=10).
+    pub model_support_front_sigmas: Real,
     /// Map q into the model frame for that test by the bands' carried transforms (true) or the
     /// one rigid T (false); only with `segmented`.
     pub model_support_banded: bool,
@@ -242,6 +247,8 @@ impl Default for TrackerSection {
             model_support: true,
             model_support_margin_px: t.support.margin_px,
             model_support_depth_m: t.support.depth_margin_m,
+            model_support_front_m: t.support.front_margin_m,
+            model_support_front_sigmas: t.support.front_sigmas,
             model_support_banded: t.support.banded,
             segmented: true,
             // Six bands untied (measured in config/strokerd.toml): a twist is a shear, and rigid
@@ -834,6 +841,8 @@ impl FileConfig {
             enabled: t.model_support,
             margin_px: t.model_support_margin_px,
             depth_margin_m: t.model_support_depth_m,
+            front_margin_m: t.model_support_front_m,
+            front_sigmas: t.model_support_front_sigmas,
             banded: t.model_support_banded,
         };
         let segmented = SegmentedConfig {

@@ -21,6 +21,7 @@ pub mod dijkstra;
 pub mod eigen3;
 pub mod error;
 pub mod extract;
+pub mod front_noise;
 pub mod graph;
 pub mod grid_index;
 pub mod hand_pose;

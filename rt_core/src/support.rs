@@ -26,6 +26,7 @@ use crate::camera::{Intrinsics, ray_to_pixel};
 use crate::cloud::PointCloud;
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, Extractor};
+use crate::front_noise::FrontNoise;
 use crate::{Point, Real};
 use nalgebra::Isometry3;
 
@@ -51,6 +52,14 @@ pub struct SupportConfig {
     /// Largest difference (m) between q's depth in the model frame and the model frame's depth
     /// at that pixel: what the warm-start T leaves of the back's motion and bending.
     pub depth_margin_m: Real,
+    /// The least margin (m) in front of the model frame's depth beyond which a point counts as
+    /// covering the back in [`count_landings`] (the `object_in_front` share only; the points
+    /// kept for ICP use `depth_margin_m`): the floor of the noise-scaled margin
+    /// ([`crate::front_noise`]).
+    pub front_margin_m: Real,
+    /// That margin in σ of the measured depth-residual noise at the point's depth
+    /// ([`crate::front_noise`]), at least `front_margin_m`.
+    pub front_sigmas: Real,
     /// With the piecewise-rigid refinement on, map q into the model frame by the bands'
     /// carried transforms rather than the one rigid T: on a twisting back the rigid T is off at
     /// the ends, and a tight mask there drops the very points that would show the bands the turn.
@@ -59,7 +68,14 @@ pub struct SupportConfig {
 
 impl Default for SupportConfig {
     fn default() -> Self {
-        Self { enabled: false, margin_px: 3, depth_margin_m: 0.05, banded: true }
+        Self {
+            enabled: false,
+            margin_px: 3,
+            depth_margin_m: 0.05,
+            front_margin_m: 0.02,
+            front_sigmas: 4.0,
+            banded: true,
+        }
     }
 }
 
@@ -73,7 +89,15 @@ impl SupportConfig {
             f64::from(MAX_MARGIN_PX),
             "0..=30 px",
         )?;
-        check_range("tracker.model_support_depth_m", self.depth_margin_m, 0.005, 0.5, "0.005..=0.5 m")
+        check_range("tracker.model_support_depth_m", self.depth_margin_m, 0.005, 0.5, "0.005..=0.5 m")?;
+        check_range(
+            "tracker.model_support_front_m",
+            self.front_margin_m,
+            0.005,
+            self.depth_margin_m,
+            "0.005 m..=model_support_depth_m",
+        )?;
+        check_range("tracker.model_support_front_sigmas", self.front_sigmas, 2.0, 10.0, "2..=10")
     }
 }
 
@@ -84,6 +108,8 @@ pub struct ModelSupport {
     mask: Vec<bool>,
     depth: Vec<f32>,
     depth_margin_m: f32,
+    /// The ray cast's convergence tolerance (m): half the least front margin.
+    cast_tol_m: f32,
     /// Mean depth (m) of the model frame's masked pixels: where a ray cast starts when the
     /// point itself lands off the mask ([`ModelSupport::back_along_ray`]).
     mean_depth_m: f32,
@@ -108,7 +134,14 @@ impl ModelSupport {
         let n_seen = seen.iter().filter(|&&s| s).count();
         let mean_depth_m = depth.iter().sum::<f32>() / n_seen.max(1) as f32;
         let mask = grow(&seen, w, h, cfg.margin_px as usize);
-        Ok(Self { intr, mask, depth, depth_margin_m: cfg.depth_margin_m as f32, mean_depth_m })
+        Ok(Self {
+            intr,
+            mask,
+            depth,
+            depth_margin_m: cfg.depth_margin_m as f32,
+            cast_tol_m: 0.5 * cfg.front_margin_m as f32,
+            mean_depth_m,
+        })
     }
 
     /// The model frame's depth (m) at the pixel a model-frame point projects to: None off the
@@ -153,7 +186,7 @@ impl ModelSupport {
         if self.depth_under(&at(z)).is_none() {
             z += (Real::from(self.mean_depth_m) - at(z).z) / g;
         }
-        let tol = 0.5 * Real::from(self.depth_margin_m);
+        let tol = Real::from(self.cast_tol_m);
         for _ in 0..CAST_ITERATIONS {
             if z.is_nan() || z <= 1e-3 {
                 return None;
@@ -173,15 +206,65 @@ impl ModelSupport {
     /// ([`ModelSupport::back_along_ray`]): in front when the back lies farther along the ray
     /// than q by more than the depth margin, on the back when within it. Only the points that
     /// land off the mask are cast, so what the test said of the others is unchanged.
-    pub fn classify_along_ray(&self, q: &Point, to_model: &impl Fn(&Point) -> Point) -> Landing {
-        match self.classify_model_point(&to_model(q)) {
-            Landing::Outside => match self.back_along_ray(q, to_model) {
-                Some(zb) if zb - q.z > Real::from(self.depth_margin_m) => Landing::InFront,
-                Some(zb) if (zb - q.z).abs() <= Real::from(self.depth_margin_m) => Landing::OnBack,
-                _ => Landing::Outside,
+    /// The margin at each point is `noise`'s at its depth ([`FrontNoise::margin_at`]); with it
+    /// comes the probability that noise alone put a healthy point in front there (0 for a
+    /// point with no model depth to compare with, which cannot be in front).
+    pub fn classify_along_ray(
+        &self,
+        q: &Point,
+        to_model: &impl Fn(&Point) -> Point,
+        noise: &FrontNoise,
+    ) -> (Landing, f32) {
+        let p = to_model(q);
+        match self.residual(&p) {
+            Some(None) => (Landing::OnBack, 0.0),
+            Some(Some(dz)) => {
+                let z = p.z as f32;
+                let m = noise.margin_at(z);
+                let l = if dz.abs() <= m {
+                    Landing::OnBack
+                } else if dz < 0.0 {
+                    Landing::InFront
+                } else {
+                    Landing::Behind
+                };
+                (l, noise.tail_at(z))
+            }
+            None => match self.back_along_ray(q, to_model) {
+                Some(zb) => {
+                    let m = Real::from(noise.margin_at(zb as f32));
+                    let tail = noise.tail_at(zb as f32);
+                    if zb - q.z > m {
+                        (Landing::InFront, tail)
+                    } else if (zb - q.z).abs() <= m {
+                        (Landing::OnBack, tail)
+                    } else {
+                        (Landing::Outside, 0.0)
+                    }
+                }
+                None => (Landing::Outside, 0.0),
             },
-            l => l,
         }
+    }
+
+    /// A model-frame point's depth residual: None off the image or the grown mask, Some(None)
+    /// where the model frame had no depth, else Some(z − D) (m; negative = nearer the camera).
+    #[inline]
+    pub fn residual(&self, p: &Point) -> Option<Option<f32>> {
+        if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
+            return None;
+        }
+        let [u, v] = ray_to_pixel(&self.intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);
+        let (u, v) = (u.round(), v.round());
+        if !(u >= 0.0 && v >= 0.0 && u < self.intr.width as f32 && v < self.intr.height as f32) {
+            return None;
+        }
+        let i = v as usize * self.intr.width as usize + u as usize;
+        if !self.mask[i] {
+            return None;
+        }
+        let d = self.depth[i];
+        Some((d > 0.0).then(|| p.z as f32 - d))
     }
 
     /// Pixels in the (grown) support.
@@ -209,25 +292,19 @@ impl ModelSupport {
     /// Pixels of the grown margin and holes of the model frame have no depth: on the back.
     #[inline]
     pub fn classify_model_point(&self, p: &Point) -> Landing {
-        if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
-            return Landing::Outside;
-        }
-        let [u, v] = ray_to_pixel(&self.intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);
-        let (u, v) = (u.round(), v.round());
-        if !(u >= 0.0 && v >= 0.0 && u < self.intr.width as f32 && v < self.intr.height as f32) {
-            return Landing::Outside;
-        }
-        let i = v as usize * self.intr.width as usize + u as usize;
-        if !self.mask[i] {
-            return Landing::Outside;
-        }
+        self.classify_within(p, self.depth_margin_m)
+    }
+
+    /// [`ModelSupport::classify_model_point`] with the depth margin `margin` (m).
+    #[inline]
+    fn classify_within(&self, p: &Point, margin: f32) -> Landing {
         // z is the depth along the model frame's optical axis: smaller is nearer the camera.
-        let (z, d) = (p.z as f32, self.depth[i]);
-        match (d <= 0.0, z - d) {
-            (true, _) => Landing::OnBack,
-            (false, dz) if dz.abs() <= self.depth_margin_m => Landing::OnBack,
-            (false, dz) if dz < 0.0 => Landing::InFront,
-            _ => Landing::Behind,
+        match self.residual(p) {
+            None => Landing::Outside,
+            Some(None) => Landing::OnBack,
+            Some(Some(dz)) if dz.abs() <= margin => Landing::OnBack,
+            Some(Some(dz)) if dz < 0.0 => Landing::InFront,
+            Some(Some(_)) => Landing::Behind,
         }
     }
 }
@@ -247,7 +324,7 @@ pub enum Landing {
 }
 
 /// What the support test made of one cloud Q, point by point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SupportCounts {
     /// Kept ([`Landing::OnBack`]).
     pub kept: usize,
@@ -257,6 +334,9 @@ pub struct SupportCounts {
     pub in_front: usize,
     /// Dropped as behind the model's back ([`Landing::Behind`]).
     pub behind: usize,
+    /// How many of `in_front` the depth noise alone is expected to put there (the sum of each
+    /// counted point's [`FrontNoise::tail_at`]; 0 before calibration and in the drop test).
+    pub expected_in_front: f32,
 }
 
 impl SupportCounts {
@@ -270,13 +350,14 @@ impl SupportCounts {
         self.kept + self.in_front + self.behind
     }
 
-    /// in_front / on_support (0 when nothing landed on the support, or the test did not run):
-    /// the share of the masked points the model saw that something covers. Off-mask points are
-    /// in neither count, so an arm uncovering an unseen part of the back does not dilute it.
+    /// (in_front − what the noise explains) / on_support, at least 0 (0 when nothing landed on
+    /// the support, or the test did not run): the share of the masked points the model saw
+    /// that something covers. Off-mask points are in neither count, so an arm uncovering an
+    /// unseen part of the back does not dilute it.
     pub fn front_share(&self) -> Real {
         match self.on_support() {
             0 => 0.0,
-            n => self.in_front as Real / n as Real,
+            n => (self.in_front as Real - Real::from(self.expected_in_front)).max(0.0) / n as Real,
         }
     }
 }
@@ -348,18 +429,33 @@ pub fn keep_supported_mapped(
 /// ([`ModelSupport::classify_along_ray`]): an object near the camera lands off the mask by
 /// parallax though it hides the back. One still off the mask is in front when `across(q)`
 /// finds the back behind it in the frame itself ([`crate::occluder::across_the_back`]: where
-/// the model frame saw no back, it has no depth to compare with).
+/// the model frame saw no back, it has no depth to compare with). In front means beyond
+/// `noise`'s margin at the point's depth, and the count carries what the noise alone explains
+/// of it ([`crate::front_noise`]); while `noise` is calibrating, the residuals feed it, and the
+/// frame is ended on it.
 pub fn count_landings(
     points: &[Point],
     support: &ModelSupport,
     to_model: impl Fn(&Point) -> Point,
     across: impl Fn(&Point) -> bool,
     max: usize,
+    noise: &mut FrontNoise,
 ) -> SupportCounts {
     let stride = points.len().div_ceil(max.max(1)).max(1);
     let mut c = SupportCounts::default();
+    if noise.calibrating() {
+        for q in points.iter().step_by(stride) {
+            let p = to_model(q);
+            if let Some(Some(dz)) = support.residual(&p) {
+                noise.observe(dz, p.z as f32);
+            }
+        }
+        noise.update_running();
+    }
     for q in points.iter().step_by(stride) {
-        match support.classify_along_ray(q, &to_model) {
+        let (landing, tail) = support.classify_along_ray(q, &to_model, noise);
+        c.expected_in_front += tail;
+        match landing {
             Landing::OnBack => c.kept += 1,
             Landing::Outside if across(q) => c.in_front += 1,
             Landing::Outside => c.outside += 1,
@@ -367,11 +463,20 @@ pub fn count_landings(
             Landing::Behind => c.behind += 1,
         }
     }
+    noise.end_frame();
     c
 }
 
 #[cfg(test)]
 mod tests {
+    use crate::front_noise::FrontNoise;
+
+    /// The front count's noise before calibration: the support's own 5 cm margin.
+    fn uncalibrated() -> FrontNoise {
+        let c = SupportConfig::default();
+        FrontNoise::new(c.front_sigmas, c.front_margin_m, c.depth_margin_m)
+    }
+
     use super::*;
     use crate::camera::Distortion;
     use crate::extract::ExtractConfig;
@@ -432,7 +537,7 @@ mod tests {
         c.push(towel).expect("room");
         let counts = keep_supported(&mut c, &s, &Isometry3::identity());
         assert_eq!(counts.dropped(), 2, "the unseen point and the one in front of the back");
-        let want = SupportCounts { kept: 2, outside: 1, in_front: 1, behind: 0 };
+        let want = SupportCounts { kept: 2, outside: 1, in_front: 1, behind: 0, expected_in_front: 0.0 };
         assert_eq!(counts, want, "each dropped for its reason");
         assert_eq!((counts.on_support(), counts.front_share()), (3, 1.0 / 3.0));
         assert_eq!(c.points(), &[at(10.0), at(30.0)]);
@@ -442,6 +547,66 @@ mod tests {
         let mut c = PointCloud::with_capacity(2);
         c.push(at(50.0)).expect("room");
         assert_eq!(keep_supported(&mut c, &s, &t).dropped(), 0);
+    }
+
+    /// The front count judged against the measured noise (`crate::front_noise`): a flat back at
+    /// 1 m, the model frame exact, each frame's depths with Gaussian noise σ. A towel 3 cm in
+    /// front over 40 % of the back (σ 5.4 mm: Intel's floor on two frames) is inside the
+    /// support's 5 cm margin, so the old fixed-margin count saw none of it; after the 15
+    /// calibration frames it is counted beyond 4σ = 2.16 cm. A healthy back 5.5× noisier (σ 3 cm)
+    /// put 5 % in front of the fixed 5 cm margin; beyond 4σ, less the expected tail, ~0.
+    #[test]
+    fn a_towel_inside_the_margin_counts_once_the_noise_is_measured_and_noise_alone_does_not() {
+        let (depth, labels) = frame_with(|_, _| false);
+        let s = ModelSupport::from_frame(
+            &extractor(),
+            &DepthFrame { depth: &depth, labels: Some(&labels) },
+            &margin(0),
+        )
+        .expect("support");
+        let mut seed = 99u64;
+        let mut normal = move || {
+            let mut u = || {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((seed >> 40) as f64 + 0.5) / (1u64 << 24) as f64
+            };
+            (-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos()
+        };
+        // One frame: every pixel's ray at 1 m + noise, the towel's pixels (x < 26: 40 %) at
+        // `towel` m in front.
+        let mut frame = |sigma: f64, towel: Option<f64>| -> Vec<Point> {
+            (0..64 * 48)
+                .map(|i| {
+                    let (u, v) = ((i % 64) as f64, (i / 64) as f64);
+                    let z = match towel {
+                        Some(d) if u < 26.0 => 1.0 - d,
+                        _ => 1.0 + sigma * normal(),
+                    };
+                    Point::new((u - 32.0) / 60.0 * z, (v - 24.0) / 60.0 * z, z)
+                })
+                .collect()
+        };
+        for (sigma, towel, fixed_range, measured_range) in
+            [(0.0054, Some(0.03), (0.0, 0.0), (0.39, 0.41)), (0.03, None, (0.04, 0.06), (0.0, 0.005))]
+        {
+            let mut noise = uncalibrated();
+            for k in 0..crate::front_noise::CALIBRATION_FRAMES {
+                let c = count_landings(&frame(sigma, None), &s, |q| *q, |_| false, usize::MAX, &mut noise);
+                assert!(c.front_share() < 0.005, "calibration frame {k}, σ {sigma}: {}", c.front_share());
+            }
+            let e = noise.coeff().expect("calibrated");
+            // Residuals beyond the support's 5 cm are left out of the calibration: at σ 3 cm
+            // that cut reads ε̂ ~12 % low.
+            let e = Real::from(e);
+            assert!(e > 0.85 * sigma && e < 1.05 * sigma, "ε̂ {e} for σ {sigma}");
+            let q = frame(sigma, towel);
+            // The old count: in front of the support's own 5 cm margin.
+            let fixed = q.iter().filter(|p| s.classify_model_point(p) == Landing::InFront).count();
+            let measured = count_landings(&q, &s, |q| *q, |_| false, usize::MAX, &mut noise);
+            let (f, m) = (fixed as Real / q.len() as Real, measured.front_share());
+            assert!(f >= fixed_range.0 && f <= fixed_range.1, "σ {sigma}: fixed 5 cm margin {f}");
+            assert!(m >= measured_range.0 && m <= measured_range.1, "σ {sigma}: measured {m}");
+        }
     }
 
     /// The reason a q is dropped: the model frame's depth at its pixel (1 m) within the 5 cm
@@ -476,12 +641,19 @@ mod tests {
         }
         // Counted without being moved, every k-th point when there are more than `max`.
         let pts: Vec<Point> = (0..10).map(|k| at(20.0, if k < 4 { 0.5 } else { 1.0 })).collect();
-        let all = count_landings(&pts, &s, |q| *q, |_| false, 100);
+        let all = count_landings(&pts, &s, |q| *q, |_| false, 100, &mut uncalibrated());
         assert_eq!((all.in_front, all.kept, all.front_share()), (4, 6, 0.4));
-        let half = count_landings(&pts, &s, |q| *q, |_| false, 5);
+        let half = count_landings(&pts, &s, |q| *q, |_| false, 5, &mut uncalibrated());
         assert_eq!((half.in_front, half.kept), (2, 3), "points 0, 2, 4, 6, 8");
-        assert_eq!(count_landings(&pts, &s, |q| *q, |_| false, 0).on_support(), 1, "max 0 tests one point");
-        assert_eq!(count_landings(&[], &s, |q| *q, |_| false, 5), SupportCounts::default());
+        assert_eq!(
+            count_landings(&pts, &s, |q| *q, |_| false, 0, &mut uncalibrated()).on_support(),
+            1,
+            "max 0 tests one point"
+        );
+        assert_eq!(
+            count_landings(&[], &s, |q| *q, |_| false, 5, &mut uncalibrated()),
+            SupportCounts::default()
+        );
         // Nothing on the support: the share is 0, not NaN.
         let none = SupportCounts { outside: 7, ..SupportCounts::default() };
         assert_eq!((none.on_support(), none.front_share()), (0, 0.0));
@@ -549,17 +721,20 @@ mod tests {
         // Its ray meets the plane z = 1 of the model frame at column 32 + 60·(−0.2 + 0.1) = 26.
         let zb = s.back_along_ray(&near, &to_model).expect("the ray meets the back");
         assert!((zb - 1.0).abs() < 0.025, "{zb}");
-        assert_eq!(s.classify_along_ray(&near, &to_model), Landing::InFront);
+        assert_eq!(s.classify_along_ray(&near, &to_model, &uncalibrated()).0, Landing::InFront);
         // On the back (column 20, 1 m): on the mask, kept, no cast.
-        assert_eq!(s.classify_along_ray(&at(20.0, 1.0), &to_model), Landing::OnBack);
+        assert_eq!(s.classify_along_ray(&at(20.0, 1.0), &to_model, &uncalibrated()).0, Landing::OnBack);
         // Column 50 at 1 m maps to column 56 and its ray stays on columns ≥ 50: never seen.
-        assert_eq!(s.classify_along_ray(&at(50.0, 1.0), &to_model), Landing::Outside);
+        assert_eq!(s.classify_along_ray(&at(50.0, 1.0), &to_model, &uncalibrated()).0, Landing::Outside);
         assert_eq!(s.back_along_ray(&at(50.0, 1.0), &to_model), None);
         // A bad point is no point.
-        assert_eq!(s.classify_along_ray(&Point::new(f64::NAN, 0.0, 1.0), &to_model), Landing::Outside);
+        assert_eq!(
+            s.classify_along_ray(&Point::new(f64::NAN, 0.0, 1.0), &to_model, &uncalibrated()).0,
+            Landing::Outside
+        );
         // count_landings casts: 3 near points, 7 on the back: a share of 0.3 (0 by the point test).
         let pts: Vec<Point> = (0..10).map(|k| at(20.0, if k < 3 { 0.3 } else { 1.0 })).collect();
-        let c = count_landings(&pts, &s, to_model, |_| false, 100);
+        let c = count_landings(&pts, &s, to_model, |_| false, 100, &mut uncalibrated());
         assert_eq!((c.in_front, c.kept, c.outside), (3, 7, 0), "{c:?}");
     }
 
@@ -783,7 +958,18 @@ mod through_the_tracker {
         let old = near.iter().filter(|q| s.classify_model_point(&(inv * *q)) == Landing::InFront).count();
         println!("towel points {}: {old} in front by the point test alone", near.len());
         assert!(old * 10 < near.len(), "{old} of {}", near.len());
-        assert_eq!(count_landings(&near, &s, |q| inv * q, |_| false, usize::MAX).in_front, near.len());
+        assert_eq!(
+            count_landings(
+                &near,
+                &s,
+                |q| inv * q,
+                |_| false,
+                usize::MAX,
+                &mut crate::front_noise::FrontNoise::new(4.0, 0.02, 0.05)
+            )
+            .in_front,
+            near.len()
+        );
     }
 
     fn with_support(enabled: bool) -> TrackerConfig {

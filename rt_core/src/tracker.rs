@@ -22,6 +22,7 @@ use crate::cloud::PointCloud;
 use crate::degraded::{DegradedTerms, Reason, Term};
 use crate::error::{Error, check_range};
 use crate::extract::{DepthFrame, ExtractConfig, ExtractReport, Extractor};
+use crate::front_noise::FrontNoise;
 use crate::icp::{Icp, IcpConfig, IcpReport};
 use crate::occluder::across_the_back;
 use crate::segmented::photometric::ColourInput;
@@ -140,6 +141,8 @@ pub struct TrackerState {
     deform: Option<[Isometry3<Real>; MAX_SEGMENTS]>,
     /// The bands' brightness offsets (photometric term on only).
     offsets: Option<[Real; MAX_SEGMENTS]>,
+    /// The front share's noise calibration (it runs over the model's first frames).
+    front_noise: FrontNoise,
 }
 
 /// Extraction + ICP with warm start.
@@ -154,6 +157,9 @@ pub struct Tracker {
     icp: Icp,
     last: Isometry3<Real>,
     support: Option<ModelSupport>,
+    /// The depth noise the front share is judged against ([`crate::front_noise`]), measured
+    /// over the first frames after [`Tracker::set_support`].
+    front_noise: FrontNoise,
     segments: Option<SegmentedTracker>,
     /// This frame's outline points, all and thinned to the bands' cap.
     outline_raw: PointCloud,
@@ -195,6 +201,7 @@ impl Tracker {
             icp: Icp::new(&icp_cfg, points, normals)?,
             last: Isometry3::identity(),
             support: None,
+            front_noise: front_noise_of(&cfg.support),
             segments: None,
             outline_raw: PointCloud::with_capacity(OUTLINE_RAW_CAP),
             outline: PointCloud::with_capacity(cfg.segmented.outline_max_points),
@@ -242,12 +249,14 @@ impl Tracker {
             last: self.last,
             deform: seg.map(|s| s.deformation()),
             offsets: seg.and_then(SegmentedTracker::brightness_offsets),
+            front_noise: self.front_noise,
         }
     }
 
     /// Puts back a state saved with [`Tracker::state`] (allocates nothing).
     pub fn restore(&mut self, state: &TrackerState) {
         self.last = state.last;
+        self.front_noise = state.front_noise;
         if let (Some(seg), Some(d)) = (self.segments.as_mut(), state.deform.as_ref()) {
             seg.set_deformation(d);
         }
@@ -350,13 +359,15 @@ impl Tracker {
                 Some(seg) if self.cfg.support.banded && seg.config().enabled => {
                     let map = seg.start_map(&self.last);
                     let to_model = |q: &Point| map.to_model(q);
-                    let coverage = count_landings(self.raw.points(), s, to_model, across, max);
+                    let coverage =
+                        count_landings(self.raw.points(), s, to_model, across, max, &mut self.front_noise);
                     (keep_supported_mapped(&mut self.q, s, to_model), coverage)
                 }
                 _ => {
                     let inv = self.last.inverse();
                     let to_model = |q: &Point| inv * q;
-                    let coverage = count_landings(self.raw.points(), s, to_model, across, max);
+                    let coverage =
+                        count_landings(self.raw.points(), s, to_model, across, max, &mut self.front_noise);
                     (keep_supported_mapped(&mut self.q, s, to_model), coverage)
                 }
             },
@@ -399,4 +410,9 @@ impl Tracker {
             time_visibility_ns: 0,
         })
     }
+}
+
+/// The front share's noise calibration, not yet started (the support's margins and σ count).
+pub(crate) fn front_noise_of(cfg: &SupportConfig) -> FrontNoise {
+    FrontNoise::new(cfg.front_sigmas, cfg.front_margin_m, cfg.depth_margin_m)
 }

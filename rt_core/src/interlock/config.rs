@@ -67,17 +67,17 @@ pub struct InterlockConfig {
     pub fitness_gate: FitnessGate,
     /// Highest acceptable share of the masked points on the model's support that lie in front
     /// of the model's back by more than the support's depth margin
-    /// ([`crate::track_sample::TrackSample::front_share`], 0..=1; 1 never trips). Default 0.25,
-    /// from the noise, not from runs: q and the model frame's depth each carry the D435's
-    /// 3.8 mm RMS at 1 m (z²·subpixel/(f·B), subpixel 0.08, f 424 px, B 50 mm), so their
-    /// difference has σ ≈ 5.3 mm and the 5 cm margin is 9σ: a clean back gives no point in
-    /// front. Even at 5× that noise (what real surfaces can show) with the back moving toward
-    /// the camera at the pose-jump limit (0.5 m/s, 1.7 cm of the margin gone in a frame), the
-    /// share is Φ(−33/27) ≈ 11 %; 0.25 is over twice that and below the 0.4 of the back's
-    /// height the narrowest arm across it covers. The noise argument holds for the points judged
-    /// along their camera ray too ([`crate::support::ModelSupport::classify_along_ray`]: an
-    /// object near the camera, off the model's mask by parallax): such a point is in front only
-    /// when the back the model saw lies farther along its ray by more than the same margin.
+    /// ([`crate::track_sample::TrackSample::front_share`], 0..=1; 1 never trips). Default 0.10:
+    /// the share is counted beyond a margin of 4σ of the depth noise measured on the model's
+    /// first frames (at least 2 cm, at most the support's 5 cm) and has the noise's expected
+    /// share taken off ([`crate::front_noise`]), so a clean back gives ~0 at any noise (healthy
+    /// maxima 0.0013 at Intel's floor, 0.003 at 2.5× it: docs/gates.md). The smallest towel the
+    /// fault campaign draws (60 % of the back's box per side, 3–5 cm in front) read 0.18–0.25
+    /// on the seeds that 0.25 missed (docs/fault_campaign.md). The noise argument
+    /// holds for the points judged along their camera ray too
+    /// ([`crate::support::ModelSupport::classify_along_ray`]: an object near the camera, off the
+    /// model's mask by parallax): such a point is in front only when the back the model saw
+    /// lies farther along its ray by more than the same margin.
     pub front_share_max: f64,
 }
 
@@ -100,7 +100,7 @@ impl Default for InterlockConfig {
             max_unconverged_frames: 3,
             unconverged_step_m: 0.002,
             fitness_gate: FitnessGate::Raw,
-            front_share_max: 0.25,
+            front_share_max: 0.10,
         }
     }
 }

@@ -210,17 +210,17 @@ fn the_fitness_gate_reads_the_configured_fitness() {
 #[test]
 fn an_object_in_front_trips_above_its_share_only() {
     let share = |x: f64| move |i: &mut CycleInputs| sample_mut(i).front_share = x;
-    // At or below the limit (default 0.25): moving.
+    // At or below the limit (default 0.10): moving.
     let mut h = Harness::armed();
-    for x in [0.0, 0.1, 0.25] {
+    for x in [0.0, 0.05, 0.1] {
         let v = h.step(share(x));
         assert!(v.may_move && v.failing == 0, "{x}: {v:?}");
     }
     // Above it: trips with the share and the limit in the record.
-    let t = trips(TripReason::ObjectInFront, share(0.26));
-    assert_eq!((t.value, t.limit), (0.26, 0.25));
+    let t = trips(TripReason::ObjectInFront, share(0.11));
+    assert_eq!((t.value, t.limit), (0.11, 0.1));
     let t = trips(TripReason::ObjectInFront, share(1.0));
-    assert_eq!((t.value, t.limit), (1.0, 0.25));
+    assert_eq!((t.value, t.limit), (1.0, 0.1));
     // The limit is the config's; 1 never trips (a share is at most 1).
     let strict = InterlockConfig { front_share_max: 0.05, ..InterlockConfig::default() };
     let v = Harness::armed_with(strict).step(share(0.06));

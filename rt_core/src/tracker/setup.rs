@@ -32,6 +32,8 @@ impl Tracker {
             .as_ref()
             .ok_or(Error::Empty { what: "tracker intrinsics (built for clouds only)" })?;
         self.support = Some(ModelSupport::from_frame(ex, model_frame, &self.cfg.support)?);
+        // A new model frame: its noise is measured afresh over the frames that follow.
+        self.front_noise = super::front_noise_of(&self.cfg.support);
         Ok(())
     }
 
