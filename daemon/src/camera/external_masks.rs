@@ -478,7 +478,10 @@ mod tests {
             wait_ns: 20_000_000,
             connect_wait_ns: 20_000_000,
             message_ns: 300_000_000,
-            stall_ns: 600_000_000,
+            // 3 s: a bound the silent segmenter must cross, with room for the real one's
+            // thread to be descheduled on a loaded machine (at 0.6 s it was dropped once while
+            // a campaign shared the two cores).
+            stall_ns: 3_000_000_000,
         };
         ExternalMasks::new(Colour(0), &cfg).unwrap()
     }
