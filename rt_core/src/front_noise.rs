@@ -153,19 +153,26 @@ impl FrontNoise {
     /// The margin (m) at depth z: beyond it a point is in front of the back.
     #[inline]
     pub fn margin_at(&self, z: f32) -> f32 {
-        match self.current() {
-            Some(e) => (self.sigmas * e * z * z).max(self.floor_m).min(MAX_MARGIN_M),
-            None => self.uncalibrated_m,
-        }
+        self.margin_and_tail(z).0
     }
 
     /// The probability that noise alone puts a healthy point at depth z beyond
     /// [`FrontNoise::margin_at`] in front (0 until calibrated).
     #[inline]
     pub fn tail_at(&self, z: f32) -> f32 {
+        self.margin_and_tail(z).1
+    }
+
+    /// [`FrontNoise::margin_at`] and [`FrontNoise::tail_at`] at depth z, computed once (the
+    /// front count needs both for every point).
+    #[inline]
+    pub fn margin_and_tail(&self, z: f32) -> (f32, f32) {
         match self.current() {
-            Some(e) if e > 0.0 => gaussian_tail(self.margin_at(z) / (e * z * z)),
-            _ => 0.0,
+            Some(e) => {
+                let m = (self.sigmas * e * z * z).max(self.floor_m).min(MAX_MARGIN_M);
+                (m, if e > 0.0 { gaussian_tail(m / (e * z * z)) } else { 0.0 })
+            }
+            None => (self.uncalibrated_m, 0.0),
         }
     }
 }

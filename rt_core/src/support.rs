@@ -144,10 +144,10 @@ impl ModelSupport {
         })
     }
 
-    /// The model frame's depth (m) at the pixel a model-frame point projects to: None off the
-    /// image, off the grown mask, or where the model frame had no depth.
+    /// The pixel index a model-frame point projects to: None for a non-finite point, one at or
+    /// behind the camera, off the image or off the grown mask.
     #[inline]
-    fn depth_under(&self, p: &Point) -> Option<f32> {
+    fn pixel_on_mask(&self, p: &Point) -> Option<usize> {
         if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
             return None;
         }
@@ -157,7 +157,14 @@ impl ModelSupport {
             return None;
         }
         let i = v as usize * self.intr.width as usize + u as usize;
-        (self.mask[i] && self.depth[i] > 0.0).then_some(self.depth[i])
+        self.mask[i].then_some(i)
+    }
+
+    /// The model frame's depth (m) at the pixel a model-frame point projects to: None off the
+    /// image, off the grown mask, or where the model frame had no depth.
+    #[inline]
+    fn depth_under(&self, p: &Point) -> Option<f32> {
+        self.pixel_on_mask(p).map(|i| self.depth[i]).filter(|&d| d > 0.0)
     }
 
     /// The depth (m, current camera frame) at which the camera ray through `q` meets the back
@@ -219,21 +226,13 @@ impl ModelSupport {
         match self.residual(&p) {
             Some(None) => (Landing::OnBack, 0.0),
             Some(Some(dz)) => {
-                let z = p.z as f32;
-                let m = noise.margin_at(z);
-                let l = if dz.abs() <= m {
-                    Landing::OnBack
-                } else if dz < 0.0 {
-                    Landing::InFront
-                } else {
-                    Landing::Behind
-                };
-                (l, noise.tail_at(z))
+                let (m, tail) = noise.margin_and_tail(p.z as f32);
+                (landing_of(dz, m), tail)
             }
             None => match self.back_along_ray(q, to_model) {
                 Some(zb) => {
-                    let m = Real::from(noise.margin_at(zb as f32));
-                    let tail = noise.tail_at(zb as f32);
+                    let (m, tail) = noise.margin_and_tail(zb as f32);
+                    let m = Real::from(m);
                     if zb - q.z > m {
                         (Landing::InFront, tail)
                     } else if (zb - q.z).abs() <= m {
@@ -251,19 +250,7 @@ impl ModelSupport {
     /// where the model frame had no depth, else Some(z − D) (m; negative = nearer the camera).
     #[inline]
     pub fn residual(&self, p: &Point) -> Option<Option<f32>> {
-        if !p.coords.iter().all(|v| v.is_finite()) || p.z <= 1e-3 {
-            return None;
-        }
-        let [u, v] = ray_to_pixel(&self.intr, [(p.x / p.z) as f32, (p.y / p.z) as f32]);
-        let (u, v) = (u.round(), v.round());
-        if !(u >= 0.0 && v >= 0.0 && u < self.intr.width as f32 && v < self.intr.height as f32) {
-            return None;
-        }
-        let i = v as usize * self.intr.width as usize + u as usize;
-        if !self.mask[i] {
-            return None;
-        }
-        let d = self.depth[i];
+        let d = self.depth[self.pixel_on_mask(p)?];
         Some((d > 0.0).then(|| p.z as f32 - d))
     }
 
@@ -298,14 +285,24 @@ impl ModelSupport {
     /// [`ModelSupport::classify_model_point`] with the depth margin `margin` (m).
     #[inline]
     fn classify_within(&self, p: &Point, margin: f32) -> Landing {
-        // z is the depth along the model frame's optical axis: smaller is nearer the camera.
         match self.residual(p) {
             None => Landing::Outside,
             Some(None) => Landing::OnBack,
-            Some(Some(dz)) if dz.abs() <= margin => Landing::OnBack,
-            Some(Some(dz)) if dz < 0.0 => Landing::InFront,
-            Some(Some(_)) => Landing::Behind,
+            Some(Some(dz)) => landing_of(dz, margin),
         }
+    }
+}
+
+/// Where a point with depth residual `dz` (m, z − D) lands on the mask, with margin `margin`:
+/// z is the depth along the model frame's optical axis, so negative is nearer the camera.
+#[inline]
+fn landing_of(dz: f32, margin: f32) -> Landing {
+    if dz.abs() <= margin {
+        Landing::OnBack
+    } else if dz < 0.0 {
+        Landing::InFront
+    } else {
+        Landing::Behind
     }
 }
 
